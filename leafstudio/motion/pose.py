@@ -1,0 +1,197 @@
+"""The leaf's pose at time t: the paper's eq. (9)-(13) and the rigid transform they make.
+
+The leaf's local frame (NOTES.md section 3): origin at the petiole base, X across the blade,
+Y the blade's normal, Z along the petiole. As LeafStudio reads the paper:
+
+- x(t) = Wx Nx(t), eq. (9): the swing toward +-X, a rotation about Y;
+- y(t) = Wy Ny(t), eq. (10): the flap toward +-Y, a rotation about X;
+- R(t) = WR NR(t) + a x(t), eq. (13): the roll about the petiole axis Z;
+- Sx(t) = Dx Nx(t), Sy(t) = Dy Ny(t), eq. (11), (12): displacements along X and Y.
+
+All rotations pivot at the petiole base. The transform maps leaf-local points to the rest
+frame: roll first (about the leaf's own petiole), then flap, then swing, then the shift,
+``M = T(Sx, Sy, 0) Ry(x) Rx(y) Rz(R)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from leafstudio.motion.params import MotionParams
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LeafPose:
+    """Angles, shifts and transforms of one or many leaves at one or many times.
+
+    Every array has the shape ``leaves + times``: the shape of the times asked for, preceded by
+    the number of leaves when per-leaf phases were given.
+
+    Attributes
+    ----------
+    angle_x_rad, angle_y_rad, roll_rad : ndarray
+        x(t), y(t), R(t) of eq. (9), (10), (13).
+    shift_x_cm, shift_y_cm : ndarray
+        Sx(t), Sy(t) of eq. (11), (12).
+    noise_x, noise_y, noise_roll : ndarray
+        The channel values Nx, Ny, NR in [-1, 1] that made them.
+    transform : ndarray, shape ``(..., 4, 4)``
+        Leaf-local to rest-frame rigid transforms (column vectors: ``p_rest = M @ p_local``).
+    """
+
+    angle_x_rad: FloatArray
+    angle_y_rad: FloatArray
+    roll_rad: FloatArray
+    shift_x_cm: FloatArray
+    shift_y_cm: FloatArray
+    noise_x: FloatArray
+    noise_y: FloatArray
+    noise_roll: FloatArray
+    transform: FloatArray
+
+
+def leaf_pose(
+    params: MotionParams, t: ArrayLike, *, leaf_phase_s: ArrayLike | None = None
+) -> LeafPose:
+    """Pose of a leaf (or of many leaves) at time(s) `t`, by eq. (9)-(13).
+
+    Parameters
+    ----------
+    params : MotionParams
+        Amplitudes, helix coupling and the three noise channels.
+    t : array_like of float
+        Times in seconds, >= 0, any shape.
+    leaf_phase_s : array_like, shape (n_leaves,) or (n_leaves, 3), keyword-only, optional
+        Per-leaf time offsets (>= 0) into the channels, one for all three or one per channel
+        (x, y, roll). Many leaves share the channels' endless signals, each at its own offset:
+        the way a tree's thousands of leaves get independent-looking motion at the cost of one
+        leaf's noise (see :func:`scatter_leaf_phases`).
+
+    Returns
+    -------
+    LeafPose
+        Arrays of shape ``t.shape``, or ``(n_leaves,) + t.shape`` with `leaf_phase_s`.
+
+    Examples
+    --------
+    >>> pose = leaf_pose(MotionParams(), [0.0, 0.5, 1.0])
+    >>> pose.angle_x_rad.shape, pose.transform.shape
+    ((3,), (3, 4, 4))
+    """
+    times = np.asarray(t, dtype=np.float64)
+    if leaf_phase_s is None:
+        tx = ty = tr = times
+    else:
+        phases = np.asarray(leaf_phase_s, dtype=np.float64)
+        if phases.ndim == 1:
+            phases = np.repeat(phases[:, None], 3, axis=1)
+        if phases.ndim != 2 or phases.shape[1] != 3:
+            raise ValueError(
+                f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
+            )
+        if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
+            raise ValueError("leaf_phase_s: must be finite and >= 0")
+        expand = (slice(None),) + (None,) * times.ndim
+        tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
+
+    nx = params.channel_x.sample(tx)
+    ny = params.channel_y.sample(ty)
+    nr = params.channel_roll.sample(tr)
+    x = params.max_angle_x_rad * nx  # eq. (9)
+    y = params.max_angle_y_rad * ny  # eq. (10)
+    shift_x = params.max_shift_x_cm * nx  # eq. (11)
+    shift_y = params.max_shift_y_cm * ny  # eq. (12)
+    roll = params.max_roll_rad * nr + params.helix_coupling * x  # eq. (13)
+    return LeafPose(
+        angle_x_rad=x,
+        angle_y_rad=y,
+        roll_rad=roll,
+        shift_x_cm=shift_x,
+        shift_y_cm=shift_y,
+        noise_x=nx,
+        noise_y=ny,
+        noise_roll=nr,
+        transform=pose_transform(x, y, roll, shift_x, shift_y),
+    )
+
+
+def pose_transform(
+    angle_x_rad: ArrayLike,
+    angle_y_rad: ArrayLike,
+    roll_rad: ArrayLike,
+    shift_x_cm: ArrayLike,
+    shift_y_cm: ArrayLike,
+) -> FloatArray:
+    """``T(Sx, Sy, 0) Ry(x) Rx(y) Rz(R)`` as ``(..., 4, 4)`` arrays, vectorised.
+
+    Parameters
+    ----------
+    angle_x_rad : array_like
+        Swing x, rotation about Y.
+    angle_y_rad : array_like
+        Flap y, rotation about X.
+    roll_rad : array_like
+        Roll R, rotation about Z.
+    shift_x_cm, shift_y_cm : array_like
+        Translation along X and Y.
+
+    Returns
+    -------
+    ndarray, shape ``broadcast(...) + (4, 4)``
+    """
+    x, y, r, sx, sy = np.broadcast_arrays(
+        *(
+            np.asarray(a, dtype=np.float64)
+            for a in (angle_x_rad, angle_y_rad, roll_rad, shift_x_cm, shift_y_cm)
+        )
+    )
+    cx, snx = np.cos(x), np.sin(x)
+    cy, sny = np.cos(y), np.sin(y)
+    cr, snr = np.cos(r), np.sin(r)
+    m = np.zeros((*x.shape, 4, 4), dtype=np.float64)
+    # A = Ry(x) Rx(y), columns a0, a1, a2; then M[:, :3] = [cr a0 + sr a1, -sr a0 + cr a1, a2].
+    a00, a01, a02 = cx, snx * sny, snx * cy
+    a10, a11, a12 = 0.0, cy, -sny
+    a20, a21, a22 = -snx, cx * sny, cx * cy
+    m[..., 0, 0] = cr * a00 + snr * a01
+    m[..., 1, 0] = snr * a11
+    m[..., 2, 0] = cr * a20 + snr * a21
+    m[..., 0, 1] = -snr * a00 + cr * a01
+    m[..., 1, 1] = cr * a11 - snr * a10
+    m[..., 2, 1] = -snr * a20 + cr * a21
+    m[..., 0, 2] = a02
+    m[..., 1, 2] = a12
+    m[..., 2, 2] = a22
+    m[..., 0, 3] = sx
+    m[..., 1, 3] = sy
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def scatter_leaf_phases(n_leaves: int, *, seed: int = 0, spread_s: float = 60.0) -> FloatArray:
+    """Per-leaf, per-channel time offsets for :func:`leaf_pose`: uniform in [0, spread_s).
+
+    Parameters
+    ----------
+    n_leaves : int
+        Number of leaves.
+    seed : int, keyword-only
+        Seed of the offsets (the same seed gives the same tree).
+    spread_s : float, keyword-only
+        Offsets are drawn from [0, spread_s). Leaves further apart than a channel's period move
+        independently; nearer ones move alike, as neighbouring leaves in one gust do.
+
+    Returns
+    -------
+    ndarray, shape (n_leaves, 3)
+    """
+    if n_leaves < 0:
+        raise ValueError(f"n_leaves: must be >= 0, got {n_leaves}")
+    if not np.isfinite(spread_s) or spread_s <= 0:
+        raise ValueError(f"spread_s: must be finite and > 0, got {spread_s!r}")
+    return np.random.default_rng(seed).uniform(0.0, spread_s, size=(n_leaves, 3))

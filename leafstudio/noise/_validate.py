@@ -1,0 +1,58 @@
+"""Argument checks shared by the noise generators and estimators."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def check_hurst(hurst: float, name: str = "hurst") -> float:
+    """Return `hurst` as a float, or raise ``ValueError`` unless 0 < H < 1."""
+    value = check_finite(hurst, name)
+    if not 0.0 < value < 1.0:
+        raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
+    return value
+
+
+def check_finite(value: float, name: str) -> float:
+    """Return `value` as a float, or raise ``ValueError`` if it is not a finite real number."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name}: must be a real number, got {value!r}")
+    result = float(value)
+    if not math.isfinite(result):
+        raise ValueError(f"{name}: must be finite, got {result!r}")
+    return result
+
+
+def check_positive(value: float, name: str) -> float:
+    """Return `value` as a float, or raise ``ValueError`` unless it is finite and > 0."""
+    result = check_finite(value, name)
+    if result <= 0.0:
+        raise ValueError(f"{name}: must be > 0, got {result!r}")
+    return result
+
+
+def check_count(value: int, name: str, minimum: int, maximum: int | None = None) -> int:
+    """Return `value` as an int, or raise ``ValueError`` unless it is an integer in range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name}: must be an integer, got {value!r}")
+    result = int(value)
+    if result < minimum or (maximum is not None and result > maximum):
+        upper = "" if maximum is None else f" and <= {maximum}"
+        raise ValueError(f"{name}: must be >= {minimum}{upper}, got {result}")
+    return result
+
+
+def as_signal(x: ArrayLike, name: str = "x", minimum_length: int = 16) -> NDArray[np.float64]:
+    """Return `x` as a finite 1-D float64 array of at least `minimum_length` samples."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ValueError(f"{name}: must be one-dimensional, got shape {arr.shape}")
+    if arr.size < minimum_length:
+        raise ValueError(f"{name}: needs at least {minimum_length} samples, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return arr
