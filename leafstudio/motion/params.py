@@ -18,15 +18,15 @@ MAX_HELIX_COUPLING = 5.0
 
 
 def _default_x() -> NoiseChannel:
-    return NoiseChannel(hurst=0.70, period_s=3.0, phase_s=0.0, seed=1)
+    return NoiseChannel(hurst=0.75, period_s=5.0, phase_s=0.0, seed=1)
 
 
 def _default_y() -> NoiseChannel:
-    return NoiseChannel(hurst=0.75, period_s=4.0, phase_s=1.3, seed=2)
+    return NoiseChannel(hurst=0.80, period_s=6.0, phase_s=1.3, seed=2)
 
 
 def _default_roll() -> NoiseChannel:
-    return NoiseChannel(hurst=0.60, period_s=2.5, phase_s=2.1, seed=3)
+    return NoiseChannel(hurst=0.70, period_s=4.0, phase_s=2.1, seed=3)
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,8 @@ def _spectral_amplitudes(n: int, hurst: float) -> NDArray[np.float64]:
     if eigenvalues.min() < -1e-8 * eigenvalues.max():
         raise ArithmeticError(f"circulant embedding failed for n={n}, H={hurst}")
     m = 2 * n
-    amplitudes: NDArray[np.float64] = np.sqrt(m * np.clip(eigenvalues, 0.0, None))
+    # Scaled for fBm on [0, 1]: increments over 1/n have variance n**(-2H).
+    amplitudes: NDArray[np.float64] = np.sqrt(m * np.clip(eigenvalues, 0.0, None)) * n**-hurst
     # Interior bins carry complex Gaussians of unit total variance: split it over re and im.
     amplitudes[1:n] *= np.sqrt(0.5)
     amplitudes.setflags(write=False)
@@ -101,16 +102,13 @@ def davies_harte(
     rng = np.random.default_rng(rng)
 
     amplitudes = _spectral_amplitudes(n, hurst)
-    # 2n real normals: bins 1..n-1 take a (re, im) pair, bins 0 and n one real value each.
-    white = rng.standard_normal(2 * n).view(np.complex128)
-    coefficients = np.empty(n + 1, dtype=np.complex128)
-    coefficients[1:n] = white[1:n]
-    coefficients[0] = white[0].real
-    coefficients[n] = white[0].imag
+    # 2n + 2 real normals viewed as n + 1 complex ones: bins 1..n-1 take a (re, im) pair; the
+    # inverse real FFT reads only the real part of bins 0 and n (two draws go unused).
+    coefficients = rng.standard_normal(2 * n + 2).view(np.complex128)
     coefficients *= amplitudes
-    increments = scipy.fft.irfft(coefficients, 2 * n, overwrite_x=True)[:n]
+    if length != 1.0:
+        coefficients *= length**hurst
     path = np.empty(n + 1, dtype=np.float64)
     path[0] = 0.0
-    np.cumsum(increments, out=path[1:])
-    path[1:] *= (length / n) ** hurst
+    np.cumsum(scipy.fft.irfft(coefficients, 2 * n, overwrite_x=True)[:n], out=path[1:])
     return path

@@ -1,0 +1,111 @@
+"""The ``leafstudio`` command line.
+
+``leafstudio motion`` prints a leaf's pose over time (eq. 9-13) as CSV. Later subcommands
+(digitize, export, render, and the desktop application) are added by their own modules.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from leafstudio import __version__
+from leafstudio.motion import MotionParams, leaf_pose
+from leafstudio.noise import METHODS, NoiseChannel
+
+#: Longest clip the ``motion`` subcommand prints, in frames.
+MAX_FRAMES = 10_000_000
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``leafstudio`` and its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="leafstudio",
+        description="LeafStudio: a scanned leaf becomes a 3D leaf moving in the wind.",
+    )
+    parser.add_argument("--version", action="version", version=f"leafstudio {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    motion = commands.add_parser(
+        "motion",
+        help="print a leaf's pose over time as CSV (paper eq. 9-13)",
+        description="Print x, y, R (degrees), Sx, Sy (cm) and Nx, Ny, NR per frame as CSV.",
+    )
+    motion.add_argument("--seconds", type=float, default=10.0, help="clip length (default 10)")
+    motion.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    motion.add_argument(
+        "--hurst", type=float, help="H of all three channels (default: per channel)"
+    )
+    motion.add_argument(
+        "--method", choices=METHODS, help="noise generator of all three channels (default rmd)"
+    )
+    motion.add_argument("--seed", type=int, help="seed of the x channel (y, roll get seed+1, +2)")
+    motion.add_argument("--helix", type=float, help="helix coupling a of eq. (13) (default 0.5)")
+    return parser
+
+
+def _motion_params(args: argparse.Namespace) -> MotionParams:
+    params = MotionParams()
+    channels = {}
+    for offset, name in enumerate(("channel_x", "channel_y", "channel_roll")):
+        channel: NoiseChannel = getattr(params, name)
+        channels[name] = dataclasses.replace(
+            channel,
+            hurst=channel.hurst if args.hurst is None else args.hurst,
+            method=channel.method if args.method is None else args.method,
+            seed=channel.seed if args.seed is None else args.seed + offset,
+        )
+    helix = params.helix_coupling if args.helix is None else args.helix
+    return params.with_changes(helix_coupling=helix, **channels)
+
+
+def _run_motion(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise ValueError(f"--seconds: must be > 0, got {args.seconds}")
+    if not (math.isfinite(args.fps) and args.fps > 0):
+        raise ValueError(f"--fps: must be > 0, got {args.fps}")
+    frames = math.floor(args.seconds * args.fps) + 1
+    if frames > MAX_FRAMES:
+        raise ValueError(f"--seconds x --fps: at most {MAX_FRAMES} frames, got {frames}")
+    params = _motion_params(args)
+    t = np.arange(frames) / args.fps
+    pose = leaf_pose(params, t)
+    out = sys.stdout
+    out.write("t_s,x_deg,y_deg,roll_deg,shift_x_cm,shift_y_cm,noise_x,noise_y,noise_roll\n")
+    columns = np.column_stack(
+        [
+            t,
+            np.degrees(pose.angle_x_rad),
+            np.degrees(pose.angle_y_rad),
+            np.degrees(pose.roll_rad),
+            pose.shift_x_cm,
+            pose.shift_y_cm,
+            pose.noise_x,
+            pose.noise_y,
+            pose.noise_roll,
+        ]
+    )
+    np.savetxt(out, columns, delimiter=",", fmt="%.6f")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``leafstudio`` with `argv` (default: the process's arguments); return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        if args.command == "motion":
+            return _run_motion(args)
+    except ValueError as error:
+        print(f"leafstudio {args.command}: {error}", file=sys.stderr)
+        return 2
+    parser.error(f"unknown command {args.command!r}")
+    return 2  # pragma: no cover - parser.error exits
