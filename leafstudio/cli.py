@@ -1,7 +1,8 @@
 """The ``leafstudio`` command line.
 
-``leafstudio motion`` prints a leaf's pose over time (eq. 9-13) as CSV. Later subcommands
-(digitize, export, render, and the desktop application) are added by their own modules.
+``leafstudio digitize`` builds leaf models from scans (with a CSV of measurements),
+``leafstudio sheet`` writes a contact sheet of what the digitizer found, and
+``leafstudio motion`` prints a leaf's pose over time (eq. 9-13) as CSV.
 """
 
 from __future__ import annotations
@@ -46,6 +47,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     motion.add_argument("--seed", type=int, help="seed of the x channel (y, roll get seed+1, +2)")
     motion.add_argument("--helix", type=float, help="helix coupling a of eq. (13) (default 0.5)")
+
+    digitize = commands.add_parser(
+        "digitize",
+        help="build leaf models from scans and write their measurements as CSV",
+        description="Build a leaf model from each scan (JSON plus texture PNG per leaf) and "
+        "one CSV row of measurements per leaf. Files that fail are reported and skipped; "
+        "the exit code is then 2.",
+    )
+    digitize.add_argument("scans", nargs="+", metavar="SCAN", help="image files")
+    digitize.add_argument("-o", "--out-dir", default=".", help="folder for the models (default .)")
+    scale = digitize.add_mutually_exclusive_group()
+    scale.add_argument("--dpi", type=float, help="the scanner's resolution, if known")
+    scale.add_argument("--px-per-cm", type=float, help="pixels per centimetre, if known")
+    digitize.add_argument("--all", action="store_true", help="every leaf, not just the largest")
+    digitize.add_argument("--csv", metavar="FILE", help="write the measurements here (- = stdout)")
+    digitize.add_argument("--tolerance-mm", type=float, help="outline simplification tolerance")
+
+    sheet = commands.add_parser(
+        "sheet",
+        help="write a contact sheet (PNG) of the digitizer's overlays for many scans",
+    )
+    sheet.add_argument("scans", nargs="+", metavar="SCAN", help="image files")
+    sheet.add_argument("-o", "--out", required=True, help="the PNG to write")
     return parser
 
 
@@ -104,7 +128,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "motion":
             return _run_motion(args)
-    except ValueError as error:
+        if args.command == "digitize":
+            from leafstudio.digitize.batch import run_digitize
+
+            return run_digitize(
+                args.scans,
+                out_dir=args.out_dir,
+                dpi=args.dpi,
+                px_per_cm=args.px_per_cm,
+                all_leaves=args.all,
+                csv_path=args.csv,
+                tolerance_mm=args.tolerance_mm,
+            )
+        if args.command == "sheet":
+            from leafstudio.digitize.overlay import contact_sheet
+
+            for line in contact_sheet(args.scans, args.out):
+                print(line)
+            return 0
+    except (ValueError, OSError) as error:
         print(f"leafstudio {args.command}: {error}", file=sys.stderr)
         return 2
     parser.error(f"unknown command {args.command!r}")

@@ -1,0 +1,1 @@
+"""Digitize: a leaf scan becomes a leaf model (OpenCV)."""

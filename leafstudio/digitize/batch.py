@@ -1,0 +1,146 @@
+"""``leafstudio digitize``: many scans to leaf models and one CSV of measurements.
+
+A scan that fails (not an image, truncated, empty, no leaf) gets a one-line message naming it
+on stderr; the rest of the batch is still processed, and the exit code is 2 at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import fields, is_dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import cv2
+import numpy as np
+
+from leafstudio.digitize.build import build_leaf, build_leaves
+from leafstudio.model import LeafModel
+
+CSV_COLUMNS = (
+    "file",
+    "leaf",
+    "area_cm2",
+    "filled_area_cm2",
+    "blade_length_cm",
+    "blade_width_cm",
+    "petiole_length_cm",
+    "perimeter_cm",
+    "px_per_cm",
+    "scale_source",
+)
+
+
+def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
+    """One CSV row of a leaf's measurements; cm columns are empty when the scale is unknown."""
+    m = model.measurements
+    known = m.unit == "cm"
+
+    def cm(value: float) -> str:
+        return f"{value:.4f}" if known else ""
+
+    return {
+        "file": file,
+        "leaf": str(leaf),
+        "area_cm2": cm(m.tissue_area),
+        "filled_area_cm2": cm(m.filled_area),
+        "blade_length_cm": cm(m.blade_length),
+        "blade_width_cm": cm(m.blade_width),
+        "petiole_length_cm": cm(m.petiole_length) if model.petiole.present else cm(0.0),
+        "perimeter_cm": cm(m.perimeter),
+        "px_per_cm": "" if model.scale.px_per_cm is None else f"{model.scale.px_per_cm:.4f}",
+        "scale_source": model.scale.source,
+    }
+
+
+def _plain(value: Any) -> Any:
+    """A JSON-ready copy of a model part (the interim dump until the file format lands)."""
+    if is_dataclass(value) and not isinstance(value, type):
+        return {
+            f.name: _plain(getattr(value, f.name))
+            for f in fields(value)
+            if not f.name.startswith("_") and f.name != "texture_rgba"
+        }
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def write_model(model: LeafModel, stem: Path) -> Path:
+    """Write ``STEM.leaf.json`` and its texture ``STEM.texture.png``; return the JSON's path."""
+    texture = stem.with_name(stem.name + ".texture.png")
+    rgba = model.texture_rgba
+    bgra = np.ascontiguousarray(rgba[..., [2, 1, 0, 3]])
+    if not cv2.imwrite(str(texture), bgra):
+        raise OSError(f"{texture}: could not write the texture")
+    data = {"format": "leafstudio.leaf.dump", "texture": texture.name, **_plain(model)}
+    path = stem.with_name(stem.name + ".leaf.json")
+    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def run_digitize(
+    scans: Sequence[str],
+    *,
+    out_dir: str = ".",
+    dpi: float | None = None,
+    px_per_cm: float | None = None,
+    all_leaves: bool = False,
+    csv_path: str | None = None,
+    tolerance_mm: float | None = None,
+    stderr: TextIO | None = None,
+) -> int:
+    """Digitize `scans`; return 0, or 2 when any of them failed."""
+    err = sys.stderr if stderr is None else stderr
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, str]] = []
+    failed = 0
+    show_progress = len(scans) > 1
+    for i, scan in enumerate(scans, start=1):
+        if show_progress:
+            print(f"\r[{i}/{len(scans)}] {Path(scan).name[:60]:60s}", end="", file=err, flush=True)
+        try:
+            if all_leaves:
+                models = build_leaves(scan, dpi=dpi, px_per_cm=px_per_cm, tolerance_mm=tolerance_mm)
+            else:
+                models = [build_leaf(scan, dpi=dpi, px_per_cm=px_per_cm, tolerance_mm=tolerance_mm)]
+            stem = Path(scan).stem
+            for n, model in enumerate(models, start=1):
+                name = stem if len(models) == 1 else f"{stem}-leaf{n}"
+                write_model(model, out / name)
+                rows.append(csv_row(str(scan), n, model))
+        except (ValueError, OSError, MemoryError) as error:
+            failed += 1
+            if show_progress:
+                print(file=err)
+            message = str(error)
+            if Path(scan).name not in message:
+                message = f"{scan}: {message}"
+            print(f"leafstudio digitize: {message.splitlines()[0]}", file=err)
+    if show_progress:
+        print(file=err)
+    if csv_path is not None:
+        _write_csv(rows, csv_path)
+    return 2 if failed else 0
+
+
+def _write_csv(rows: list[dict[str, str]], csv_path: str) -> None:
+    if csv_path == "-":
+        _csv_to(sys.stdout, rows)
+        return
+    with open(csv_path, "w", newline="", encoding="utf-8") as handle:
+        _csv_to(handle, rows)
+
+
+def _csv_to(handle: TextIO, rows: list[dict[str, str]]) -> None:
+    writer = csv.DictWriter(handle, fieldnames=CSV_COLUMNS)
+    writer.writeheader()
+    writer.writerows(rows)

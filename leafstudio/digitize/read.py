@@ -1,0 +1,454 @@
+"""Read a leaf scan from disk (or take an array) into one well-defined RGB image.
+
+:func:`read_scan` is the only door through which pixels enter the digitizer. Whatever the
+file holds — 8- or 16-bit, greyscale, palette, RGBA, CMYK, EXIF-rotated — what comes out is
+an ``(H, W, 3)`` ``uint8`` sRGB array the right way up, plus what the file says about its
+physical scale (the DPI tag) and where the picture came from (EXIF make/model/exposure tags,
+which :mod:`leafstudio.digitize.scale` uses to tell flatbed scans from camera photos).
+
+Every failure — missing, empty, not an image, truncated, corrupt, too large, zero-size — is a
+:class:`ScanError` whose one-line message names the file and the problem, so the GUI can show
+it as is.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import os
+import re
+import struct
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Final
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from PIL import ExifTags, Image, ImageFile, UnidentifiedImageError
+
+__all__ = ["MAX_PIXELS", "Scan", "ScanError", "read_scan"]
+
+#: Largest image accepted, in pixels (200 megapixels: an A3 page at 1200 dpi is ~ 270 Mpx,
+#: an A4 page at 1200 dpi ~ 140 Mpx). Larger files are refused *before* decoding, from the
+#: header alone, so a decompression bomb can neither hang the reader nor exhaust memory.
+#: Pillow's own guard (twice ``PIL.Image.MAX_IMAGE_PIXELS``, ~179 Mpx by default) is left as
+#: it is and may refuse a file earlier; both report the same kind of :class:`ScanError`.
+MAX_PIXELS: Final[int] = 200_000_000
+
+#: The EXIF tag that says which way up the picture is (TIFF/EXIF tag 274).
+_ORIENTATION_TAG: Final[int] = 0x0112
+#: The EXIF sub-IFD (exposure, lens, ...) pointer.
+_EXIF_IFD: Final[int] = 0x8769
+
+
+class ScanError(ValueError):
+    """A scan could not be read; the message names the file and the problem in one line."""
+
+
+@dataclass(frozen=True, eq=False)
+class Scan:
+    """A scan as the digitizer sees it: 8-bit sRGB pixels plus what the file says about them.
+
+    Attributes
+    ----------
+    rgb : ndarray of uint8, shape (H, W, 3)
+        The picture, the right way up (EXIF orientation applied), alpha composited on white,
+        16-bit samples scaled to 8 bits by ``round(v * 255 / 65535)``. Read-only.
+    path : pathlib.Path or None
+        The file it was read from; None for an array.
+    dpi : tuple of float or None
+        ``(horizontal, vertical)`` resolution in dots per inch from the file's own tag (JFIF
+        density, EXIF/TIFF X/YResolution, PNG pHYs, BMP pixels-per-metre), in the axes of
+        :attr:`rgb` (swapped when the orientation tag turns the picture by 90 degrees). None
+        when the file carries no resolution, or only an aspect ratio. *Not* vetted: whether the
+        tag can be believed is :func:`leafstudio.digitize.scale.find_scale`'s call.
+    size_px : tuple of int
+        ``(width, height)`` of :attr:`rgb` in pixels (the same axis order as :attr:`dpi`).
+    sha256 : str
+        Hex SHA-256 of the file's bytes (for an array: of the RGB pixel bytes and shape), to
+        tie a leaf model to the exact scan it was built from.
+    format : str or None
+        Pillow's name for the file format (``"JPEG"``, ``"PNG"``, ``"TIFF"``, ...).
+    exif : Mapping[str, str]
+        The readable EXIF/TIFF tags (main IFD plus the Exif sub-IFD), by Pillow's tag name,
+        values as text. Empty when the file has none.
+    bit_depth : int
+        Bits per sample in the file (8 or 16; 1 for bilevel, 32 for float/int images).
+    """
+
+    rgb: NDArray[np.uint8]
+    path: Path | None
+    dpi: tuple[float, float] | None
+    size_px: tuple[int, int]
+    sha256: str
+    format: str | None = None
+    exif: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    bit_depth: int = 8
+
+    @property
+    def width(self) -> int:
+        """Width of :attr:`rgb` in pixels."""
+        return self.size_px[0]
+
+    @property
+    def height(self) -> int:
+        """Height of :attr:`rgb` in pixels."""
+        return self.size_px[1]
+
+    @property
+    def name(self) -> str:
+        """The file's name, or ``"<array>"``."""
+        return self.path.name if self.path is not None else "<array>"
+
+
+def read_scan(path_or_array: str | os.PathLike[str] | NDArray[Any]) -> Scan:
+    """Read a scan into an 8-bit RGB :class:`Scan`, the right way up.
+
+    Parameters
+    ----------
+    path_or_array : str, os.PathLike or ndarray
+        A PNG, JPEG, TIFF (8- or 16-bit), BMP or WebP file (anything Pillow opens is tried),
+        or an image array: ``(H, W)`` grey, ``(H, W, 3)`` RGB or ``(H, W, 4)`` RGBA, of dtype
+        ``uint8``, ``uint16`` (scaled to 8 bits), bool, or float in ``[0, 1]``.
+
+    Returns
+    -------
+    Scan
+        Pixels as ``(H, W, 3)`` uint8, plus the DPI tag, EXIF tags and SHA-256 of the file.
+
+    Raises
+    ------
+    ScanError
+        The file is missing, empty, not an image, truncated or corrupt, zero-size, or larger
+        than :data:`MAX_PIXELS`; or the array has an unusable shape or dtype. The message is
+        one line that names the file.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> scan = read_scan(np.full((4, 6, 3), 255, np.uint8))
+    >>> scan.size_px, scan.rgb.dtype.name, scan.dpi
+    ((6, 4), 'uint8', None)
+    """
+    if isinstance(path_or_array, np.ndarray):
+        return _scan_from_array(path_or_array)
+    if not isinstance(path_or_array, str | os.PathLike):
+        raise ScanError(
+            f"cannot read a scan from a {type(path_or_array).__name__}: give a path or an array"
+        )
+    path = Path(os.fspath(path_or_array))
+    data = _read_bytes(path)
+    return _scan_from_bytes(data, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Files
+
+
+def _read_bytes(path: Path) -> bytes:
+    """The file's bytes, or a ScanError saying why there are none."""
+    if not path.exists():
+        raise ScanError(f"{path}: no such file")
+    if path.is_dir():
+        raise ScanError(f"{path}: is a folder, not an image file")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ScanError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    if not data:
+        raise ScanError(f"{path}: empty file (0 bytes)")
+    return data
+
+
+def _scan_from_bytes(data: bytes, path: Path) -> Scan:
+    """Decode ``data`` (the bytes of ``path``) into a Scan."""
+    if ImageFile.LOAD_TRUNCATED_IMAGES:  # someone flipped Pillow's global: refuse to guess
+        raise ScanError(
+            f"{path}: refusing to read while PIL.ImageFile.LOAD_TRUNCATED_IMAGES is True "
+            "(truncated files would silently come back half grey)"
+        )
+    with warnings.catch_warnings():
+        # Pillow warns between MAX_IMAGE_PIXELS and twice that; our own limit decides.
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        try:
+            image = Image.open(io.BytesIO(data))
+        except Image.DecompressionBombError as exc:
+            raise ScanError(f"{path}: {_too_large(exc)}") from exc
+        except UnidentifiedImageError as exc:
+            raise ScanError(f"{path}: {_unreadable(data)}") from exc
+        except (OSError, SyntaxError, ValueError, EOFError) as exc:
+            problem = "truncated" if "truncat" in str(exc).lower() else "corrupt"
+            raise ScanError(f"{path}: {problem} image header ({_one_line(exc)})") from exc
+        with image:
+            return _scan_from_image(image, data, path)
+
+
+def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
+    width, height = image.size
+    fmt = image.format
+    if width <= 0 or height <= 0:
+        raise ScanError(f"{path}: zero-size image ({width} x {height} px)")
+    if width * height > MAX_PIXELS:
+        raise ScanError(
+            f"{path}: image too large ({width} x {height} px = {width * height / 1e6:.0f} Mpx; "
+            f"the limit is {MAX_PIXELS / 1e6:.0f} Mpx)"
+        )
+    depth = _bit_depth(image)  # before load(), which drops the tile list it reads
+    try:
+        image.load()  # inside try: truncated or corrupt data must fail here, not later
+    except Image.DecompressionBombError as exc:
+        raise ScanError(f"{path}: {_too_large(exc)}") from exc
+    except (OSError, SyntaxError, ValueError, EOFError) as exc:
+        problem = "truncated" if "truncat" in str(exc).lower() else "corrupt"
+        raise ScanError(f"{path}: {problem} {fmt or 'image'} data ({_one_line(exc)})") from exc
+
+    exif_tags, orientation = _exif(image)
+    if depth == 16 and image.mode not in ("I;16", "I;16B", "I;16L", "I;16N", "I"):
+        # Pillow keeps only the high byte of 16-bit colour; decode those with OpenCV instead.
+        rgb = _decode_16bit_colour(data, path)
+    else:
+        try:
+            rgb = _pil_to_rgb(image, path)
+        except ScanError:
+            raise
+        except (OSError, ValueError) as exc:
+            raise ScanError(f"{path}: cannot convert {image.mode} image to RGB ({exc})") from exc
+    rgb = _orient(rgb, orientation)
+    dpi = _dpi(image)
+    if dpi is not None and orientation in (5, 6, 7, 8):
+        dpi = (dpi[1], dpi[0])
+    rgb.setflags(write=False)
+    return Scan(
+        rgb=rgb,
+        path=path,
+        dpi=dpi,
+        size_px=(rgb.shape[1], rgb.shape[0]),
+        sha256=hashlib.sha256(data).hexdigest(),
+        format=fmt,
+        exif=MappingProxyType(exif_tags),
+        bit_depth=depth,
+    )
+
+
+_SIGNATURES: Final[tuple[tuple[bytes, str], ...]] = (
+    (b"\x89PNG\r\n\x1a\n", "PNG"),
+    (b"\xff\xd8\xff", "JPEG"),
+    (b"II*\x00", "TIFF"),
+    (b"MM\x00*", "TIFF"),
+    (b"BM", "BMP"),
+    (b"GIF8", "GIF"),
+)
+
+
+def _unreadable(data: bytes) -> str:
+    """Why Pillow could not identify ``data``: zero-size, a broken header, or not an image."""
+    kind = next((name for magic, name in _SIGNATURES if data.startswith(magic)), None)
+    if kind is None and data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        kind = "WebP"
+    if kind is None:
+        return "not an image (unrecognised file format)"
+    if kind == "PNG" and len(data) >= 24 and data[12:16] == b"IHDR":
+        width, height = struct.unpack(">II", data[16:24])
+        if width == 0 or height == 0:
+            return f"zero-size image ({width} x {height} px)"
+    return f"corrupt {kind} file (its header cannot be read)"
+
+
+def _too_large(exc: BaseException) -> str:
+    """A one-line "too large" message from Pillow's decompression-bomb error."""
+    numbers = [int(n) for n in re.findall(r"\d{6,}", str(exc))]
+    if len(numbers) >= 2:
+        return (
+            f"image too large ({numbers[0] / 1e6:.0f} Mpx; refusing to decode more than "
+            f"{numbers[1] / 1e6:.0f} Mpx)"
+        )
+    return f"image too large to read safely ({_one_line(exc)})"
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _bit_depth(image: Image.Image) -> int:
+    """Bits per sample the file stores (Pillow reports 16-bit colour as 8-bit "RGB")."""
+    if image.mode == "1":
+        return 1
+    if image.mode.startswith("I;16"):
+        return 16
+    if image.mode in ("I", "F"):
+        return 32
+    for tile in getattr(image, "tile", None) or ():
+        args = tile.args
+        rawmode = args[0] if isinstance(args, tuple) and args else args
+        if isinstance(rawmode, str) and ";16" in rawmode:
+            return 16
+    return 8
+
+
+def _decode_16bit_colour(data: bytes, path: Path) -> NDArray[np.uint8]:
+    """Decode 16-bit RGB(A) with OpenCV (which keeps all 16 bits) and scale to 8 bits."""
+    buffer = np.frombuffer(data, np.uint8)
+    decoded = cv2.imdecode(buffer, cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+    if decoded is None or decoded.ndim not in (2, 3):
+        raise ScanError(f"{path}: corrupt 16-bit image data (OpenCV could not decode it)")
+    array = np.asarray(decoded)
+    if array.ndim == 3 and array.shape[2] == 3:
+        array = array[..., ::-1]
+    elif array.ndim == 3 and array.shape[2] == 4:
+        array = array[..., [2, 1, 0, 3]]
+    return _array_to_rgb(array, path)
+
+
+def _pil_to_rgb(image: Image.Image, path: Path) -> NDArray[np.uint8]:
+    """Any Pillow mode to (H, W, 3) uint8, alpha composited on white."""
+    mode = image.mode
+    if mode in ("I;16", "I;16B", "I;16L", "I;16N", "I", "F"):
+        return _array_to_rgb(np.asarray(image), path)
+    if mode == "P" or mode == "PA" or mode == "LA" or mode == "La" or mode == "RGBa":
+        image = image.convert("RGBA")
+    elif mode not in ("RGB", "RGBA", "L", "1"):
+        image = image.convert("RGB")  # CMYK, YCbCr, LAB, HSV, ...
+    return _array_to_rgb(np.asarray(image), path)
+
+
+def _array_to_rgb(array: NDArray[Any], source: Path | str) -> NDArray[np.uint8]:
+    """(H, W), (H, W, 1|2|3|4) arrays of any common dtype to (H, W, 3) uint8 on white."""
+    if array.ndim == 2:
+        array = array[:, :, np.newaxis]
+    if array.ndim != 3 or array.shape[2] not in (1, 2, 3, 4):
+        raise ScanError(f"{source}: unusable image array of shape {array.shape}")
+    if array.shape[0] == 0 or array.shape[1] == 0:
+        raise ScanError(f"{source}: zero-size image ({array.shape[1]} x {array.shape[0]} px)")
+    if array.dtype == np.uint8 and array.shape[2] in (1, 3):  # the common case, no arithmetic
+        plain = np.repeat(array, 3, axis=2) if array.shape[2] == 1 else array
+        return np.ascontiguousarray(plain, dtype=np.uint8).copy()
+    unit = _to_unit_float(array, source)
+    channels = unit.shape[2]
+    if channels in (2, 4):  # composite on white: c * alpha + 1 * (1 - alpha)
+        alpha = unit[:, :, -1:]
+        colour = unit[:, :, :-1]
+        unit = colour * alpha + (1.0 - alpha)
+    if unit.shape[2] == 1:
+        unit = np.repeat(unit, 3, axis=2)
+    out: NDArray[np.uint8] = np.rint(unit * 255.0).astype(np.uint8)
+    return np.ascontiguousarray(out)
+
+
+def _to_unit_float(array: NDArray[Any], source: Path | str) -> NDArray[np.float32]:
+    """Samples scaled to [0, 1] by the full range of their dtype."""
+    dtype = array.dtype
+    if dtype == np.bool_:
+        return array.astype(np.float32)
+    if dtype == np.uint8:
+        return array.astype(np.float32) / 255.0
+    if dtype == np.uint16 or dtype == np.dtype(">u2") or dtype == np.dtype("<u2"):
+        return array.astype(np.float32) / 65535.0
+    if np.issubdtype(dtype, np.integer):
+        # Pillow's "I" mode (int32) holds 16-bit PNG/TIFF greyscale; wider data by its range.
+        top = float(array.max(initial=0))
+        full = 65535.0 if top <= 65535 else float(np.iinfo(dtype).max)
+        return np.clip(array.astype(np.float64) / full, 0.0, 1.0).astype(np.float32)
+    if np.issubdtype(dtype, np.floating):
+        if not np.all(np.isfinite(array)):
+            raise ScanError(f"{source}: image holds NaN or infinite samples")
+        unit: NDArray[np.float32] = np.clip(array, 0.0, 1.0).astype(np.float32)
+        return unit
+    raise ScanError(f"{source}: unsupported image dtype {dtype}")
+
+
+def _orient(rgb: NDArray[np.uint8], orientation: int) -> NDArray[np.uint8]:
+    """Apply an EXIF orientation (1..8) the way ``PIL.ImageOps.exif_transpose`` does."""
+    if orientation == 2:
+        out = rgb[:, ::-1]
+    elif orientation == 3:
+        out = rgb[::-1, ::-1]
+    elif orientation == 4:
+        out = rgb[::-1, :]
+    elif orientation == 5:
+        out = rgb.swapaxes(0, 1)
+    elif orientation == 6:
+        out = np.rot90(rgb, -1)
+    elif orientation == 7:
+        out = rgb.swapaxes(0, 1)[::-1, ::-1]
+    elif orientation == 8:
+        out = np.rot90(rgb, 1)
+    else:
+        return rgb
+    return np.ascontiguousarray(out)
+
+
+def _exif(image: Image.Image) -> tuple[dict[str, str], int]:
+    """Readable EXIF tags by name (main IFD + Exif sub-IFD) and the orientation (1 if none)."""
+    try:
+        exif = image.getexif()
+    except Exception:  # malformed EXIF must not make a good picture unreadable
+        return {}, 1
+    tags: dict[str, str] = {}
+    orientation = 1
+    items: list[tuple[int, Any]] = list(exif.items())
+    with contextlib.suppress(Exception):  # a broken sub-IFD only loses the exposure tags
+        items += list(exif.get_ifd(_EXIF_IFD).items())
+    for key, value in items:
+        if key == _ORIENTATION_TAG:
+            try:
+                orientation = int(value)
+            except (TypeError, ValueError):
+                orientation = 1
+        if isinstance(value, bytes | bytearray | dict):
+            continue
+        name = ExifTags.TAGS.get(key, str(key))
+        text = str(value).strip().strip("\x00").strip()
+        if text and len(text) <= 256:
+            tags[name] = text
+    if orientation not in range(1, 9):
+        orientation = 1
+    return tags, orientation
+
+
+def _dpi(image: Image.Image) -> tuple[float, float] | None:
+    """The file's resolution in dots per inch, or None if it states none (or only an aspect)."""
+    info = image.info
+    dpi = info.get("dpi")
+    if dpi is None and info.get("jfif_unit") == 2:  # JFIF density in dots per centimetre
+        density = info.get("jfif_density")
+        if isinstance(density, tuple) and len(density) == 2:
+            dpi = (density[0] * 2.54, density[1] * 2.54)
+    if dpi is None:
+        return None
+    try:
+        x, y = float(dpi[0]), float(dpi[1])
+    except (TypeError, ValueError, IndexError):
+        return None
+    if not (np.isfinite(x) and np.isfinite(y)) or x <= 1.0 or y <= 1.0:
+        return None  # (0, 0) and (1, 1) mean "no resolution" in practice
+    return (round(x, 4), round(y, 4))
+
+
+# --------------------------------------------------------------------------------------------
+# Arrays
+
+
+def _scan_from_array(array: NDArray[Any]) -> Scan:
+    rgb = _array_to_rgb(np.asarray(array), "<array>")
+    if rgb.shape[0] * rgb.shape[1] > MAX_PIXELS:
+        raise ScanError(f"<array>: image too large ({rgb.shape[1]} x {rgb.shape[0]} px)")
+    digest = hashlib.sha256()
+    digest.update(repr(rgb.shape).encode())
+    digest.update(rgb.tobytes())
+    rgb.setflags(write=False)
+    depth = 16 if array.dtype in (np.uint16,) else 1 if array.dtype == np.bool_ else 8
+    return Scan(
+        rgb=rgb,
+        path=None,
+        dpi=None,
+        size_px=(rgb.shape[1], rgb.shape[0]),
+        sha256=digest.hexdigest(),
+        format=None,
+        exif=MappingProxyType({}),
+        bit_depth=depth,
+    )

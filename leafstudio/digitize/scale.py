@@ -1,0 +1,578 @@
+"""How many pixels make a centimetre: from the user, graph paper under the leaf, or the DPI tag.
+
+:func:`find_scale` decides, in this order of trust:
+
+1. **user** — a ``px_per_cm`` (or ``dpi``) the caller measured or knows.
+2. **grid** — graph paper under the leaf, found in the background's spectrum by
+   :func:`detect_grid`. Printed coordinate paper has thin lines every millimetre and heavier
+   ones every 5 or 10 mm; the scale is trusted only when such heavier lines are seen at 5x or
+   10x the minor period, and the minor squares are then **assumed to be 1 mm**. (Paper with
+   2 mm squares and 1 cm majors, or 1/10-inch squares with inch majors, would be misread;
+   when the file also carries a believable DPI tag, the minor size that agrees with it —
+   1, 2 or 5 mm, 1/20, 1/10 or 1/4 inch — is used instead and the note says so.) A
+   regular pattern without heavier lines (a plain grid, a ruler's ticks, scanner moire) is
+   reported in the note but not used: its period in millimetres is unknown.
+3. **dpi-tag** — the file's resolution tag, only when the picture looks like a flatbed scan:
+   no camera exposure tags in the EXIF (a camera's "300 dpi" says nothing about the subject),
+   not one of the 72/96 dpi screen defaults, within 72..1200 dpi, and a page size it implies
+   between 2.5 inches and 17.5 inches a side (A3 is 16.5 in); the largest leaf must also
+   come out between 0.5 and 60 cm long.
+4. **unknown** — with a note saying why each of the above did not apply.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Final, Literal
+
+import cv2
+import numpy as np
+import scipy.fft
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from leafstudio.digitize.read import Scan
+
+__all__ = [
+    "CAMERA_EXIF_TAGS",
+    "GridDetection",
+    "ScaleEstimate",
+    "ScaleSource",
+    "detect_grid",
+    "find_scale",
+    "grid_period_px",
+]
+
+CM_PER_INCH: Final[float] = 2.54
+#: EXIF tags only a camera writes; any of them means the DPI tag is meaningless.
+CAMERA_EXIF_TAGS: Final[frozenset[str]] = frozenset(
+    {
+        "ExposureTime",
+        "FNumber",
+        "FocalLength",
+        "FocalLengthIn35mmFilm",
+        "ISOSpeedRatings",
+        "PhotographicSensitivity",
+        "ApertureValue",
+        "ShutterSpeedValue",
+        "LensModel",
+        "LensMake",
+    }
+)
+#: DPI values that are screen defaults written by image editors, not measurements.
+SCREEN_DEFAULT_DPI: Final[tuple[float, ...]] = (72.0, 96.0)
+#: Range of believable flatbed resolutions, dots per inch.
+DPI_RANGE: Final[tuple[float, float]] = (72.0, 1200.0)
+#: Range of believable page sides implied by pixel size / DPI, inches.
+PAGE_SIDE_RANGE_IN: Final[tuple[float, float]] = (2.5, 17.5)
+#: Range of believable leaf lengths (largest leaf's longer bounding-box side), cm.
+LEAF_LENGTH_RANGE_CM: Final[tuple[float, float]] = (0.5, 60.0)
+#: Minor square sizes considered when a DPI tag helps read the grid, in mm.
+_MINOR_SIZES_MM: Final[tuple[tuple[float, str], ...]] = (
+    (1.0, "1 mm"),
+    (2.0, "2 mm"),
+    (5.0, "5 mm"),
+    (1.27, "1/20 inch"),
+    (2.54, "1/10 inch"),
+    (6.35, "1/4 inch"),
+)
+
+_MAX_LINES: Final[int] = 300  # rows (and columns) whose spectra are averaged
+_MIN_SNR: Final[float] = 12.0  # a spectral peak this far above its neighbourhood is real
+_MIN_PERIOD_PX: Final[float] = 2.5
+
+ScaleSource = Literal["user", "grid", "dpi-tag", "unknown"]
+
+
+@dataclass(frozen=True)
+class ScaleEstimate:
+    """The scan's scale and where it came from.
+
+    Attributes
+    ----------
+    px_per_cm : float or None
+        Pixels per centimetre on the scanned page; None when unknown.
+    source : {"user", "grid", "dpi-tag", "unknown"}
+        Where the number came from (see the module notes for the order of trust).
+    note : str
+        One or two sentences for the user: what was found, what was assumed, or why the scale
+        is unknown.
+    """
+
+    px_per_cm: float | None
+    source: ScaleSource
+    note: str
+
+    @property
+    def dpi(self) -> float | None:
+        """The same scale in dots per inch."""
+        return None if self.px_per_cm is None else self.px_per_cm * CM_PER_INCH
+
+
+@dataclass(frozen=True)
+class GridDetection:
+    """A periodic line pattern (graph paper) found in the background.
+
+    Attributes
+    ----------
+    minor_period_px : float
+        Spacing of the finest lines, pixels.
+    major_multiple : int or None
+        Heavier lines every this many minor lines (5 or 10) when seen, else None.
+    pattern_period_px : float
+        The pattern's fundamental period (= ``minor_period_px * major_multiple`` when majors
+        are seen, else ``minor_period_px``).
+    snr : float
+        Strength of the minor peak over the spectrum's local median (dimensionless).
+    axes : str
+        ``"rows"``, ``"cols"`` or ``"both"``: along which image axes the grid was found.
+    """
+
+    minor_period_px: float
+    major_multiple: int | None
+    pattern_period_px: float
+    snr: float
+    axes: str
+
+
+def find_scale(
+    scan: Scan,
+    mask: NDArray[np.bool_] | None = None,
+    *,
+    px_per_cm: float | None = None,
+    dpi: float | None = None,
+) -> ScaleEstimate:
+    """Decide the scan's scale, trusting the user, then graph paper, then the DPI tag.
+
+    Parameters
+    ----------
+    scan : Scan
+        The scan (:func:`leafstudio.digitize.read.read_scan`): its pixels, DPI tag and EXIF.
+    mask : ndarray of bool, shape (H, W), optional
+        The leaf (or leaves): kept out of the grid search and used to check that the DPI tag
+        gives the leaf a believable size. None: the whole picture is background.
+    px_per_cm : float, optional
+        A scale the user knows; wins over everything (and over ``dpi``).
+    dpi : float, optional
+        A resolution the user knows (e.g. the scanner setting); wins over grid and tag.
+
+    Returns
+    -------
+    ScaleEstimate
+
+    Raises
+    ------
+    ValueError
+        ``px_per_cm`` or ``dpi`` is given but is not a finite positive number, or ``mask``
+        does not match the scan's shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from leafstudio.digitize.read import read_scan
+    >>> scan = read_scan(np.full((100, 100, 3), 250, np.uint8))
+    >>> find_scale(scan).source
+    'unknown'
+    >>> find_scale(scan, dpi=254).px_per_cm
+    100.0
+    """
+    if px_per_cm is not None:
+        value = _positive(px_per_cm, "px_per_cm")
+        return ScaleEstimate(value, "user", f"{value:.4g} px/cm, as given")
+    if dpi is not None:
+        value = _positive(dpi, "dpi")
+        return ScaleEstimate(value / CM_PER_INCH, "user", f"{value:.4g} dpi, as given")
+    height, width = scan.rgb.shape[:2]
+    leaf = None
+    if mask is not None:
+        leaf = np.asarray(mask, dtype=bool)
+        if leaf.shape != (height, width):
+            raise ValueError(f"mask shape {leaf.shape} does not match the scan ({height}, {width})")
+    tag_ok, tag_why = _dpi_tag_believable(scan, leaf)
+    tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
+
+    grid = detect_grid(scan.rgb, _background_of(leaf, (height, width)))
+    grid_why = "no graph-paper grid in the background"
+    if grid is not None and grid.major_multiple is not None:
+        minor_mm, how = 1.0, "assumed 1 mm squares"
+        if tag_px_per_cm is not None:
+            tag_mm = grid.minor_period_px / (tag_px_per_cm / 10.0)
+            matches = [(mm, name) for mm, name in _MINOR_SIZES_MM if abs(tag_mm / mm - 1) < 0.03]
+            if matches:
+                minor_mm, name = matches[0]
+                how = f"{name} squares, as the DPI tag agrees"
+        value = 10.0 * grid.minor_period_px / minor_mm
+        note = (
+            f"graph paper: lines every {grid.minor_period_px:.3f} px, heavier lines every "
+            f"{grid.major_multiple}; {how} -> {value:.4g} px/cm"
+        )
+        return ScaleEstimate(value, "grid", note)
+    if grid is not None:
+        grid_why = (
+            f"a regular pattern every {grid.minor_period_px:.2f} px was found, but no heavier "
+            "lines at 5x or 10x to show it is 1 mm graph paper"
+        )
+    if tag_ok and tag_px_per_cm is not None and scan.dpi is not None:
+        note = f"file's DPI tag {_dpi_text(scan.dpi)} ({tag_why}); {grid_why}"
+        return ScaleEstimate(tag_px_per_cm, "dpi-tag", note)
+    return ScaleEstimate(None, "unknown", f"scale unknown: {grid_why}; DPI tag not used: {tag_why}")
+
+
+def grid_period_px(rgb: NDArray[Any], background_mask: NDArray[np.bool_] | None) -> float | None:
+    """Minor period, in pixels, of graph-paper lines in the background, or None.
+
+    Parameters
+    ----------
+    rgb : ndarray, shape (H, W, 3) or (H, W)
+        The scan.
+    background_mask : ndarray of bool, shape (H, W), or None
+        True where the background (paper) shows; the leaf should be False. None: everything.
+
+    Returns
+    -------
+    float or None
+        The spacing of the finest lines (:attr:`GridDetection.minor_period_px`), None if no
+        strong periodic pattern is found.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> paper = np.full((400, 400, 3), 245, np.uint8)
+    >>> paper[:, 3::12] = paper[3::12, :] = (90, 170, 160)    # lines every 12 px
+    >>> round(grid_period_px(paper, None), 3)
+    12.0
+    """
+    found = detect_grid(rgb, background_mask)
+    return None if found is None else found.minor_period_px
+
+
+def detect_grid(
+    rgb: NDArray[Any], background_mask: NDArray[np.bool_] | None
+) -> GridDetection | None:
+    """Find a graph-paper grid in the background from the spectra of its rows and columns.
+
+    The darkest channel (a coloured line on white paper darkens at least one channel
+    strongly) of up to 300 rows and 300 columns is taken, the leaf is replaced by the row's
+    median background, each line is windowed and its power spectrum computed; the spectra are
+    averaged per axis. Peaks standing more than 12x above the spectrum's running median are the
+    pattern's harmonics. Their common fundamental is the pattern period; the strongest
+    harmonic is the minor line spacing, and the pattern period is its 5 or 10 multiple when
+    heavier lines recur every 5 or 10 minor lines. Periods below 2.5 px are not searched, and
+    the 16-, 8-, 5.33-, 4-, 3.2- and 2.67-pixel periods of JPEG's 8x8 / 16x16 blocks are
+    ignored (so a grid of exactly that period is missed).
+
+    Parameters
+    ----------
+    rgb : ndarray, shape (H, W, 3) or (H, W)
+        The scan.
+    background_mask : ndarray of bool, shape (H, W), or None
+        True where paper shows (see :func:`grid_period_px`).
+
+    Returns
+    -------
+    GridDetection or None
+    """
+    grey = _darkest_channel(rgb)
+    height, width = grey.shape
+    if background_mask is None:
+        usable = np.ones((height, width), bool)
+    else:
+        usable = np.asarray(background_mask, dtype=bool)
+        if usable.shape != (height, width):
+            raise ValueError(f"background_mask shape {usable.shape} != image {(height, width)}")
+    found: list[tuple[GridDetection, str]] = []
+    for lines, weights, name in ((grey, usable, "rows"), (grey.T, usable.T, "cols")):
+        detection = _detect_axis(lines, weights, name)
+        if detection is not None:
+            found.append((detection, name))
+    if not found:
+        return None
+    if len(found) == 2:
+        a, b = found[0][0], found[1][0]
+        if abs(a.minor_period_px / b.minor_period_px - 1.0) < 0.02:
+            weight_a, weight_b = a.snr, b.snr
+            minor = (a.minor_period_px * weight_a + b.minor_period_px * weight_b) / (
+                weight_a + weight_b
+            )
+            multiple = a.major_multiple if a.major_multiple == b.major_multiple else None
+            if multiple is None:
+                multiple = a.major_multiple or b.major_multiple
+            return GridDetection(
+                minor_period_px=minor,
+                major_multiple=multiple,
+                pattern_period_px=minor * (multiple or 1),
+                snr=max(a.snr, b.snr),
+                axes="both",
+            )
+    return max((item[0] for item in found), key=lambda d: d.snr)
+
+
+# --------------------------------------------------------------------------------------------
+# Grid detection along one axis
+
+
+def _darkest_channel(rgb: NDArray[Any]) -> NDArray[np.float32]:
+    array = np.asarray(rgb)
+    if array.ndim == 3:
+        array = array[..., :3].min(axis=2)
+    if array.ndim != 2:
+        raise ValueError(f"expected an (H, W, 3) or (H, W) image, got shape {np.shape(rgb)}")
+    grey: NDArray[np.float32] = array.astype(np.float32)
+    return grey
+
+
+def _detect_axis(
+    lines: NDArray[np.float32], usable: NDArray[np.bool_], axis: str
+) -> GridDetection | None:
+    count, length = lines.shape
+    if length < 32 or count < 4:
+        return None
+    spectrum = _mean_power_spectrum(lines, usable)
+    if spectrum is None:
+        return None
+    nfft = 2 * (len(spectrum) - 1)
+    peaks = _spectral_peaks(spectrum, nfft, length)
+    if not peaks:
+        return None
+    fundamental, explained = _fundamental(peaks)
+    if fundamental is None or not explained:
+        return None
+    band_top = nfft / _MIN_PERIOD_PX
+    harmonics = [m for m in range(1, int(band_top / fundamental) + 1)]
+    if not harmonics:
+        return None
+    power = {m: _power_near(spectrum, m * fundamental) for m in harmonics}
+    strongest = _minor_multiple(power)
+    minor_freq = strongest * fundamental
+    snr = _snr_near(spectrum, minor_freq)
+    if snr < _MIN_SNR or (len(explained) < 2 and snr < 4 * _MIN_SNR):
+        return None  # one lone or weak peak: texture, a ruler's edge, a row of paint chips
+    multiple = strongest if strongest in (5, 10) else None
+    minor_period = nfft / minor_freq
+    return GridDetection(
+        minor_period_px=float(minor_period),
+        major_multiple=multiple,
+        pattern_period_px=float(nfft / fundamental) if multiple else float(minor_period),
+        snr=float(snr),
+        axes=axis,
+    )
+
+
+def _mean_power_spectrum(
+    lines: NDArray[np.float32], usable: NDArray[np.bool_]
+) -> NDArray[np.float64] | None:
+    """Average power spectrum of up to :data:`_MAX_LINES` lines, the leaf filled in."""
+    length = lines.shape[1]
+    fraction = usable.mean(axis=1)
+    candidates = np.flatnonzero(fraction >= 0.3)
+    if candidates.size < 4:
+        return None
+    pick = candidates[
+        np.linspace(0, candidates.size - 1, min(_MAX_LINES, candidates.size)).astype(int)
+    ]
+    rows = lines[pick].astype(np.float64)
+    keep = usable[pick]
+    fill = np.array([np.median(r[k]) for r, k in zip(rows, keep, strict=True)])
+    rows = np.where(keep, rows, fill[:, np.newaxis])
+    rows -= rows.mean(axis=1, keepdims=True)
+    rows *= np.hanning(length)[np.newaxis, :]
+    nfft = scipy.fft.next_fast_len(length, real=True)
+    power = np.abs(scipy.fft.rfft(rows, n=nfft, axis=1)) ** 2
+    spectrum: NDArray[np.float64] = power.mean(axis=0)
+    return spectrum
+
+
+def _jpeg_bins(nfft: int) -> list[float]:
+    return [nfft * m / 16.0 for m in range(1, 8)]
+
+
+def _spectral_peaks(
+    spectrum: NDArray[np.float64], nfft: int, length: int
+) -> list[tuple[float, float, float]]:
+    """``(frequency_bin, power, snr)`` of the strong local maxima, strongest first."""
+    width = max(15, 2 * (nfft // 400) + 1)
+    baseline = ndimage.median_filter(spectrum, size=width, mode="nearest")
+    snr = spectrum / np.maximum(baseline, 1e-12 * max(float(spectrum.max()), 1e-300))
+    low = max(3, math.ceil(3.0 * nfft / length))  # at least three periods along a line
+    high = min(len(spectrum) - 2, math.floor(nfft / _MIN_PERIOD_PX))
+    if high <= low:
+        return []
+    for centre in _jpeg_bins(nfft):
+        lo, hi = math.floor(centre - 1.5), math.ceil(centre + 1.5)
+        snr[max(lo, 0) : hi + 1] = 0.0
+    peaks: list[tuple[float, float, float]] = []
+    for k in range(low, high + 1):
+        if snr[k] < _MIN_SNR or spectrum[k] < spectrum[k - 1] or spectrum[k] < spectrum[k + 1]:
+            continue
+        peaks.append((_refine(spectrum, k), float(spectrum[k]), float(snr[k])))
+    peaks.sort(key=lambda p: -p[1])
+    return peaks[:16]
+
+
+def _refine(spectrum: NDArray[np.float64], k: int) -> float:
+    """Sub-bin peak position by a parabola through the log power at k-1, k, k+1."""
+    y0, y1, y2 = np.log(np.maximum(spectrum[k - 1 : k + 2], 1e-300))
+    denominator = y0 - 2.0 * y1 + y2
+    if denominator >= 0:
+        return float(k)
+    return float(k + 0.5 * (y0 - y2) / denominator)
+
+
+def _fundamental(
+    peaks: list[tuple[float, float, float]],
+) -> tuple[float | None, list[tuple[int, float, float]]]:
+    """The largest frequency whose multiples explain (nearly) all peaks, refined by least squares.
+
+    Returns the fundamental (in bins) and the explained peaks as ``(harmonic, bin, weight)``.
+    """
+    weights = [math.log(p[2]) for p in peaks]
+    total = sum(weights)
+    best: tuple[float, float] | None = None  # (score, fundamental)
+    candidates = sorted({p[0] / m for p in peaks for m in range(1, 13)}, reverse=True)
+    for base in candidates:
+        if base < 2.0:
+            break
+        score = 0.0
+        for (freq, _, _), weight in zip(peaks, weights, strict=True):
+            m = round(freq / base)
+            if m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq):
+                score += weight
+        if best is None or score > best[0] + 1e-9:
+            best = (score, base)
+        if score >= 0.9 * total:
+            best = (score, base)
+            break
+    if best is None or best[0] < 0.6 * total:
+        return None, []
+    base = best[1]
+    explained = []
+    for (freq, _, _), weight in zip(peaks, weights, strict=True):
+        m = round(freq / base)
+        if m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq):
+            explained.append((m, freq, weight))
+    numerator = sum(w * m * f for m, f, w in explained)
+    denominator = sum(w * m * m for m, _, w in explained)
+    return numerator / denominator, explained
+
+
+def _minor_multiple(power: dict[int, float]) -> int:
+    """Which harmonic of the pattern's fundamental is the minor line spacing.
+
+    First, heavier lines every 5 or 10 minor lines: harmonic 5 (then 10) of the pattern is
+    the minor spacing if it stands out as a tooth, 3x above both neighbouring harmonics (5 is
+    tried first, so the second harmonic of 1 mm lines on a 5 mm pattern is not taken for
+    0.5 mm lines). Otherwise the finest lines are the harmonic ``r`` (1 for a plain grid, or
+    2) that is at least half the strongest and above which only multiples of ``r`` stay
+    strong (every other harmonic under half of ``r``'s); failing that, the strongest.
+    """
+    top = max(power.values())
+    for r in (5, 10):
+        if r not in power or r - 1 not in power or r + 1 not in power:
+            continue
+        tooth = power[r]
+        if tooth >= 0.05 * top and tooth >= 3.0 * max(power[r - 1], power[r + 1]):
+            return r
+    for r in (1, 2):
+        if r not in power or power[r] < 0.5 * top:
+            continue
+        others = [p for m, p in power.items() if m > r and m % r != 0]
+        if not others or max(others) < 0.5 * power[r]:
+            return r
+    return max(power, key=lambda m: power[m])
+
+
+def _power_near(spectrum: NDArray[np.float64], freq: float) -> float:
+    k = round(freq)
+    lo, hi = max(k - 1, 0), min(k + 2, len(spectrum))
+    return float(spectrum[lo:hi].max()) if hi > lo else 0.0
+
+
+def _snr_near(spectrum: NDArray[np.float64], freq: float) -> float:
+    k = round(freq)
+    width = max(15, 2 * (len(spectrum) // 200) + 1)
+    lo, hi = max(k - width, 0), min(k + width + 1, len(spectrum))
+    return _power_near(spectrum, freq) / max(float(np.median(spectrum[lo:hi])), 1e-300)
+
+
+# --------------------------------------------------------------------------------------------
+# DPI tag
+
+
+def _dpi_tag_believable(scan: Scan, leaf: NDArray[np.bool_] | None) -> tuple[bool, str]:
+    """Whether the file's DPI tag can be believed, and a short reason either way."""
+    if scan.dpi is None:
+        return False, "the file has no DPI tag"
+    x_dpi, y_dpi = scan.dpi
+    text = _dpi_text(scan.dpi)
+    camera = sorted(CAMERA_EXIF_TAGS.intersection(scan.exif))
+    if camera:
+        model = " ".join(v for k in ("Make", "Model") if (v := scan.exif.get(k)))
+        who = f" ({model})" if model else ""
+        return False, (
+            f"{text} is from a camera photo{who}, EXIF {', '.join(camera[:2])}: a camera's DPI "
+            "tag says nothing about the subject's size"
+        )
+    if abs(x_dpi / y_dpi - 1.0) > 0.01:
+        return False, f"{text} differs between the axes"
+    value = 0.5 * (x_dpi + y_dpi)
+    if any(abs(value - default) < 0.5 for default in SCREEN_DEFAULT_DPI):
+        return False, f"{text} is a screen default written by image software, not a scan setting"
+    if not DPI_RANGE[0] <= value <= DPI_RANGE[1]:
+        return False, (
+            f"{text} is outside the {DPI_RANGE[0]:g}..{DPI_RANGE[1]:g} dpi of flatbed scans"
+        )
+    width_in, height_in = scan.width / value, scan.height / value
+    low, high = PAGE_SIDE_RANGE_IN
+    if max(width_in, height_in) > high or min(width_in, height_in) < low:
+        return False, (
+            f"{text} would make the page {width_in:.2f} x {height_in:.2f} in, not a "
+            f"scanner page ({low:g}..{high:g} in a side)"
+        )
+    if leaf is not None and leaf.any():
+        length_cm = _largest_leaf_length_px(leaf) / (value / CM_PER_INCH)
+        lo_cm, hi_cm = LEAF_LENGTH_RANGE_CM
+        if not lo_cm <= length_cm <= hi_cm:
+            return False, f"{text} would make the leaf {length_cm:.2g} cm long"
+    page = f"{width_in * CM_PER_INCH:.1f} x {height_in * CM_PER_INCH:.1f} cm page"
+    return True, f"looks like a flatbed scan: {page}, no camera tags"
+
+
+def _largest_leaf_length_px(leaf: NDArray[np.bool_]) -> float:
+    count, _, stats, _ = cv2.connectedComponentsWithStats(leaf.view(np.uint8), connectivity=8)
+    if count <= 1:
+        return 0.0
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return float(max(stats[biggest, cv2.CC_STAT_WIDTH], stats[biggest, cv2.CC_STAT_HEIGHT]))
+
+
+def _dpi_text(dpi: tuple[float, float]) -> str:
+    x_dpi, y_dpi = dpi
+    if abs(x_dpi - y_dpi) < 1e-6:
+        return f"{x_dpi:g} dpi"
+    return f"{x_dpi:g} x {y_dpi:g} dpi"
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+
+
+def _background_of(leaf: NDArray[np.bool_] | None, shape: tuple[int, int]) -> NDArray[np.bool_]:
+    """Paper pixels: not the leaf, nor its rim (a blurred edge or shadow), nor the frame."""
+    if leaf is None:
+        return np.ones(shape, bool)
+    reach = max(2, round(max(shape) / 400.0))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
+    near_leaf = cv2.dilate(leaf.astype(np.uint8), kernel).astype(bool)
+    background: NDArray[np.bool_] = ~near_leaf
+    return background
+
+
+def _positive(value: float, name: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number) or number <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return number
