@@ -129,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "motion":
             return _run_motion(args)
         if args.command == "digitize":
-            from leafstudio.digitize.batch import run_digitize
+            from leafstudio.batch import run_digitize
 
             return run_digitize(
                 args.scans,

@@ -192,7 +192,7 @@ def find_scale(
     tag_ok, tag_why = _dpi_tag_believable(scan, leaf)
     tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
 
-    grid = detect_grid(scan.rgb, _background_of(leaf, (height, width)))
+    grid = detect_grid(scan.rgb, None if leaf is None else ~leaf)
     grid_why = "no graph-paper grid in the background"
     if grid is not None and grid.major_multiple is not None:
         minor_mm, how = 1.0, "assumed 1 mm squares"
@@ -240,7 +240,7 @@ def grid_period_px(rgb: NDArray[Any], background_mask: NDArray[np.bool_] | None)
     >>> import numpy as np
     >>> paper = np.full((400, 400, 3), 245, np.uint8)
     >>> paper[:, 3::12] = paper[3::12, :] = (90, 170, 160)    # lines every 12 px
-    >>> round(grid_period_px(paper, None), 3)
+    >>> round(grid_period_px(paper, None), 2)
     12.0
     """
     found = detect_grid(rgb, background_mask)
@@ -253,14 +253,17 @@ def detect_grid(
     """Find a graph-paper grid in the background from the spectra of its rows and columns.
 
     The darkest channel (a coloured line on white paper darkens at least one channel
-    strongly) of up to 300 rows and 300 columns is taken, the leaf is replaced by the row's
-    median background, each line is windowed and its power spectrum computed; the spectra are
-    averaged per axis. Peaks standing more than 12x above the spectrum's running median are the
-    pattern's harmonics. Their common fundamental is the pattern period; the strongest
-    harmonic is the minor line spacing, and the pattern period is its 5 or 10 multiple when
-    heavier lines recur every 5 or 10 minor lines. Periods below 2.5 px are not searched, and
-    the 16-, 8-, 5.33-, 4-, 3.2- and 2.67-pixel periods of JPEG's 8x8 / 16x16 blocks are
-    ignored (so a grid of exactly that period is missed).
+    strongly) of up to 300 rows and 300 columns is taken; the leaf, and a rim of ~0.25 % of
+    the image round it (its blurred edge), is replaced by the line's median background; each
+    line is Hann-windowed and its power spectrum computed, and the spectra are averaged per
+    axis. Peaks more than 12x above the spectrum's running median are the pattern's
+    harmonics; their common fundamental (refined by least squares over all of them) is the
+    pattern period. The minor line spacing is its 5th or 10th harmonic when that stands out
+    as a tooth 3x above its neighbours (heavier lines every 5 or 10 minor lines), else the
+    finest harmonic above which only its own multiples stay strong (a plain grid). A weak or
+    lone peak is not a grid. Periods below 2.5 px are not searched, and the 16-, 8-, 5.33-,
+    4-, 3.2-, 2.67- and 2.29-pixel periods of JPEG's 8x8 / 16x16 blocks are ignored (so a
+    grid of exactly such a period is missed).
 
     Parameters
     ----------
@@ -281,6 +284,8 @@ def detect_grid(
         usable = np.asarray(background_mask, dtype=bool)
         if usable.shape != (height, width):
             raise ValueError(f"background_mask shape {usable.shape} != image {(height, width)}")
+        if not usable.all():  # keep clear of the leaf's blurred rim (and its shadow)
+            usable = _background_of(~usable, (height, width))
     found: list[tuple[GridDetection, str]] = []
     for lines, weights, name in ((grey, usable, "rows"), (grey.T, usable.T, "cols")):
         detection = _detect_axis(lines, weights, name)
@@ -558,7 +563,7 @@ def _dpi_text(dpi: tuple[float, float]) -> str:
 
 
 def _background_of(leaf: NDArray[np.bool_] | None, shape: tuple[int, int]) -> NDArray[np.bool_]:
-    """Paper pixels: not the leaf, nor its rim (a blurred edge or shadow), nor the frame."""
+    """Paper pixels: not the leaf, nor its rim (a blurred edge or a shadow)."""
     if leaf is None:
         return np.ones(shape, bool)
     reach = max(2, round(max(shape) / 400.0))

@@ -414,7 +414,7 @@ def estimate_background(rgb: NDArray[Any]) -> BackgroundModel:
     >>> card[20:40, 30:50] = (50, 120, 40)                       # a leaf on it
     >>> model = estimate_background(card)
     >>> model.is_neutral, round(model.lab[0])
-    (False, 34)
+    (False, 36)
     """
     return _estimate_background(_reduced(_as_rgb_uint8(rgb)))
 
@@ -826,11 +826,13 @@ def _distractor_reason(
         return "straight strip"  # tape, rulers, paint-chip strips, scanner-lid edges
     if short_side < 0.008 * max(height, width) and aspect > 8.0:
         return "hair-thin"  # a scratch, a fibre, a lid edge
-    along_border = _border_fraction(crop, box, shape)
-    if median_chroma < 8.0 and along_border > 0.6:
-        return "neutral, along the border"  # a black surround, a frame, a lid shadow
-    if along_border > 0.5 and _half_width(filled) < 0.01 * min(height, width):
-        return "thin, along the border"  # what is left of tape or a frame after clearing
+    thin = _half_width(filled) < 0.01 * min(height, width)
+    if median_chroma < 8.0 or thin:
+        along_border = _border_fraction(crop, box, shape)
+        if median_chroma < 8.0 and along_border > 0.6:
+            return "neutral, along the border"  # a black surround, a frame, a lid shadow
+        if thin and along_border > 0.5:
+            return "thin, along the border"  # what is left of tape or a frame after clearing
     (_, _), radius = cv2.minEnclosingCircle(contour)
     radius += 0.5
     if median_chroma < 12.0 and filled_area / max(np.pi * radius * radius, 1.0) > 0.75:

@@ -1,4 +1,4 @@
-"""read_scan: every format and mode comes out as 8-bit RGB the right way up; bad files fail clearly."""
+"""read_scan: any format or mode becomes 8-bit RGB the right way up; bad files fail clearly."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import time
 import zlib
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 from PIL import Image, ImageFile, ImageOps, features
@@ -42,6 +41,56 @@ def png_bytes(width: int, height: int, idat: bytes = b"\x00" * 10) -> bytes:
     )
 
 
+def png16_bytes(samples: np.ndarray) -> bytes:
+    """A 16-bit RGB (3 channels) or RGBA (4) PNG, written by hand (Pillow cannot)."""
+    height, width, channels = samples.shape
+    colour_type = {3: 2, 4: 6}[channels]
+    raw = b"".join(b"\x00" + row.astype(">u2").tobytes() for row in samples)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(kind + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", width, height, 16, colour_type, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )
+
+
+def tiff16_bytes(samples: np.ndarray) -> bytes:
+    """An uncompressed little-endian 16-bit RGB TIFF, written by hand (Pillow cannot)."""
+    height, width, _ = samples.shape
+    pixels = samples.astype("<u2").tobytes()
+    entries = [  # (tag, type, count, value); type 3 = SHORT, 4 = LONG
+        (256, 4, 1, width),
+        (257, 4, 1, height),
+        (258, 3, 3, 0),  # BitsPerSample: offset patched below
+        (259, 3, 1, 1),  # no compression
+        (262, 3, 1, 2),  # RGB
+        (273, 4, 1, 0),  # StripOffsets: patched below
+        (277, 3, 1, 3),
+        (278, 4, 1, height),
+        (279, 4, 1, len(pixels)),
+        (284, 3, 1, 1),  # chunky
+    ]
+    ifd_size = 2 + 12 * len(entries) + 4
+    bits_offset = 8 + ifd_size
+    data_offset = bits_offset + 6
+    out = bytearray(b"II*\x00" + struct.pack("<I", 8) + struct.pack("<H", len(entries)))
+    for tag, kind, count, value in entries:
+        if tag == 258:
+            value = bits_offset
+        elif tag == 273:
+            value = data_offset
+        packed = struct.pack("<HI", value, 0)[:4] if kind == 3 else struct.pack("<I", value)
+        out += struct.pack("<HHI", tag, kind, count) + packed
+    out += struct.pack("<I", 0) + struct.pack("<HHH", 16, 16, 16) + pixels
+    return bytes(out)
+
+
 # ---------------------------------------------------------------------------------------------
 # Formats and modes
 
@@ -65,7 +114,7 @@ def test_8bit_rgb_formats_round_trip(
         pytest.skip("Pillow built without WebP")
     rgb = pattern()
     path = tmp_path / f"card{suffix}"
-    Image.fromarray(rgb).save(path, **options)
+    Image.fromarray(rgb).save(path, **options)  # type: ignore[arg-type]
     scan = read_scan(path)
     assert scan.rgb.dtype == np.uint8 and scan.rgb.shape == rgb.shape
     assert scan.size_px == (rgb.shape[1], rgb.shape[0])
@@ -98,9 +147,9 @@ def test_16bit_png_and_tiff_colour_are_scaled_not_truncated(tmp_path: Path) -> N
     rgb16[..., 0] = values
     rgb16[..., 1] = values[::-1]
     rgb16[..., 2] = 65535 - values
-    for suffix in (".png", ".tif"):
+    for suffix, writer in ((".png", png16_bytes), (".tif", tiff16_bytes)):
         path = tmp_path / f"deep{suffix}"
-        assert cv2.imwrite(str(path), rgb16[..., ::-1])  # OpenCV writes BGR
+        path.write_bytes(writer(rgb16))
         scan = read_scan(path)
         assert scan.bit_depth == 16
         np.testing.assert_array_equal(scan.rgb[0, :, 0], expect)
@@ -112,7 +161,7 @@ def test_16bit_greyscale_png_and_tiff(tmp_path: Path) -> None:
     grey = np.array([[0, 1000, 32767, 65535]], np.uint16).repeat(3, axis=0)
     for suffix in (".png", ".tif"):
         path = tmp_path / f"grey16{suffix}"
-        assert cv2.imwrite(str(path), grey)
+        Image.fromarray(grey).save(path)  # uint16 -> Pillow mode "I;16"
         scan = read_scan(path)
         assert scan.rgb.shape == (3, 4, 3)
         expect = np.rint(grey[0] * (255 / 65535)).astype(np.uint8)
@@ -121,13 +170,13 @@ def test_16bit_greyscale_png_and_tiff(tmp_path: Path) -> None:
 
 
 def test_16bit_rgba_composited_on_white(tmp_path: Path) -> None:
-    bgra = np.zeros((2, 2, 4), np.uint16)
-    bgra[..., 2] = 65535  # red
-    bgra[0, 0, 3] = 65535  # opaque
-    bgra[0, 1, 3] = 0  # transparent -> white
-    bgra[1, :, 3] = 32768  # half -> pink
+    rgba = np.zeros((2, 2, 4), np.uint16)
+    rgba[..., 0] = 65535  # red
+    rgba[0, 0, 3] = 65535  # opaque
+    rgba[0, 1, 3] = 0  # transparent -> white
+    rgba[1, :, 3] = 32768  # half -> pink
     path = tmp_path / "rgba16.png"
-    assert cv2.imwrite(str(path), bgra)
+    path.write_bytes(png16_bytes(rgba))
     rgb = read_scan(path).rgb
     np.testing.assert_array_equal(rgb[0, 0], (255, 0, 0))
     np.testing.assert_array_equal(rgb[0, 1], (255, 255, 255))

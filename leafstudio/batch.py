@@ -1,4 +1,4 @@
-"""``leafstudio digitize``: many scans to leaf models and one CSV of measurements.
+"""``leafstudio digitize``: many scans to leaf model files and one CSV of measurements.
 
 A scan that fails (not an image, truncated, empty, no leaf) gets a one-line message naming it
 on stderr; the rest of the batch is still processed, and the exit code is 2 at the end.
@@ -7,17 +7,13 @@ on stderr; the rest of the batch is still processed, and the exit code is 2 at t
 from __future__ import annotations
 
 import csv
-import json
 import sys
 from collections.abc import Sequence
-from dataclasses import fields, is_dataclass
 from pathlib import Path
-from typing import Any, TextIO
-
-import cv2
-import numpy as np
+from typing import TextIO
 
 from leafstudio.digitize.build import build_leaf, build_leaves
+from leafstudio.io import save_leaf
 from leafstudio.model import LeafModel
 
 CSV_COLUMNS = (
@@ -56,33 +52,10 @@ def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
     }
 
 
-def _plain(value: Any) -> Any:
-    """A JSON-ready copy of a model part (the interim dump until the file format lands)."""
-    if is_dataclass(value) and not isinstance(value, type):
-        return {
-            f.name: _plain(getattr(value, f.name))
-            for f in fields(value)
-            if not f.name.startswith("_") and f.name != "texture_rgba"
-        }
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple | list):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def write_model(model: LeafModel, stem: Path) -> Path:
-    """Write ``STEM.leaf.json`` and its texture ``STEM.texture.png``; return the JSON's path."""
-    texture = stem.with_name(stem.name + ".texture.png")
-    rgba = model.texture_rgba
-    bgra = np.ascontiguousarray(rgba[..., [2, 1, 0, 3]])
-    if not cv2.imwrite(str(texture), bgra):
-        raise OSError(f"{texture}: could not write the texture")
-    data = {"format": "leafstudio.leaf.dump", "texture": texture.name, **_plain(model)}
-    path = stem.with_name(stem.name + ".leaf.json")
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    """Save ``STEM.json`` (and its texture beside it) in the leaf model format; return its path."""
+    path = stem.with_name(stem.name + ".json")
+    save_leaf(model, path)
     return path
 
 

@@ -1,0 +1,8 @@
+"""Leaf model files: JSON save/load (format version 1) and glTF export.
+
+Imports no Qt, GL or OpenCV (checked by import-linter).
+"""
+
+from leafstudio.io.leaf_json import FORMAT, VERSION, LeafModelError, load_leaf, save_leaf
+
+__all__ = ["FORMAT", "VERSION", "LeafModelError", "load_leaf", "save_leaf"]

@@ -1,0 +1,813 @@
+"""The leaf model file, version 1: JSON beside a PNG texture (or with it embedded).
+
+``docs/leaf-model.md`` documents the format; ``leaf-model.schema.json`` beside this module is
+its JSON Schema. Three promises:
+
+- **Round trip.** ``save -> load -> save`` writes byte-identical JSON (floats in their shortest
+  round-tripping form, a fixed key order and layout).
+- **Atomic, texture included.** The texture is written first, under a name derived from its
+  content (``NAME.<12 hex of sha256>.png``), then the JSON goes to a temporary file in the same
+  folder, is flushed and fsynced and renamed over the old one; only then are textures no longer
+  referenced removed. A crash at any moment leaves the previous model loadable, never a
+  half-written file.
+- **Loading checks everything** and raises :class:`LeafModelError` naming the file and the
+  JSON path of the field: ``leaf.json: motion.x.hurst: must be in (0, 1), got 1.5``.
+
+Unknown keys are errors (a misspelt key must not be silently ignored), except inside the
+top-level ``"extras"`` object, which is free-form, kept on load and written back unchanged.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import hashlib
+import io
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterator
+from importlib import resources
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, UnidentifiedImageError
+
+from leafstudio import __version__
+from leafstudio.model import (
+    LaminaMesh,
+    Landmarks,
+    LeafFrame,
+    LeafModel,
+    Measurements,
+    Petiole,
+    ScaleInfo,
+    SourceScan,
+)
+from leafstudio.motion import MotionParams
+from leafstudio.noise import METHODS, NoiseChannel
+
+FORMAT = "leafstudio.leaf"
+VERSION = 1
+#: Files larger than this are refused before parsing (a leaf model is a few MB at most).
+MAX_FILE_BYTES = 256 * 1024 * 1024
+#: Largest texture side accepted, in pixels.
+MAX_TEXTURE_SIDE_PX = 16384
+
+_CHANNELS = (("x", "channel_x"), ("y", "channel_y"), ("roll", "channel_roll"))
+_AMPLITUDES = (
+    "max_angle_x_rad",
+    "max_angle_y_rad",
+    "max_roll_rad",
+    "max_shift_x_cm",
+    "max_shift_y_cm",
+    "helix_coupling",
+)
+
+
+def schema() -> dict[str, Any]:
+    """The format's JSON Schema (``leaf-model.schema.json``, shipped in the package)."""
+    text = (resources.files("leafstudio.io") / "leaf-model.schema.json").read_text("utf-8")
+    result: dict[str, Any] = json.loads(text)
+    return result
+
+
+class LeafModelError(ValueError):
+    """A leaf model file that cannot be read or written; the message names file and field."""
+
+
+# ---------------------------------------------------------------------------------------------
+# writing
+
+
+def model_to_json(model: LeafModel, folder: Path, texture: dict[str, Any]) -> dict[str, Any]:
+    """The JSON document of `model` (paths relative to `folder`)."""
+    source_path = model.source.path
+    if source_path is not None:
+        source_path = _relative_posix(Path(source_path), folder)
+    m = model.measurements
+    marks = model.landmarks
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "generator": f"leafstudio {__version__}",
+        "source": {
+            "path": source_path,
+            "size_px": list(model.source.size_px),
+            "sha256": model.source.sha256,
+        },
+        "scale": {
+            "px_per_cm": model.scale.px_per_cm,
+            "source": model.scale.source,
+            "note": model.scale.note,
+        },
+        "frame": {
+            "base_px": list(model.frame.base_px),
+            "axis_px": list(model.frame.axis_px),
+            "px_per_cm": model.frame.px_per_cm,
+        },
+        "outline_cm": model.outline_cm.tolist(),
+        "mesh": {
+            "vertices_cm": model.mesh.vertices_cm.tolist(),
+            "uv": model.mesh.uv.tolist(),
+            "triangles": model.mesh.triangles.tolist(),
+        },
+        "petiole": {
+            "present": model.petiole.present,
+            "length_cm": model.petiole.length_cm,
+            "base_radius_cm": model.petiole.base_radius_cm,
+            "top_radius_cm": model.petiole.top_radius_cm,
+            "slices": model.petiole.slices,
+            "stacks": model.petiole.stacks,
+            "centreline_cm": model.petiole.centreline_cm.tolist(),
+        },
+        "measurements": {
+            "unit": m.unit,
+            "blade_length": m.blade_length,
+            "blade_width": m.blade_width,
+            "tissue_area": m.tissue_area,
+            "filled_area": m.filled_area,
+            "perimeter": m.perimeter,
+            "petiole_length": m.petiole_length,
+        },
+        "landmarks": {
+            "contour_px": marks.contour_px.tolist(),
+            "polygon_px": marks.polygon_px.tolist(),
+            "polygon_holes_px": [h.tolist() for h in marks.polygon_holes_px],
+            "petiole_centreline_px": marks.petiole_centreline_px.tolist(),
+            "junction_px": list(marks.junction_px),
+            "base_px": list(marks.base_px),
+            "tip_px": list(marks.tip_px),
+            "midrib_px": marks.midrib_px.tolist(),
+        },
+        "motion": motion_to_json(model.motion),
+        "texture": texture,
+    }
+
+
+def motion_to_json(params: MotionParams) -> dict[str, Any]:
+    """The ``"motion"`` object: the six amplitudes and the three channels x, y, roll."""
+    out: dict[str, Any] = {name: getattr(params, name) for name in _AMPLITUDES}
+    for key, field_name in _CHANNELS:
+        channel: NoiseChannel = getattr(params, field_name)
+        out[key] = {
+            "hurst": channel.hurst,
+            "period_s": channel.period_s,
+            "phase_s": channel.phase_s,
+            "seed": channel.seed,
+            "method": channel.method,
+        }
+    return out
+
+
+def encode_png(rgba: NDArray[np.uint8]) -> bytes:
+    """PNG bytes of an RGBA texture (deterministic: the same pixels give the same bytes)."""
+    buffer = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgba), mode="RGBA").save(
+        buffer, format="PNG", compress_level=6, optimize=False
+    )
+    return buffer.getvalue()
+
+
+def dumps(document: dict[str, Any]) -> str:
+    """Serialise a document in the file's fixed layout (one array row per line)."""
+    return _dump(document, 0) + "\n"
+
+
+def _dump(value: Any, depth: int) -> str:
+    pad = " " * (depth + 1)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{pad}{json.dumps(k)}: {_dump(v, depth + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + " " * depth + "}"
+    if isinstance(value, list):
+        if not value:
+            return "[]"
+        if all(not isinstance(v, dict | list) for v in value):
+            return "[" + ", ".join(_scalar(v) for v in value) + "]"
+        return (
+            "[\n" + ",\n".join(pad + _dump(v, depth + 1) for v in value) + "\n" + " " * depth + "]"
+        )
+    return _scalar(value)
+
+
+def _scalar(value: Any) -> str:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise LeafModelError(f"cannot write a non-finite number ({value!r})")
+    return json.dumps(value, ensure_ascii=False)
+
+
+def save_leaf(
+    model: LeafModel, path: str | os.PathLike[str], *, embed_texture: bool = False
+) -> None:
+    """Write `model` to `path` atomically (the texture too), in format version 1.
+
+    Parameters
+    ----------
+    model : LeafModel
+        The leaf.
+    path : path-like
+        The ``.json`` file; its texture goes beside it as ``NAME.<hash>.png`` unless embedded.
+    embed_texture : bool, keyword-only
+        Put the texture in the JSON as base64 instead of a PNG beside it.
+
+    Raises
+    ------
+    LeafModelError
+        When the folder is missing or not writable, or the disk is full; the previous file at
+        `path`, if any, is left as it was.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise LeafModelError(f"{target}: folder {folder} does not exist")
+    png = encode_png(model.texture_rgba)
+    h, w = model.texture_rgba.shape[:2]
+    texture: dict[str, Any] = {"size_px": [h, w], "origin_px": list(model.texture_origin_px)}
+    texture_name = None
+    try:
+        if embed_texture:
+            texture["png_base64"] = base64.b64encode(png).decode("ascii")
+        else:
+            texture_name = f"{target.stem}.{hashlib.sha256(png).hexdigest()[:12]}.png"
+            texture["path"] = texture_name
+            texture_path = folder / texture_name
+            if not (texture_path.is_file() and texture_path.read_bytes() == png):
+                _atomic_write(texture_path, png)
+        extras = getattr(model, "extras", None)
+        document = model_to_json(model, folder.resolve(), texture)
+        if extras:
+            document["extras"] = extras
+        _atomic_write(target, dumps(document).encode("utf-8"))
+    except OSError as error:
+        raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
+    _remove_stale_textures(folder, target.stem, keep=texture_name)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write to a temporary file in the same folder, fsync, rename over `path`, fsync folder."""
+    fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        # mkstemp makes the file private (0600); give it the mode a plain open() would.
+        os.chmod(temp, _file_mode(path))
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        raise
+    _fsync_folder(path.parent)
+
+
+def _file_mode(path: Path) -> int:
+    """The existing file's permissions, or those the umask gives a new file."""
+    try:
+        return path.stat().st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
+
+
+def _fsync_folder(folder: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _remove_stale_textures(folder: Path, stem: str, keep: str | None) -> None:
+    pattern = re.compile(re.escape(stem) + r"\.[0-9a-f]{12}\.png")
+    for candidate in folder.glob(f"{glob_escape(stem)}.*.png"):
+        if candidate.name != keep and pattern.fullmatch(candidate.name):
+            with contextlib.suppress(OSError):
+                candidate.unlink()
+
+
+def glob_escape(text: str) -> str:
+    """Escape glob metacharacters in a file name stem."""
+    return re.sub(r"([*?\[])", r"[\1]", text)
+
+
+def _relative_posix(path: Path, folder: Path) -> str:
+    absolute = path if path.is_absolute() else Path.cwd() / path
+    return PurePosixPath(Path(os.path.relpath(absolute.resolve(), folder))).as_posix()
+
+
+# ---------------------------------------------------------------------------------------------
+# reading
+
+
+class _Reader:
+    """Typed access to the parsed document with errors that name the file and JSON path."""
+
+    def __init__(self, file: Path) -> None:
+        self.file = file
+
+    def error(self, where: str, message: str) -> LeafModelError:
+        return LeafModelError(f"{self.file.name}: {where}: {message}")
+
+    def obj(
+        self, value: Any, where: str, required: tuple[str, ...], optional: tuple[str, ...] = ()
+    ) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.error(where, f"must be an object, got {_kind(value)}")
+        for key in required:
+            if key not in value:
+                raise self.error(_join(where, key), "missing")
+        allowed = set(required) | set(optional)
+        for key in value:
+            if key not in allowed:
+                raise self.error(_join(where, key), "unknown key (see docs/leaf-model.md)")
+        return value
+
+    def number(
+        self,
+        value: Any,
+        where: str,
+        *,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        exclusive_minimum: bool = False,
+        nullable: bool = False,
+    ) -> float | None:
+        if value is None and nullable:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(where, f"must be a number, got {_kind(value)}")
+        result = float(value)
+        if not math.isfinite(result):
+            raise self.error(where, f"must be finite, got {value!r}")
+        if minimum is not None and (result < minimum or (exclusive_minimum and result == minimum)):
+            relation = ">" if exclusive_minimum else ">="
+            raise self.error(where, f"must be {relation} {minimum:g}, got {value!r}")
+        if maximum is not None and result > maximum:
+            raise self.error(where, f"must be <= {maximum:g}, got {value!r}")
+        return result
+
+    def real(self, value: Any, where: str, **limits: Any) -> float:
+        result = self.number(value, where, **limits)
+        assert result is not None
+        return result
+
+    def integer(self, value: Any, where: str, *, minimum: int, maximum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(where, f"must be an integer, got {_kind(value)}")
+        if value < minimum or (maximum is not None and value > maximum):
+            upper = "" if maximum is None else f" and <= {maximum}"
+            raise self.error(where, f"must be >= {minimum}{upper}, got {value}")
+        return value
+
+    def text(self, value: Any, where: str, *, nullable: bool = False) -> str | None:
+        if value is None and nullable:
+            return None
+        if not isinstance(value, str):
+            raise self.error(where, f"must be a string, got {_kind(value)}")
+        return value
+
+    def boolean(self, value: Any, where: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(where, f"must be true or false, got {_kind(value)}")
+        return value
+
+    def array(
+        self, value: Any, where: str, width: int, *, min_rows: int = 0, integer: bool = False
+    ) -> NDArray[Any]:
+        """A list of `width`-long rows of finite numbers, as an (N, width) array."""
+        if not isinstance(value, list):
+            raise self.error(where, f"must be a list of [{width} numbers], got {_kind(value)}")
+        if len(value) < min_rows:
+            raise self.error(where, f"needs at least {min_rows} rows, got {len(value)}")
+        for i, row in enumerate(value):
+            if not isinstance(row, list) or len(row) != width:
+                raise self.error(f"{where}[{i}]", f"must be a list of {width} numbers")
+            for j, item in enumerate(row):
+                if isinstance(item, bool) or not isinstance(item, int | float):
+                    raise self.error(f"{where}[{i}][{j}]", f"must be a number, got {_kind(item)}")
+                if integer and not isinstance(item, int):
+                    raise self.error(f"{where}[{i}][{j}]", f"must be an integer, got {item!r}")
+                if isinstance(item, float) and not math.isfinite(item):
+                    raise self.error(f"{where}[{i}][{j}]", f"must be finite, got {item!r}")
+        dtype = np.int64 if integer else np.float64
+        return np.array(value, dtype=dtype).reshape(len(value), width)
+
+    def point(self, value: Any, where: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.error(where, f"must be a list of 2 numbers, got {_kind(value)}")
+        return (self.real(value[0], f"{where}[0]"), self.real(value[1], f"{where}[1]"))
+
+
+def _join(where: str, key: str) -> str:
+    return key if not where else f"{where}.{key}"
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    return repr(value)
+
+
+@contextlib.contextmanager
+def _section(reader: _Reader, where: str) -> Iterator[None]:
+    """Turn a model constructor's ValueError into a LeafModelError at `where`."""
+    try:
+        yield
+    except LeafModelError:
+        raise
+    except ValueError as error:
+        raise reader.error(where, str(error)) from error
+
+
+def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
+    """Read a leaf model file, checking every field.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.json`` file written by :func:`save_leaf` (or by hand, following
+        ``docs/leaf-model.md``).
+
+    Returns
+    -------
+    LeafModel
+
+    Raises
+    ------
+    LeafModelError
+        Naming the file and the JSON path of the first problem found: not JSON, wrong format
+        or a newer version, a wrong type, NaN or infinity, a value out of range, a triangle
+        indexing past the vertices, texture coordinates outside [0, 1], a missing or unreadable
+        texture, or a texture path that is absolute or leaves the model's folder.
+    """
+    file = Path(path)
+    reader = _Reader(file)
+    document = _parse(file)
+    top = reader.obj(
+        document,
+        "",
+        (
+            "format",
+            "version",
+            "source",
+            "scale",
+            "frame",
+            "outline_cm",
+            "mesh",
+            "petiole",
+            "measurements",
+            "landmarks",
+            "motion",
+            "texture",
+        ),
+        ("generator", "extras"),
+    )
+    if top["format"] != FORMAT:
+        raise reader.error("format", f"not a LeafStudio leaf model (expected {FORMAT!r})")
+    version = top["version"]
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise reader.error("version", f"must be an integer, got {_kind(version)}")
+    if version > VERSION:
+        raise reader.error(
+            "version",
+            f"written by a newer LeafStudio (version {version}); this one reads version {VERSION}",
+        )
+    if version < 1:
+        raise reader.error("version", f"must be >= 1, got {version}")
+    if "generator" in top:
+        reader.text(top["generator"], "generator")
+    if "extras" in top and not isinstance(top["extras"], dict):
+        raise reader.error("extras", f"must be an object, got {_kind(top['extras'])}")
+
+    folder = file.parent
+    source = _read_source(reader, top["source"], folder)
+    scale = _read_scale(reader, top["scale"])
+    frame = _read_frame(reader, top["frame"])
+    outline = reader.array(top["outline_cm"], "outline_cm", 3, min_rows=3)
+    mesh = _read_mesh(reader, top["mesh"])
+    petiole = _read_petiole(reader, top["petiole"])
+    measurements = _read_measurements(reader, top["measurements"])
+    landmarks = _read_landmarks(reader, top["landmarks"])
+    motion = read_motion(reader, top["motion"], "motion")
+    rgba, origin = _read_texture(reader, top["texture"], folder)
+    with _section(reader, "measurements.unit"):
+        model = LeafModel(
+            outline_cm=outline,
+            mesh=mesh,
+            petiole=petiole,
+            texture_rgba=rgba,
+            measurements=measurements,
+            scale=scale,
+            source=source,
+            landmarks=landmarks,
+            frame=frame,
+            motion=motion,
+            texture_origin_px=origin,
+        )
+    if "extras" in top:
+        object.__setattr__(model, "extras", top["extras"])
+    return model
+
+
+def _parse(file: Path) -> Any:
+    try:
+        size = file.stat().st_size
+    except FileNotFoundError:
+        raise LeafModelError(f"{file.name}: no such file") from None
+    except OSError as error:
+        raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
+    if not file.is_file():
+        raise LeafModelError(f"{file.name}: not a file")
+    if size == 0:
+        raise LeafModelError(f"{file.name}: empty file")
+    if size > MAX_FILE_BYTES:
+        raise LeafModelError(f"{file.name}: too large ({size} bytes) for a leaf model")
+    try:
+        text = file.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise LeafModelError(f"{file.name}: not a text file (not UTF-8)") from None
+    except OSError as error:
+        raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise LeafModelError(
+            f"{file.name}: not valid JSON (line {error.lineno}, column {error.colno}: {error.msg})"
+        ) from None
+    except RecursionError:
+        raise LeafModelError(f"{file.name}: not valid JSON (nested too deeply)") from None
+
+
+def _read_source(reader: _Reader, value: Any, folder: Path) -> SourceScan:
+    src = reader.obj(value, "source", ("path", "size_px", "sha256"))
+    path = reader.text(src["path"], "source.path", nullable=True)
+    size = src["size_px"]
+    if not isinstance(size, list) or len(size) != 2:
+        raise reader.error("source.size_px", "must be a list [rows, cols]")
+    rows = reader.integer(size[0], "source.size_px[0]", minimum=1)
+    cols = reader.integer(size[1], "source.size_px[1]", minimum=1)
+    sha = reader.text(src["sha256"], "source.sha256", nullable=True)
+    resolved = (
+        None
+        if path is None
+        else str((folder / path) if not Path(path).is_absolute() else Path(path))
+    )
+    with _section(reader, "source"):
+        return SourceScan(resolved, (rows, cols), sha)
+
+
+def _read_scale(reader: _Reader, value: Any) -> ScaleInfo:
+    s = reader.obj(value, "scale", ("px_per_cm", "source", "note"))
+    px = reader.number(
+        s["px_per_cm"], "scale.px_per_cm", minimum=0.0, exclusive_minimum=True, nullable=True
+    )
+    source = reader.text(s["source"], "scale.source")
+    note = reader.text(s["note"], "scale.note")
+    assert source is not None and note is not None
+    with _section(reader, "scale"):
+        return ScaleInfo(px, source, note)
+
+
+def _read_frame(reader: _Reader, value: Any) -> LeafFrame:
+    f = reader.obj(value, "frame", ("base_px", "axis_px", "px_per_cm"))
+    base = reader.point(f["base_px"], "frame.base_px")
+    axis = reader.point(f["axis_px"], "frame.axis_px")
+    px = reader.real(f["px_per_cm"], "frame.px_per_cm", minimum=0.0, exclusive_minimum=True)
+    with _section(reader, "frame.axis_px"):
+        return LeafFrame(base, axis, px)
+
+
+def _read_mesh(reader: _Reader, value: Any) -> LaminaMesh:
+    m = reader.obj(value, "mesh", ("vertices_cm", "uv", "triangles"))
+    vertices = reader.array(m["vertices_cm"], "mesh.vertices_cm", 3, min_rows=3)
+    uv = reader.array(m["uv"], "mesh.uv", 2)
+    if uv.shape[0] != vertices.shape[0]:
+        raise reader.error(
+            "mesh.uv", f"needs one row per vertex ({vertices.shape[0]}), got {uv.shape[0]}"
+        )
+    outside = np.flatnonzero(np.any((uv < 0.0) | (uv > 1.0), axis=1))
+    if outside.size:
+        raise reader.error(
+            f"mesh.uv[{outside[0]}]", f"must lie in [0, 1], got {uv[outside[0]].tolist()}"
+        )
+    triangles = reader.array(m["triangles"], "mesh.triangles", 3, min_rows=1, integer=True)
+    bad = np.flatnonzero(np.any((triangles < 0) | (triangles >= vertices.shape[0]), axis=1))
+    if bad.size:
+        raise reader.error(
+            f"mesh.triangles[{bad[0]}]",
+            f"index out of range: {triangles[bad[0]].tolist()} (there are {vertices.shape[0]} "
+            "vertices)",
+        )
+    with _section(reader, "mesh"):
+        return LaminaMesh(vertices, uv, triangles.astype(np.int32))
+
+
+def _read_petiole(reader: _Reader, value: Any) -> Petiole:
+    p = reader.obj(
+        value,
+        "petiole",
+        (
+            "present",
+            "length_cm",
+            "base_radius_cm",
+            "top_radius_cm",
+            "slices",
+            "stacks",
+            "centreline_cm",
+        ),
+    )
+    present = reader.boolean(p["present"], "petiole.present")
+    numbers = {
+        name: reader.real(p[name], f"petiole.{name}", minimum=0.0)
+        for name in ("length_cm", "base_radius_cm", "top_radius_cm")
+    }
+    slices = reader.integer(p["slices"], "petiole.slices", minimum=3, maximum=256)
+    stacks = reader.integer(p["stacks"], "petiole.stacks", minimum=1, maximum=1024)
+    line = reader.array(p["centreline_cm"], "petiole.centreline_cm", 3)
+    with _section(reader, "petiole"):
+        return Petiole(
+            present,
+            numbers["length_cm"],
+            numbers["base_radius_cm"],
+            numbers["top_radius_cm"],
+            line,
+            slices,
+            stacks,
+        )
+
+
+def _read_measurements(reader: _Reader, value: Any) -> Measurements:
+    names = (
+        "blade_length",
+        "blade_width",
+        "tissue_area",
+        "filled_area",
+        "perimeter",
+        "petiole_length",
+    )
+    m = reader.obj(value, "measurements", ("unit", *names))
+    unit = m["unit"]
+    if unit not in ("cm", "px"):
+        raise reader.error("measurements.unit", f'must be "cm" or "px", got {_kind(unit)}')
+    values = {name: reader.real(m[name], f"measurements.{name}", minimum=0.0) for name in names}
+    with _section(reader, "measurements"):
+        return Measurements(unit=unit, **values)
+
+
+def _read_landmarks(reader: _Reader, value: Any) -> Landmarks:
+    m = reader.obj(
+        value,
+        "landmarks",
+        (
+            "contour_px",
+            "polygon_px",
+            "polygon_holes_px",
+            "petiole_centreline_px",
+            "junction_px",
+            "base_px",
+            "tip_px",
+            "midrib_px",
+        ),
+    )
+    holes = m["polygon_holes_px"]
+    if not isinstance(holes, list):
+        raise reader.error("landmarks.polygon_holes_px", f"must be a list, got {_kind(holes)}")
+    with _section(reader, "landmarks"):
+        return Landmarks(
+            contour_px=reader.array(m["contour_px"], "landmarks.contour_px", 2),
+            polygon_px=reader.array(m["polygon_px"], "landmarks.polygon_px", 2),
+            petiole_centreline_px=reader.array(
+                m["petiole_centreline_px"], "landmarks.petiole_centreline_px", 2
+            ),
+            junction_px=reader.point(m["junction_px"], "landmarks.junction_px"),
+            base_px=reader.point(m["base_px"], "landmarks.base_px"),
+            tip_px=reader.point(m["tip_px"], "landmarks.tip_px"),
+            midrib_px=reader.array(m["midrib_px"], "landmarks.midrib_px", 2, min_rows=2),
+            polygon_holes_px=tuple(
+                reader.array(h, f"landmarks.polygon_holes_px[{i}]", 2, min_rows=3)
+                for i, h in enumerate(holes)
+            ),
+        )
+
+
+def read_motion(reader: _Reader, value: Any, where: str) -> MotionParams:
+    """The ``"motion"`` object as MotionParams (errors at ``motion.<field>``)."""
+    m = reader.obj(value, where, (*_AMPLITUDES, "x", "y", "roll"))
+    amplitudes: dict[str, Any] = {
+        name: reader.real(m[name], f"{where}.{name}") for name in _AMPLITUDES
+    }
+    channels: dict[str, Any] = {}
+    for key, field_name in _CHANNELS:
+        at = f"{where}.{key}"
+        c = reader.obj(m[key], at, ("hurst", "period_s", "phase_s", "seed", "method"))
+        method = c["method"]
+        if method not in METHODS:
+            raise reader.error(
+                f"{at}.method", f"must be one of {', '.join(METHODS)}, got {_kind(method)}"
+            )
+        hurst = reader.real(c["hurst"], f"{at}.hurst")
+        if not 0.0 < hurst < 1.0:
+            raise reader.error(f"{at}.hurst", f"must be in (0, 1), got {c['hurst']!r}")
+        period = reader.real(c["period_s"], f"{at}.period_s", minimum=0.0, exclusive_minimum=True)
+        phase = reader.real(c["phase_s"], f"{at}.phase_s", minimum=0.0)
+        seed = reader.integer(c["seed"], f"{at}.seed", minimum=0, maximum=2**63 - 1)
+        with _section(reader, at):
+            channels[field_name] = NoiseChannel(hurst, period, phase, seed, method)
+    try:
+        return MotionParams(**amplitudes, **channels)
+    except ValueError as error:
+        field = str(error).split(":", 1)[0]
+        raise reader.error(f"{where}.{field}", str(error).split(":", 1)[-1].strip()) from error
+
+
+def _read_texture(
+    reader: _Reader, value: Any, folder: Path
+) -> tuple[NDArray[np.uint8], tuple[int, int]]:
+    t = reader.obj(value, "texture", ("size_px", "origin_px"), ("path", "png_base64"))
+    if ("path" in t) == ("png_base64" in t):
+        raise reader.error("texture", 'needs exactly one of "path" and "png_base64"')
+    size = t["size_px"]
+    if not isinstance(size, list) or len(size) != 2:
+        raise reader.error("texture.size_px", "must be a list [rows, cols]")
+    h = reader.integer(size[0], "texture.size_px[0]", minimum=1, maximum=MAX_TEXTURE_SIDE_PX)
+    w = reader.integer(size[1], "texture.size_px[1]", minimum=1, maximum=MAX_TEXTURE_SIDE_PX)
+    origin = t["origin_px"]
+    if not isinstance(origin, list) or len(origin) != 2:
+        raise reader.error("texture.origin_px", "must be a list [row, col]")
+    r0 = reader.integer(origin[0], "texture.origin_px[0]", minimum=-(2**31))
+    c0 = reader.integer(origin[1], "texture.origin_px[1]", minimum=-(2**31))
+    if "path" in t:
+        where = "texture.path"
+        name = reader.text(t["path"], where)
+        assert name is not None
+        texture_file = _contained(reader, name, folder, where)
+        try:
+            data = texture_file.read_bytes()
+        except FileNotFoundError:
+            raise reader.error(where, f"texture file {name!r} not found beside the model") from None
+        except OSError as error:
+            raise reader.error(
+                where, f"cannot read {name!r} ({error.strerror or error})"
+            ) from error
+    else:
+        where = "texture.png_base64"
+        encoded = reader.text(t["png_base64"], where)
+        assert encoded is not None
+        try:
+            data = base64.b64decode(encoded, validate=True)
+        except ValueError:
+            raise reader.error(where, "not valid base64") from None
+    rgba = _decode_png(reader, data, where)
+    if rgba.shape[:2] != (h, w):
+        raise reader.error(
+            where, f"the image is {rgba.shape[0]}x{rgba.shape[1]}, texture.size_px says {h}x{w}"
+        )
+    return rgba, (r0, c0)
+
+
+def _contained(reader: _Reader, name: str, folder: Path, where: str) -> Path:
+    """`name` as a file inside `folder`, refusing absolute paths and escapes (``..``)."""
+    if not name or "\x00" in name:
+        raise reader.error(where, "must be a file name")
+    pure = PurePosixPath(name.replace("\\", "/"))
+    if pure.is_absolute() or Path(name).is_absolute() or re.match(r"^[A-Za-z]:", name):
+        raise reader.error(where, f"must be relative to the model's folder, got {name!r}")
+    if ".." in pure.parts:
+        raise reader.error(where, f"must stay inside the model's folder, got {name!r}")
+    candidate = (folder / Path(*pure.parts)).resolve()
+    root = folder.resolve()
+    if root != candidate and root not in candidate.parents:
+        raise reader.error(where, f"must stay inside the model's folder, got {name!r}")
+    return candidate
+
+
+def _decode_png(reader: _Reader, data: bytes, where: str) -> NDArray[np.uint8]:
+    Image.MAX_IMAGE_PIXELS = MAX_TEXTURE_SIDE_PX * MAX_TEXTURE_SIDE_PX
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            if image.format != "PNG":
+                raise reader.error(where, f"the texture must be a PNG, got {image.format}")
+            image.load()
+            rgba = np.asarray(image.convert("RGBA"), dtype=np.uint8)
+    except LeafModelError:
+        raise
+    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as error:
+        raise reader.error(where, f"unreadable texture image ({error})") from None
+    return rgba
