@@ -64,6 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
     digitize.add_argument("--csv", metavar="FILE", help="write the measurements here (- = stdout)")
     digitize.add_argument("--tolerance-mm", type=float, help="outline simplification tolerance")
 
+    export = commands.add_parser(
+        "export",
+        help="export a leaf model as binary glTF 2.0 with its wind motion baked in",
+        description="Write LEAF.json as a .glb: the textured blade, the petiole, and the "
+        "motion of eq. (9)-(13) as a keyframed animation, for Blender, three.js or a game engine.",
+    )
+    export.add_argument("model", metavar="LEAF.json", help="a leaf model file")
+    export.add_argument("-o", "--out", required=True, metavar="LEAF.glb", help="the .glb to write")
+    export.add_argument("--seconds", type=float, default=10.0, help="animation length (default 10)")
+    export.add_argument("--fps", type=float, default=30.0, help="keyframes per second (default 30)")
+
     sheet = commands.add_parser(
         "sheet",
         help="write a contact sheet (PNG) of the digitizer's overlays for many scans",
@@ -140,6 +151,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 csv_path=args.csv,
                 tolerance_mm=args.tolerance_mm,
             )
+        if args.command == "export":
+            from leafstudio.io import export_gltf, load_leaf
+
+            export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
+            print(f"wrote {args.out}")
+            return 0
         if args.command == "sheet":
             from leafstudio.digitize.overlay import contact_sheet
 

@@ -288,6 +288,7 @@ def segment_leaves(
     fg = _foreground_mask(planes, bg, cuts)
     height, width = fg.shape
     min_area = max(4, round(min_area_frac * height * width))
+    pinhole = max(2, round(PINHOLE_FRACTION * height * width))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
     del fg
     found: list[tuple[NDArray[np.bool_], NDArray[np.bool_], tuple[int, int, int, int]]] = []
@@ -298,6 +299,7 @@ def segment_leaves(
             continue
         window = (slice(y, y + h), slice(x, x + w))
         crop = labels[window] == index
+        crop = _fill_false_holes(crop, planes.chroma[window], planes.dark[window], cuts, pinhole)
         if drop_shadows:
             crop = _drop_shadow_fringe(
                 crop, planes.chroma[window], planes.dark[window], cuts, min_area
@@ -633,7 +635,7 @@ def _above(plane: NDArray[np.uint8], cut: float) -> NDArray[np.bool_]:
 
 
 def _foreground_mask(planes: _Planes, bg: BackgroundModel, cuts: _Thresholds) -> NDArray[np.bool_]:
-    """Full-resolution leaf mask before component filtering."""
+    """Full-resolution leaf mask before components are taken apart and cleaned."""
     fg = _above(planes.chroma, cuts.chroma)
     fg |= _above(planes.dark, cuts.dark_strong)
     height, width = fg.shape
@@ -647,7 +649,6 @@ def _foreground_mask(planes: _Planes, bg: BackgroundModel, cuts: _Thresholds) ->
         fg |= near
         del near
     _clear_edge_strips(fg)
-    _fill_false_holes(fg, planes, cuts, max(2, round(PINHOLE_FRACTION * height * width)))
     return fg
 
 
@@ -689,35 +690,29 @@ def _clear_edge_strips(fg: NDArray[np.bool_]) -> None:
 
 
 def _fill_false_holes(
-    fg: NDArray[np.bool_], planes: _Planes, cuts: _Thresholds, max_pinhole: int
-) -> None:
-    """Fill enclosed "holes" that are not bed-coloured, and pin-holes of noise, in place.
+    crop: NDArray[np.bool_],
+    chroma: NDArray[np.uint8],
+    dark: NDArray[np.uint8],
+    cuts: _Thresholds,
+    max_pinhole: int,
+) -> NDArray[np.bool_]:
+    """Fill a component's enclosed "holes" that are not bed-coloured, and its pin-holes.
 
     A real hole in a blade shows the bed through it. An enclosed patch that is clearly not
-    bed colour — a lesion, a pale spot, a vein just under the chroma cut — is leaf.
+    bed colour on average — a lesion, a pale spot, a vein just under the chroma cut — is leaf.
     """
-    height, width = fg.shape
-    count, labels, stats, _ = cv2.connectedComponentsWithStats((~fg).view(np.uint8), connectivity=4)
-    if count <= 1:
-        return
-    x, y, w, h = (stats[:, i] for i in range(4))
-    enclosed = (x > 0) & (y > 0) & (x + w < width) & (y + h < height)
-    enclosed[0] = False  # label 0 is the leaf tissue itself
-    if not enclosed.any():
-        return
-    positions = np.flatnonzero(enclosed[labels.ravel()])
-    hole_labels = labels.ravel()[positions]
-    sizes = np.bincount(hole_labels, minlength=count).astype(np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_chroma = np.bincount(
-            hole_labels, weights=planes.chroma.ravel()[positions], minlength=count
-        ) / np.maximum(sizes, 1)
-        mean_dark = np.bincount(
-            hole_labels, weights=planes.dark.ravel()[positions], minlength=count
-        ) / np.maximum(sizes, 1)
+    holes = _fill_holes(crop) & ~crop
+    if not holes.any():
+        return crop
+    labels, count = ndimage.label(holes)  # 4-connected, as background should be
+    flat = labels.ravel()
+    sizes = np.bincount(flat, minlength=count + 1).astype(np.float64)
+    mean_chroma = np.bincount(flat, weights=chroma.ravel(), minlength=count + 1) / sizes
+    mean_dark = np.bincount(flat, weights=dark.ravel(), minlength=count + 1) / sizes
     fill = (mean_chroma > cuts.chroma_base) | (mean_dark > cuts.dark_weak) | (sizes <= max_pinhole)
-    fill &= enclosed
-    fg.ravel()[positions[fill[hole_labels]]] = True
+    fill[0] = False
+    out: NDArray[np.bool_] = crop | fill[labels]
+    return out
 
 
 def _fill_holes(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

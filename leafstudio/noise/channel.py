@@ -144,13 +144,12 @@ def _rmd_highpass_std(levels: int, hurst: float) -> NDArray[np.float64]:
     """
     n_points = (1 << levels) + 1
     h = _boxcar_half_width(levels)
-    box = np.full(2 * h + 1, 1.0 / (2 * h + 1))
     variance = np.zeros(n_points)
     for level, std in enumerate(displacement_std(levels, hurst), start=1):
         half = 1 << (levels - level)
         tent = 1.0 - np.abs(np.arange(-half, half + 1)) / half
         padded = np.pad(tent, 2 * h)
-        shape = padded - np.convolve(padded, box, mode="same")
+        shape = padded - _running_mean(padded, h)
         comb = np.zeros(n_points)
         comb[half :: 2 * half] = 1.0
         spread = scipy.signal.fftconvolve(comb, shape * shape, mode="full")
@@ -159,6 +158,17 @@ def _rmd_highpass_std(levels: int, hurst: float) -> NDArray[np.float64]:
     result = np.sqrt(np.clip(variance[h:-h], 0.0, None))
     result.setflags(write=False)
     return result
+
+
+def _running_mean(values: NDArray[np.float64], h: int) -> NDArray[np.float64]:
+    """Mean over ``values[i - h .. i + h]``, zero beyond the ends (a boxcar, by prefix sums)."""
+    n = values.size
+    sums = np.concatenate([[0.0], np.cumsum(values)])
+    i = np.arange(n)
+    mean: NDArray[np.float64] = (sums[np.minimum(i + h + 1, n)] - sums[np.maximum(i - h, 0)]) / (
+        2 * h + 1
+    )
+    return mean
 
 
 def _boxcar_half_width(levels: int) -> int:
