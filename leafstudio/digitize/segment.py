@@ -23,19 +23,24 @@ The model, in the order the code applies it:
    darkening exceeds ``SHADOW_FRACTION * L_bg`` (so a soft grey shadow, which keeps more than
    about half the bed's lightness, never counts on its own, while a near-black leaf does); a
    pixel next to leaf (within ~0.07 % of the image) also counts if its darkening exceeds a
-   *weak* cut placed half-way between bed and leaf — that puts the outline mid-edge, as a
-   grey-level threshold such as ImageJ's would, without letting a shadow in. ``t_chroma`` is
+   *weak* cut placed half-way between bed and leaf (never below 0.3 ``L_bg``) — that puts the
+   outline mid-edge, as a grey-level threshold such as ImageJ's would, without letting a
+   shadow in. ``t_chroma`` is
    a few times the bed's chroma noise, at least :data:`MIN_CHROMA_THRESHOLD`, raised towards
    half the leaves' chroma distance when leaf and bed differ strongly in colour (a green leaf
    on a blue card: the outline then sits mid-edge rather than in the JPEG colour bleed).
 4. **Clean-up** at full resolution: runs of border rows/columns that are nearly all "leaf"
-   (scanner-lid edges, tape, a black surround) are cleared; enclosed holes are filled when
-   they are not bed-coloured (lesions, pale spots) or are pin-holes of noise (smaller than
-   :data:`PINHOLE_FRACTION` of the image), while real holes — the bed showing through — stay
-   holes; components smaller than ``min_area_frac`` of the image (dust) are dropped.
-5. **Shadows** (``drop_shadows``). On a leaf that is chromatic almost everywhere, broad
-   dark-but-neutral patches on its outline are a cast shadow and are cut off; thin ones
-   (a dark petiole, the leaf's own edge) are kept. A near-black leaf is left alone.
+   (scanner-lid edges, tape, a black surround) are cleared; components smaller than
+   ``min_area_frac`` of the image (dust) are dropped; a component's enclosed holes are
+   filled when they are not bed-coloured on average (lesions, pale spots: mean chroma
+   distance above the bed-noise cut, or mean darkening above the weak cut) or are pin-holes
+   of noise (smaller than :data:`PINHOLE_FRACTION` of the image), while real holes — the bed
+   showing through — stay holes.
+5. **Shadows** (``drop_shadows``). On a leaf that is chromatic almost everywhere, a broad
+   dark-but-neutral patch on its outline — thick (wider than ~3 % of the leaf), at least as
+   dark as the leaf's own tissue and at least 2.5 % of its area — is a cast shadow and is cut
+   off; thin ones (a dark petiole, the leaf's own edge) are kept. A near-black leaf is left
+   alone. This is for photographs under a lamp; a flatbed's soft shadows never pass step 3.
 6. **Distractors** (``drop_distractors``). Components that look manufactured rather than
    grown are dropped: near-perfect rectangles and straight strips (rulers, tape, paint-chip
    strips, colour-card patches, reference squares, labels), neutral stuff hugging the image
@@ -46,11 +51,13 @@ Known limits (the tests name the real scans each comes from): leaves that touch 
 come out as one region; a distractor that touches a leaf is merged with it (tape over a
 leaf's tip); a near-black leaf is lost if the bed itself is black; white or grey parts of a
 leaf (variegation) are indistinguishable from paper; a coloured, non-rectangular distractor
-(a pen) is kept; a deep cast shadow of a *dark neutral* leaf cannot be told from the leaf;
-field photographs with vegetation round the board keep that vegetation.
+(a pen) is kept, and a leaf piece cut to a near-rectangle would be dropped (the distractor
+rules are shape heuristics); a deep cast shadow in a photograph is only partly removed, and
+one of a *dark neutral* leaf not at all; field photographs with vegetation round the board
+keep that vegetation.
 
 Pixels are classified on OpenCV's 8-bit Lab through lookup tables (one for L, one for the
-a-b plane), so a 15-megapixel scan segments in well under a second.
+a-b plane): a 15-megapixel scan segments in under a second on two cores.
 """
 
 from __future__ import annotations

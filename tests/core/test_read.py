@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image, ImageFile, ImageOps, features
+from PIL import Image, ImageFile, ImageOps, TiffImagePlugin, features
 
 from leafstudio.digitize.read import MAX_PIXELS, Scan, ScanError, read_scan
 
@@ -288,6 +288,16 @@ def test_dpi_from_jpeg_png_tiff_and_bmp_tags(tmp_path: Path) -> None:
     assert read_scan(tmp_path / "a.tif").dpi == pytest.approx((600, 600))
     assert read_scan(tmp_path / "a.bmp").dpi == pytest.approx((200, 200), abs=0.5)
     assert read_scan(tmp_path / "none.jpg").dpi is None
+    # Resolutions stated per centimetre: a TIFF with ResolutionUnit 3, a JFIF with unit 2.
+    per_cm = TiffImagePlugin.ImageFileDirectory_v2()
+    per_cm[282], per_cm[283], per_cm[296] = 118.11, 118.11, 3
+    image.save(tmp_path / "cm.tif", tiffinfo=per_cm)
+    assert read_scan(tmp_path / "cm.tif").dpi == pytest.approx((300, 300), abs=0.01)
+    jfif = bytearray((tmp_path / "none.jpg").read_bytes())
+    at = jfif.index(b"JFIF\x00") + 7  # units, then x and y density
+    jfif[at : at + 5] = bytes([2]) + (118).to_bytes(2, "big") + (118).to_bytes(2, "big")
+    (tmp_path / "cm.jpg").write_bytes(bytes(jfif))
+    assert read_scan(tmp_path / "cm.jpg").dpi == pytest.approx((118 * 2.54, 118 * 2.54))
 
 
 def test_exif_tags_are_kept_by_name(tmp_path: Path) -> None:
