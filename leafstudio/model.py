@@ -43,14 +43,13 @@ Scale
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from leafstudio._checks import check_count, check_non_negative, check_positive
 from leafstudio.motion import MotionParams
 
 FloatArray = NDArray[np.float64]
@@ -82,42 +81,11 @@ def nominal_px_per_cm(blade_length_px: float) -> float:
     >>> nominal_px_per_cm(1200.0)
     120.0
     """
-    return _positive(blade_length_px, "blade_length_px") / NOMINAL_BLADE_LENGTH_CM
+    return check_positive(blade_length_px, "blade_length_px") / NOMINAL_BLADE_LENGTH_CM
 
 
 # ---------------------------------------------------------------------------------------------
 # small validators
-
-
-def _finite(value: float, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name}: must be a real number, got {value!r}")
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f"{name}: must be finite, got {result!r}")
-    return result
-
-
-def _positive(value: float, name: str) -> float:
-    result = _finite(value, name)
-    if result <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {result!r}")
-    return result
-
-
-def _non_negative(value: float, name: str) -> float:
-    result = _finite(value, name)
-    if result < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {result!r}")
-    return result
-
-
-def _count(value: int, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name}: must be an integer, got {value!r}")
-    if int(value) < minimum:
-        raise ValueError(f"{name}: must be >= {minimum}, got {value}")
-    return int(value)
 
 
 def _points(value: ArrayLike, name: str, width: int, *, min_rows: int = 0) -> FloatArray:
@@ -169,7 +137,7 @@ class ScaleInfo:
 
     def __post_init__(self) -> None:
         if self.px_per_cm is not None:
-            object.__setattr__(self, "px_per_cm", _positive(self.px_per_cm, "px_per_cm"))
+            object.__setattr__(self, "px_per_cm", check_positive(self.px_per_cm, "px_per_cm"))
         if not isinstance(self.source, str) or not self.source:
             raise ValueError(f"source: must be a non-empty string, got {self.source!r}")
         if (self.px_per_cm is None) != (self.source == "none"):
@@ -183,7 +151,7 @@ class ScaleInfo:
     @classmethod
     def from_dpi(cls, dpi: float, note: str = "") -> ScaleInfo:
         """The scale of a flatbed scan at `dpi` dots per inch (2.54 cm per inch)."""
-        return cls(_positive(dpi, "dpi") / 2.54, "dpi", note)
+        return cls(check_positive(dpi, "dpi") / 2.54, "dpi", note)
 
     @classmethod
     def unknown(cls, geometry_px_per_cm: float | None = None, note: str = "") -> ScaleInfo:
@@ -196,7 +164,7 @@ class ScaleInfo:
         """
         text = "no scale: measurements in px"
         if geometry_px_per_cm is not None:
-            nominal = _positive(geometry_px_per_cm, "geometry_px_per_cm")
+            nominal = check_positive(geometry_px_per_cm, "geometry_px_per_cm")
             text += (
                 f"; geometry at a nominal {nominal:.4g} px/cm "
                 f"(a {NOMINAL_BLADE_LENGTH_CM:g} cm blade)"
@@ -225,7 +193,7 @@ class SourceScan:
     def __post_init__(self) -> None:
         if len(self.size_px) != 2:
             raise ValueError(f"size_px: must be (rows, cols), got {self.size_px!r}")
-        rows, cols = (_count(v, "size_px", 1) for v in self.size_px)
+        rows, cols = (check_count(v, "size_px", 1) for v in self.size_px)
         object.__setattr__(self, "size_px", (rows, cols))
         if self.sha256 is not None and (
             len(self.sha256) != 64 or any(ch not in "0123456789abcdef" for ch in self.sha256)
@@ -292,7 +260,7 @@ class LeafFrame:
         if norm < 1e-12:
             raise ValueError("axis_px: must be a non-zero direction")
         object.__setattr__(self, "axis_px", (float(u[0] / norm), float(u[1] / norm)))
-        object.__setattr__(self, "px_per_cm", _positive(self.px_per_cm, "px_per_cm"))
+        object.__setattr__(self, "px_per_cm", check_positive(self.px_per_cm, "px_per_cm"))
 
     def to_leaf_cm(self, points_px: ArrayLike) -> FloatArray:
         """Map image points ``(row, col)`` (N, 2) to leaf-frame ``(x, y, z)`` (N, 3) in cm."""
@@ -365,10 +333,10 @@ class Petiole:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "present", bool(self.present))
-        object.__setattr__(self, "slices", _count(self.slices, "slices", 3))
-        object.__setattr__(self, "stacks", _count(self.stacks, "stacks", 1))
+        object.__setattr__(self, "slices", check_count(self.slices, "slices", 3))
+        object.__setattr__(self, "stacks", check_count(self.stacks, "stacks", 1))
         for name in ("length_cm", "base_radius_cm", "top_radius_cm"):
-            check = _positive if self.present else _non_negative
+            check = check_positive if self.present else check_non_negative
             object.__setattr__(self, name, check(getattr(self, name), name))
         line = _points(self.centreline_cm, "centreline_cm", 3, min_rows=2 if self.present else 0)
         object.__setattr__(self, "centreline_cm", line)
@@ -494,7 +462,7 @@ class Measurements:
             "perimeter",
             "petiole_length",
         ):
-            object.__setattr__(self, name, _non_negative(getattr(self, name), name))
+            object.__setattr__(self, name, check_non_negative(getattr(self, name), name))
         if self.unit not in ("cm", "px"):
             raise ValueError(f"unit: must be 'cm' or 'px', got {self.unit!r}")
         if self.filled_area < self.tissue_area * (1.0 - 1e-9):
@@ -517,7 +485,7 @@ class Measurements:
         A nominal scale must not be passed here; with ``px_per_cm=None`` the values stay in
         pixels (``unit="px"``).
         """
-        k = 1.0 if px_per_cm is None else 1.0 / _positive(px_per_cm, "px_per_cm")
+        k = 1.0 if px_per_cm is None else 1.0 / check_positive(px_per_cm, "px_per_cm")
         return cls(
             blade_length=blade_length_px * k,
             blade_width=blade_width_px * k,

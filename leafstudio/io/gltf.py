@@ -55,12 +55,10 @@ double-sided because the tube's ends are open like gluCylinder's.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
 import numbers
 import os
-import secrets
 from pathlib import Path
 from typing import Final
 
@@ -72,6 +70,7 @@ from scipy.spatial.transform import Rotation
 
 import leafstudio
 from leafstudio.geometry.mesh import petiole_tube
+from leafstudio.io._atomic import atomic_write
 from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
 
@@ -159,7 +158,7 @@ def export_gltf(
         raise ValueError(f"path: export_gltf writes binary glTF, use a .glb suffix, got {target}")
     times_s = keyframe_times_s(seconds, fps)
     data = _build_glb(model, times_s)
-    _atomic_write(target, data)
+    atomic_write(target, data)
 
 
 def keyframe_times_s(seconds: float, fps: float) -> FloatArray:
@@ -495,35 +494,3 @@ def _positive_finite(value: float, name: str) -> float:
     if not math.isfinite(result) or result <= 0.0:
         raise ValueError(f"{name}: must be finite and > 0, got {result!r}")
     return result
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write to a temporary file in the same folder, fsync, rename over `path`, fsync folder.
-
-    The temporary file is opened with mode 0o666 (less the umask), like a plain ``open``,
-    rather than :func:`tempfile.mkstemp`'s owner-only 0o600, which the rename would keep.
-    """
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
-    while True:
-        temp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
-        try:
-            fd = os.open(temp, flags, 0o666)
-            break
-        except FileExistsError:
-            continue
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-    with contextlib.suppress(OSError):
-        folder = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(folder)
-        finally:
-            os.close(folder)

@@ -27,7 +27,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path, PurePosixPath
@@ -38,6 +37,7 @@ from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
 from leafstudio import __version__
+from leafstudio.io._atomic import atomic_write
 from leafstudio.model import (
     LaminaMesh,
     Landmarks,
@@ -238,52 +238,15 @@ def save_leaf(
             texture["path"] = texture_name
             texture_path = folder / texture_name
             if not (texture_path.is_file() and texture_path.read_bytes() == png):
-                _atomic_write(texture_path, png)
+                atomic_write(texture_path, png)
         extras = getattr(model, "extras", None)
         document = model_to_json(model, folder.resolve(), texture)
         if extras:
             document["extras"] = extras
-        _atomic_write(target, dumps(document).encode("utf-8"))
+        atomic_write(target, dumps(document).encode("utf-8"))
     except OSError as error:
         raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
     _remove_stale_textures(folder, target.stem, keep=texture_name)
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write to a temporary file in the same folder, fsync, rename over `path`, fsync folder."""
-    fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp makes the file private (0600); give it the mode a plain open() would.
-        os.chmod(temp, _file_mode(path))
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-    _fsync_folder(path.parent)
-
-
-def _file_mode(path: Path) -> int:
-    """The existing file's permissions, or those the umask gives a new file."""
-    try:
-        return path.stat().st_mode & 0o777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        return 0o666 & ~mask
-
-
-def _fsync_folder(folder: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
 
 
 def _remove_stale_textures(folder: Path, stem: str, keep: str | None) -> None:

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+from leafstudio._checks import check_finite
 from leafstudio.noise import NoiseChannel
-from leafstudio.noise._validate import check_finite
 
 #: Largest swing, flap or roll amplitude accepted, in radians (a quarter turn).
 MAX_ANGLE_RAD = math.pi / 2

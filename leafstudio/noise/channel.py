@@ -45,7 +45,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from leafstudio.noise._validate import check_finite, check_hurst, check_positive
+from leafstudio._checks import check_finite, check_hurst, check_positive
 from leafstudio.noise.exact import davies_harte
 from leafstudio.noise.rmd import displacement_std, midpoint_displacement
 from leafstudio.noise.spectral import spectral_autocovariance, spectral_synthesis

@@ -12,7 +12,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from leafstudio.noise._validate import as_signal, check_count
+from leafstudio._checks import as_signal, check_count
 
 #: Band of the spectral fit, as fractions of the sampling rate (see :func:`spectral_slope`).
 SPECTRAL_BAND = (1.0 / 256.0, 1.0 / 16.0)

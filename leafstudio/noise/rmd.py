@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from leafstudio.noise._validate import check_count, check_finite, check_hurst
+from leafstudio._checks import check_count, check_finite, check_hurst
 
 #: Largest number of RMD levels accepted (2**26 + 1 samples, 512 MiB of float64).
 MAX_LEVELS = 26

@@ -8,7 +8,7 @@ import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
 
-from leafstudio.noise._validate import check_count, check_finite
+from leafstudio._checks import check_count, check_finite
 
 #: Largest number of samples accepted (2**26).
 MAX_SAMPLES = 1 << 26

@@ -1,4 +1,7 @@
-"""Argument checks shared by the noise generators and estimators."""
+"""Argument checks shared by every layer: finite numbers, ranges, counts, 1-D signals.
+
+The messages start with the argument's name, so callers can report the field that is wrong.
+"""
 
 from __future__ import annotations
 
@@ -32,6 +35,14 @@ def check_positive(value: float, name: str) -> float:
     result = check_finite(value, name)
     if result <= 0.0:
         raise ValueError(f"{name}: must be > 0, got {result!r}")
+    return result
+
+
+def check_non_negative(value: float, name: str) -> float:
+    """Return `value` as a float, or raise ``ValueError`` unless it is finite and >= 0."""
+    result = check_finite(value, name)
+    if result < 0.0:
+        raise ValueError(f"{name}: must be >= 0, got {result!r}")
     return result
 
 
