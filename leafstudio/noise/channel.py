@@ -76,7 +76,9 @@ def segment_levels(period_s: float) -> int:
 
     A segment spans ``SEGMENT_PERIODS`` periods on ``2**L`` intervals, at least
     ``MIN_POINTS_PER_S`` grid points per second (so several grid points lie between the frames of
-    a 144 fps display), with 12 <= L <= 18.
+    a 144 fps display), with 12 <= L <= 18. The cap makes periods over 64 s coarser (2**18 points
+    over four periods: 18 points per second at the longest period, an hour), where the signal is
+    linear between grid points.
     """
     wanted = max(1.0, SEGMENT_PERIODS * period_s * MIN_POINTS_PER_S)
     return int(min(18, max(12, math.ceil(math.log2(wanted)))))
