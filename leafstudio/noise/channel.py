@@ -63,8 +63,10 @@ WINDOW_START_PERIODS = (0.5, 1.5)
 SQUASH = 1.5
 #: Grid density: at least this many grid points per second of signal (see ``segment_levels``).
 MIN_POINTS_PER_S = 1024
-#: Segments kept in memory per channel (a segment is 6 * 2**L bytes, 48 KiB at L = 13).
+#: Segments kept in memory per channel (a segment is 6 * 2**L bytes, 48 KiB at L = 13)...
 CACHE_SEGMENTS = 96
+#: ...but no more than this many bytes of them (long periods have big segments), at least 8.
+CACHE_BYTES = 32 * 1024 * 1024
 #: Segments one vectorised run of :meth:`NoiseChannel.gaussian` gathers from, at most.
 _RUN_SEGMENTS = 32
 #: Largest period accepted, in seconds (an hour).
@@ -322,7 +324,8 @@ class NoiseChannel:
         values.setflags(write=False)
         self._cache[k] = (values, start)
         self._stats["segments_generated"] += 1
-        while len(self._cache) > CACHE_SEGMENTS:
+        capacity = max(8, min(CACHE_SEGMENTS, CACHE_BYTES // values.nbytes))
+        while len(self._cache) > capacity:
             self._cache.popitem(last=False)
         return values, start
 
