@@ -75,6 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--seconds", type=float, default=10.0, help="animation length (default 10)")
     export.add_argument("--fps", type=float, default=30.0, help="keyframes per second (default 30)")
 
+    from leafstudio.render_cli import add_render_parser
+
+    add_render_parser(commands)
+
     sheet = commands.add_parser(
         "sheet",
         help="write a contact sheet (PNG) of the digitizer's overlays for many scans",
@@ -129,13 +133,24 @@ def _run_motion(args: argparse.Namespace) -> int:
     return 0
 
 
+SUBCOMMANDS = ("motion", "digitize", "export", "render", "sheet")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``leafstudio`` with `argv` (default: the process's arguments); return the exit code."""
+    """Run ``leafstudio`` with `argv` (default: the process's arguments); return the exit code.
+
+    No arguments open the desktop application on the bundled sample leaf; one argument that is
+    neither an option nor a subcommand opens that scan or leaf model in the application.
+    """
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    if not arguments or (
+        len(arguments) == 1 and not arguments[0].startswith("-") and arguments[0] not in SUBCOMMANDS
+    ):
+        from leafstudio.gui.app import main as gui_main
+
+        return gui_main(arguments)
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 0
+    args = parser.parse_args(arguments)
     try:
         if args.command == "motion":
             return _run_motion(args)
@@ -157,6 +172,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
             print(f"wrote {args.out}")
             return 0
+        if args.command == "render":
+            from leafstudio.render_cli import run_render
+
+            return run_render(
+                args.model, args.out, seconds=args.seconds, fps=args.fps, size=args.size, t=args.t
+            )
         if args.command == "sheet":
             from leafstudio.digitize.overlay import contact_sheet
 

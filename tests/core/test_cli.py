@@ -13,9 +13,13 @@ from leafstudio.cli import main
 from leafstudio.motion import MotionParams, leaf_pose
 
 
-def test_no_arguments_prints_the_subcommands(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main([]) == 0
-    assert "motion" in capsys.readouterr().out
+def test_help_lists_the_subcommands(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["--help"])
+    assert done.value.code == 0
+    out = capsys.readouterr().out
+    for command in ("motion", "digitize", "export", "sheet"):
+        assert command in out
 
 
 def test_motion_prints_the_pose_of_eq_9_to_13(capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,0 +1,112 @@
+"""Smoothness of the LeafStudio window: fps, CPU per frame, longest gap between frames.
+
+Two phases in the real window (1280x800, sample leaf, plots on):
+
+1. **idle**: the wind blows for ``--seconds``;
+2. **digitizing**: the same while a large scan (default: the 3307x4677
+   ``/work/shared/scans/leafareavision__raw_img1.jpg``) is digitized in the worker thread,
+   until the new leaf arrives. The 3D view must keep animating: the longest frame gap says
+   whether the worker starves the GUI thread.
+
+Frames are counted when the 3D view finishes ``paintGL`` (``frame_drawn``); CPU per frame is
+the process's CPU time (all threads, llvmpipe's included) over the frames drawn.
+
+Run under a display: ``xvfb-run -s "-screen 0 1280x800x24" python benchmarks/bench_gui.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QEventLoop, QTimer
+
+DEFAULT_SCAN = Path("/work/shared/scans/leafareavision__raw_img1.jpg")
+
+
+class FrameMeter:
+    """Wall time of every frame, and process CPU time between start and stop."""
+
+    def __init__(self) -> None:
+        self.stamps: list[float] = []
+        self._cpu0 = self._wall0 = 0.0
+        self.cpu_s = self.wall_s = 0.0
+
+    def on_frame(self, _time_s: float) -> None:
+        self.stamps.append(time.perf_counter())
+
+    def start(self) -> None:
+        self.stamps.clear()
+        self._cpu0, self._wall0 = time.process_time(), time.perf_counter()
+
+    def stop(self) -> None:
+        self.cpu_s = time.process_time() - self._cpu0
+        self.wall_s = time.perf_counter() - self._wall0
+
+    def report(self, name: str) -> str:
+        frames = len(self.stamps)
+        gaps = [b - a for a, b in zip(self.stamps, self.stamps[1:], strict=False)]
+        longest = max(gaps, default=float("nan")) * 1000
+        fps = frames / self.wall_s if self.wall_s else float("nan")
+        cpu = self.cpu_s / frames * 1000 if frames else float("nan")
+        return (
+            f"{name:>11}: {fps:6.1f} fps over {self.wall_s:5.1f} s, "
+            f"CPU {cpu:6.1f} ms/frame, longest gap {longest:6.1f} ms ({frames} frames)"
+        )
+
+
+def _wait(seconds: float) -> None:
+    loop = QEventLoop()
+    QTimer.singleShot(round(seconds * 1000), loop.quit)
+    loop.exec()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--scan", type=Path, default=DEFAULT_SCAN)
+    parser.add_argument("--timeout", type=float, default=120.0)
+    args = parser.parse_args(argv)
+
+    from leafstudio.gui.app import create_window, ensure_application
+
+    app = ensure_application(["leafstudio-bench"])
+    app.setApplicationName("LeafStudioBench")
+    window = create_window()
+    window.resize(1280, 800)
+    window.show()
+    meter = FrameMeter()
+    window.view3d.frame_drawn.connect(meter.on_frame)
+    _wait(1.0)  # warm up: shaders, first segments of noise
+
+    meter.start()
+    _wait(args.seconds)
+    meter.stop()
+    print(meter.report("idle"))
+
+    if args.scan.is_file():
+        done: list[str] = []
+        loop = QEventLoop()
+
+        def finished(outcome: str) -> None:
+            done.append(outcome)
+            loop.quit()
+
+        window.builder.built.connect(lambda *_: finished("built"))
+        window.builder.failed.connect(lambda _p, m: finished(f"failed: {m}"))
+        QTimer.singleShot(round(args.timeout * 1000), loop.quit)
+        meter.start()
+        window.open_scan(args.scan)
+        loop.exec()
+        meter.stop()
+        print(meter.report("digitizing"), "->", done[0] if done else "timed out", args.scan.name)
+    else:
+        print(f"digitizing: skipped ({args.scan} not found)")
+    window.document.mark_saved(window.document.path or Path("bench.json"))
+    window.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

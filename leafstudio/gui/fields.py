@@ -1,0 +1,209 @@
+"""How each MotionParams field appears in the UI: label, user unit, range and tooltip.
+
+The object names in ``ui/params_panel.ui`` are derived from the field paths here
+(``channel_x.hurst`` -> ``spin_channel_x__hurst``, ``slider_channel_x__hurst``), so the
+binding helper (:mod:`leafstudio.gui.binding`) needs no hand-written slot per control.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from leafstudio.noise.channel import METHODS
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """One editable field of MotionParams.
+
+    Parameters
+    ----------
+    path : str
+        Field path, e.g. ``"max_angle_x_rad"`` or ``"channel_x.hurst"``.
+    label : str
+        What the user reads.
+    unit : str
+        Suffix in the spin box, in user units (degrees, cm, s).
+    scale : float
+        ``ui_value = stored_value * scale`` (180/pi for angles kept in radians).
+    minimum, maximum, step : float
+        Range and single step in user units.
+    decimals : int
+        Decimals shown; 0 makes an integer spin box (the seed).
+    tooltip : str
+        The paper's equation the field enters.
+    kind : str
+        ``"number"`` (slider + spin box), ``"integer"`` (spin box) or ``"choice"`` (combo).
+    """
+
+    path: str
+    label: str
+    unit: str
+    scale: float
+    minimum: float
+    maximum: float
+    step: float
+    decimals: int
+    tooltip: str
+    kind: str = "number"
+
+    @property
+    def object_suffix(self) -> str:
+        """The Designer object-name suffix: the path with ``.`` spelled ``__``."""
+        return self.path.replace(".", "__")
+
+
+DEG = 180.0 / math.pi
+
+_TOP = (
+    FieldSpec(
+        "max_angle_x_rad",
+        "Wx swing",
+        " °",
+        DEG,
+        0.0,
+        90.0,
+        0.5,
+        1,
+        "Wx, eq. (9): x(t) = Wx·Nx(t), the largest swing toward ±X (about the blade normal).",
+    ),
+    FieldSpec(
+        "max_angle_y_rad",
+        "Wy flap",
+        " °",
+        DEG,
+        0.0,
+        90.0,
+        0.5,
+        1,
+        "Wy, eq. (10): y(t) = Wy·Ny(t), the largest flap toward ±Y (about X).",
+    ),
+    FieldSpec(
+        "max_roll_rad",
+        "WR roll",
+        " °",
+        DEG,
+        0.0,
+        90.0,
+        0.5,
+        1,
+        "WR, eq. (13): R(t) = WR·NR(t) + a·x(t), the largest roll from the roll noise.",
+    ),
+    FieldSpec(
+        "max_shift_x_cm",
+        "Dx shift",
+        " cm",
+        1.0,
+        0.0,
+        20.0,
+        0.05,
+        2,
+        "Dx, eq. (11): Sx(t) = Dx·Nx(t), the largest displacement along X.",
+    ),
+    FieldSpec(
+        "max_shift_y_cm",
+        "Dy shift",
+        " cm",
+        1.0,
+        0.0,
+        20.0,
+        0.05,
+        2,
+        "Dy, eq. (12): Sy(t) = Dy·Ny(t), the largest displacement along Y.",
+    ),
+    FieldSpec(
+        "helix_coupling",
+        "a helix",
+        "",
+        1.0,
+        -5.0,
+        5.0,
+        0.05,
+        2,
+        "a, eq. (13): R(t) = WR·NR(t) + a·x(t): how much roll follows the swing (Fig. 2).",
+    ),
+)
+
+CHANNELS = (
+    ("channel_x", "Nx (swing, eq. 9 and 11)"),
+    ("channel_y", "Ny (flap, eq. 10 and 12)"),
+    ("channel_roll", "NR (roll, eq. 13)"),
+)
+
+
+def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
+    name = title.split(" ")[0]
+    return (
+        FieldSpec(
+            f"{channel}.hurst",
+            "H",
+            "",
+            1.0,
+            0.01,
+            0.99,
+            0.01,
+            2,
+            f"Hurst exponent of {name}: fBm with spectrum 1/f^(2H+1); larger H is smoother "
+            "(section 2.1; enters eq. (9)-(13) through the channel).",
+        ),
+        FieldSpec(
+            f"{channel}.period_s",
+            "period",
+            " s",
+            1.0,
+            0.1,
+            120.0,
+            0.1,
+            1,
+            f"Time scale of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
+        ),
+        FieldSpec(
+            f"{channel}.phase_s",
+            "phase",
+            " s",
+            1.0,
+            0.0,
+            120.0,
+            0.1,
+            1,
+            f"Time offset of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
+        ),
+        FieldSpec(
+            f"{channel}.seed",
+            "seed",
+            "",
+            1.0,
+            0.0,
+            999_999.0,
+            1.0,
+            0,
+            f"Random seed of {name}: same seed, same wind (eq. (9)-(13)).",
+            kind="integer",
+        ),
+        FieldSpec(
+            f"{channel}.method",
+            "method",
+            "",
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0,
+            f"Generator of {name}: the paper's random midpoint displacement ('rmd'), exact "
+            "Davies-Harte fBm or inverse-FFT spectral synthesis.",
+            kind="choice",
+        ),
+    )
+
+
+#: Every field, in the order the panel shows them.
+FIELDS: tuple[FieldSpec, ...] = _TOP + tuple(
+    spec for channel, title in CHANNELS for spec in _channel_fields(channel, title)
+)
+
+#: The generator names offered in the method combo boxes.
+METHOD_CHOICES: tuple[str, ...] = tuple(METHODS)
+
+#: Steps of every slider (a slider is an integer control; the spin box holds the value).
+SLIDER_STEPS = 1000

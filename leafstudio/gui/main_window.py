@@ -1,0 +1,418 @@
+"""LeafStudio's main window: the 3D view, dockable panels, menus, files and the scan worker."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from PySide6.QtCore import QByteArray, QSettings, Qt
+from PySide6.QtGui import (
+    QAction,
+    QCloseEvent,
+    QDragEnterEvent,
+    QDropEvent,
+    QIcon,
+    QKeySequence,
+)
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QDoubleSpinBox,
+    QFileDialog,
+    QLabel,
+    QMainWindow,
+    QMenu,
+    QMenuBar,
+    QMessageBox,
+    QProgressBar,
+    QWidget,
+)
+
+from leafstudio.gui.builder import ScanBuilder
+from leafstudio.gui.clock import AnimationClock
+from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.params_panel import ParamsPanel, load_ui
+from leafstudio.gui.scan_panel import ScanPanel
+from leafstudio.gui.signals_panel import HISTORY_S, SignalsPanel
+from leafstudio.gui.view3d import LeafView3D
+from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
+from leafstudio.model import LeafModel
+from leafstudio.paths import resources_dir
+
+#: Suffixes opened as leaf models; anything else is treated as a scan.
+MODEL_SUFFIXES = (".json",)
+SCAN_FILTER = "Scans (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.webp);;All files (*)"
+MODEL_FILTER = "Leaf models (*.json);;All files (*)"
+MAX_RECENT = 8
+#: Bump when the docks change, so a layout saved by an older version is not restored.
+LAYOUT_VERSION = 1
+_SETTINGS_STATE = "main_window/state"
+_SETTINGS_GEOMETRY = "main_window/geometry"
+_SETTINGS_RECENT = "recent_files"
+
+
+class MainWindow(QMainWindow):
+    """The application window.
+
+    Parameters
+    ----------
+    parent : QWidget, optional
+        Qt parent.
+    """
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setObjectName("main_window")
+        self.setAcceptDrops(True)
+        self.document = LeafDocument(self)
+        self.clock = AnimationClock(self)
+        self.builder = ScanBuilder(self)
+
+        self.view3d = LeafView3D(self.document, self.clock)
+        self.setCentralWidget(self.view3d)
+        self.params_panel = ParamsPanel(self.document)
+        self.signals_panel = SignalsPanel(self.document, self.clock)
+        self.scan_panel = ScanPanel(self.document, self.builder)
+        self.docks: dict[str, QDockWidget] = {}
+        self._add_dock(
+            "dock_params", "Wind", self.params_panel, Qt.DockWidgetArea.LeftDockWidgetArea
+        )
+        self._add_dock("dock_scan", "Scan", self.scan_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        self._add_dock(
+            "dock_signals", "Signals", self.signals_panel, Qt.DockWidgetArea.BottomDockWidgetArea
+        )
+
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 100)
+        self.progress.setMaximumWidth(220)
+        self.progress.hide()
+        self.progress_label = QLabel()
+        self.statusBar().addPermanentWidget(self.progress_label)
+        self.statusBar().addPermanentWidget(self.progress)
+
+        self._build_actions()
+        self._build_menus()
+        self._build_toolbar()
+
+        self.document.dirty_changed.connect(self._update_title)
+        self.document.path_changed.connect(self._update_title)
+        self.document.model_changed.connect(self._update_title)
+        self.builder.started.connect(self._on_build_started)
+        self.builder.progress.connect(self._on_build_progress)
+        self.builder.built.connect(self._on_built)
+        self.builder.failed.connect(self._on_build_failed)
+
+        icon = resources_dir() / "icons" / "leafstudio.svg"
+        if icon.is_file():
+            self.setWindowIcon(QIcon(str(icon)))
+        style = resources_dir() / "style.qss"
+        if style.is_file():
+            self.setStyleSheet(style.read_text(encoding="utf-8"))
+        self.resize(1280, 800)
+        self.resizeDocks(
+            [self.docks["dock_params"], self.docks["dock_scan"]],
+            [330, 300],
+            Qt.Orientation.Horizontal,
+        )
+        self.resizeDocks([self.docks["dock_signals"]], [240], Qt.Orientation.Vertical)
+        self._restore_layout()
+        self._update_title()
+        # Start a minute in, so the plots and spectra have a full history from the first frame.
+        self.clock.seek(HISTORY_S)
+        self.clock.play()
+
+    # -- construction ------------------------------------------------------------------------
+    def _add_dock(self, name: str, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> None:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(name)
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        self.docks[name] = dock
+
+    def _ui_action(self, name: str, slot: Callable[..., object]) -> QAction:
+        action = self._menus_form.findChild(QAction, name)
+        if action is None:
+            raise LookupError(f"main_window.ui: no action named {name}")
+        action.triggered.connect(slot)
+        return action
+
+    def _build_actions(self) -> None:
+        # Menus and actions come from ui/main_window.ui; the menu bar moves into this window.
+        self._menus_form = load_ui("main_window.ui", self)
+        self._menus_form.hide()
+        menubar = self._menus_form.findChild(QMenuBar, "menubar")
+        if menubar is None:
+            raise LookupError("main_window.ui: no QMenuBar named menubar")
+        self.setMenuBar(menubar)
+        self.action_open_scan = self._ui_action("action_open_scan", self._open_scan_dialog)
+        self.action_open = self._ui_action("action_open", self._open_model_dialog)
+        self.action_save = self._ui_action("action_save", self.save)
+        self.action_save_as = self._ui_action("action_save_as", self.save_as)
+        self.action_export = self._ui_action("action_export", self._export_dialog)
+        self.action_quit = self._ui_action("action_quit", self.close)
+        self.action_play = self._ui_action("action_play", self.clock.toggle)
+        self.clock.playing_changed.connect(self.action_play.setChecked)
+        self.action_step = self._ui_action("action_step", self.clock.step)
+        self.action_reset_camera = self._ui_action("action_reset_camera", self.view3d.reset_camera)
+        self.action_split = self._ui_action("action_split", self.view3d.set_split)
+        self.action_undo = self.document.undo_stack.createUndoAction(self, "&Undo")
+        self.action_undo.setShortcuts([QKeySequence("Ctrl+Z")])
+        self.action_redo = self.document.undo_stack.createRedoAction(self, "&Redo")
+        self.action_redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence("Ctrl+Y")])
+
+    def _menu(self, name: str) -> QMenu:
+        menu = self.menuBar().findChild(QMenu, name)  # the menu bar now belongs to self
+        if menu is None:
+            raise LookupError(f"main_window.ui: no menu named {name}")
+        return menu
+
+    def _build_menus(self) -> None:
+        self.menu_recent = self._menu("menu_recent")
+        menu_edit = self._menu("menu_edit")
+        menu_edit.addAction(self.action_undo)
+        menu_edit.addAction(self.action_redo)
+        menu_view = self._menu("menu_view")
+        for dock in self.docks.values():
+            menu_view.addAction(dock.toggleViewAction())
+        self._fill_recent()
+        # Also on the window itself, so the shortcuts work wherever the focus is in it.
+        self.addActions(
+            [
+                self.action_open_scan,
+                self.action_open,
+                self.action_save,
+                self.action_save_as,
+                self.action_export,
+                self.action_quit,
+                self.action_play,
+                self.action_step,
+                self.action_reset_camera,
+                self.action_split,
+                self.action_undo,
+                self.action_redo,
+            ]
+        )
+
+    def _build_toolbar(self) -> None:
+        bar = self.addToolBar("Animation")
+        bar.setObjectName("toolbar_animation")
+        for action in (self.action_play, self.action_step, self.action_reset_camera):
+            bar.addAction(action)
+        bar.addAction(self.action_split)
+        self.spin_time_scale = QDoubleSpinBox()
+        self.spin_time_scale.setRange(0.05, 8.0)
+        self.spin_time_scale.setSingleStep(0.25)
+        self.spin_time_scale.setValue(1.0)
+        self.spin_time_scale.setSuffix(" x")
+        self.spin_time_scale.setToolTip("Animation speed")
+        self.spin_time_scale.valueChanged.connect(self._set_time_scale)
+        bar.addWidget(QLabel(" Speed "))
+        bar.addWidget(self.spin_time_scale)
+
+    def _set_time_scale(self, value: float) -> None:
+        self.clock.time_scale = value
+
+    # -- settings ----------------------------------------------------------------------------
+    def _restore_layout(self) -> None:
+        settings = QSettings()
+        geometry = settings.value(_SETTINGS_GEOMETRY)
+        state = settings.value(_SETTINGS_STATE)
+        if isinstance(geometry, QByteArray):
+            self.restoreGeometry(geometry)
+        if isinstance(state, QByteArray):
+            self.restoreState(state, LAYOUT_VERSION)
+
+    def save_layout(self) -> None:
+        """Remember the dock layout and window geometry in QSettings."""
+        settings = QSettings()
+        settings.setValue(_SETTINGS_GEOMETRY, self.saveGeometry())
+        settings.setValue(_SETTINGS_STATE, self.saveState(LAYOUT_VERSION))
+        settings.sync()
+
+    def recent_files(self) -> list[str]:
+        """Recently opened or saved files, newest first."""
+        value = QSettings().value(_SETTINGS_RECENT, [])
+        if isinstance(value, str):
+            return [value]
+        return [str(v) for v in value] if isinstance(value, list) else []
+
+    def _add_recent(self, path: Path) -> None:
+        files = [str(path)] + [f for f in self.recent_files() if f != str(path)]
+        settings = QSettings()
+        settings.setValue(_SETTINGS_RECENT, files[:MAX_RECENT])
+        settings.sync()
+        self._fill_recent()
+
+    def _fill_recent(self) -> None:
+        self.menu_recent.clear()
+        for name in self.recent_files():
+            action = self.menu_recent.addAction(Path(name).name)
+            action.setToolTip(name)
+            action.setData(name)
+            action.triggered.connect(lambda _checked=False, n=name: self.open_path(Path(n)))
+        self.menu_recent.setEnabled(not self.menu_recent.isEmpty())
+
+    # -- opening -----------------------------------------------------------------------------
+    def open_path(self, path: Path) -> bool:
+        """Open a leaf model (``.json``) or digitize a scan (anything else).
+
+        Returns
+        -------
+        bool
+            False when nothing was started (cancelled, or a model that failed to load).
+        """
+        path = Path(path)
+        if path.suffix.lower() in MODEL_SUFFIXES:
+            return self.open_model(path)
+        return self.open_scan(path)
+
+    def open_model(self, path: Path) -> bool:
+        """Load a leaf-model JSON file; a bad file is reported and the current leaf kept."""
+        if not self.maybe_discard():
+            return False
+        try:
+            model = load_leaf(path)
+        except (LeafModelError, OSError, ValueError) as error:
+            self.show_error(path, str(error))
+            return False
+        self.document.set_model(model, Path(path))
+        self._add_recent(Path(path))
+        return True
+
+    def open_scan(self, path: Path) -> bool:
+        """Digitize a scan in the worker; the leaf arrives later (see :attr:`builder`)."""
+        if not self.maybe_discard():
+            return False
+        self.builder.build(Path(path), self.scan_panel.settings(), self.document.params)
+        return True
+
+    def _open_scan_dialog(self) -> None:
+        name, _ = QFileDialog.getOpenFileName(self, "Open scan", "", SCAN_FILTER)
+        if name:
+            self.open_scan(Path(name))
+
+    def _open_model_dialog(self) -> None:
+        name, _ = QFileDialog.getOpenFileName(self, "Open leaf model", "", MODEL_FILTER)
+        if name:
+            self.open_model(Path(name))
+
+    def _on_build_started(self, path: str) -> None:
+        self.progress.setValue(0)
+        self.progress.show()
+        self.progress_label.setText(f"Digitizing {Path(path).name}…")
+
+    def _on_build_progress(self, fraction: float, stage: str) -> None:
+        self.progress.setValue(round(100 * fraction))
+        self.progress_label.setText(stage)
+
+    def _on_built(self, model: object, path: str) -> None:
+        self.progress.hide()
+        self.progress_label.setText("")
+        if isinstance(model, LeafModel):
+            self.document.set_model(model, None, dirty=True)
+            self._add_recent(Path(path))
+            self.statusBar().showMessage(f"Digitized {Path(path).name}", 5000)
+
+    def _on_build_failed(self, path: str, message: str) -> None:
+        self.progress.hide()
+        self.progress_label.setText("")
+        self.show_error(Path(path), message)
+
+    def show_error(self, path: Path, message: str) -> None:
+        """Tell the user a file could not be used (naming it and the problem)."""
+        QMessageBox.warning(self, "LeafStudio", f"Could not open {path}:\n\n{message}")
+
+    # -- saving ------------------------------------------------------------------------------
+    def save(self) -> bool:
+        """Save to the current file, or ask for one."""
+        if self.document.path is None:
+            return self.save_as()
+        return self.save_to(self.document.path)
+
+    def save_as(self) -> bool:
+        """Ask for a file and save there."""
+        name, _ = QFileDialog.getSaveFileName(self, "Save leaf model", "", MODEL_FILTER)
+        if not name:
+            return False
+        path = Path(name)
+        if not path.suffix:
+            path = path.with_suffix(".json")
+        return self.save_to(path)
+
+    def save_to(self, path: Path) -> bool:
+        """Write the leaf model (with the current parameters) to `path`."""
+        model = self.document.model
+        if model is None:
+            return False
+        try:
+            save_leaf(model, path)
+        except (OSError, ValueError) as error:
+            QMessageBox.warning(self, "LeafStudio", f"Could not save {path}:\n\n{error}")
+            return False
+        self.document.mark_saved(Path(path))
+        self._add_recent(Path(path))
+        self.statusBar().showMessage(f"Saved {Path(path).name}", 5000)
+        return True
+
+    def _export_dialog(self) -> None:
+        name, _ = QFileDialog.getSaveFileName(self, "Export glTF", "", "glTF binary (*.glb)")
+        if name:
+            self.export_to(Path(name))
+
+    def export_to(self, path: Path, seconds: float = 10.0, fps: float = 30.0) -> bool:
+        """Export the leaf with its motion baked as keyframes (binary glTF)."""
+        model = self.document.model
+        if model is None:
+            return False
+        try:
+            export_gltf(model, path, seconds=seconds, fps=fps)
+        except (OSError, ValueError) as error:
+            QMessageBox.warning(self, "LeafStudio", f"Could not export {path}:\n\n{error}")
+            return False
+        self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
+        return True
+
+    def maybe_discard(self) -> bool:
+        """Ask before unsaved changes are lost; True when it is fine to go on."""
+        if not self.document.dirty:
+            return True
+        answer = QMessageBox.question(
+            self,
+            "LeafStudio",
+            "The leaf has unsaved changes. Save them first?",
+            QMessageBox.StandardButton.Save
+            | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel,
+            QMessageBox.StandardButton.Save,
+        )
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save()
+        return answer == QMessageBox.StandardButton.Discard
+
+    def _update_title(self, *_args: object) -> None:
+        path = self.document.path
+        name = path.name if path is not None else "untitled"
+        self.setWindowTitle(f"{name}[*] — LeafStudio")
+        self.setWindowModified(self.document.dirty)
+
+    # -- events ------------------------------------------------------------------------------
+    def dragEnterEvent(self, event: QDragEnterEvent) -> None:
+        """Accept local files dragged over the window."""
+        if event.mimeData().hasUrls() and any(u.isLocalFile() for u in event.mimeData().urls()):
+            event.acceptProposedAction()
+
+    def dropEvent(self, event: QDropEvent) -> None:
+        """Open the first dropped file (a scan or a leaf model)."""
+        files = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
+        if files:
+            event.acceptProposedAction()
+            self.open_path(Path(files[0]))
+
+    def closeEvent(self, event: QCloseEvent) -> None:
+        """Ask about unsaved changes, remember the layout, stop the worker."""
+        if not self.maybe_discard():
+            event.ignore()
+            return
+        self.save_layout()
+        self.clock.pause()
+        self.builder.wait()
+        event.accept()

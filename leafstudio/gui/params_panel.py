@@ -1,0 +1,164 @@
+"""The motion-parameter panel: every MotionParams field, presets and an overall wind strength.
+
+The layout is ``ui/params_panel.ui`` (loaded at runtime with QUiLoader); its controls are bound
+to the document by object name (:func:`leafstudio.gui.binding.bind_fields`).
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+from PySide6.QtCore import QFile, QIODevice, QSignalBlocker
+from PySide6.QtUiTools import QUiLoader
+from PySide6.QtWidgets import (
+    QComboBox,
+    QInputDialog,
+    QScrollArea,
+    QSlider,
+    QSpinBox,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from leafstudio.gui.binding import FieldBinding, bind_fields
+from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.presets import (
+    BUILTIN_PRESETS,
+    delete_user_preset,
+    save_user_preset,
+    user_presets,
+)
+from leafstudio.paths import ui_dir
+
+_CUSTOM = "(custom)"
+_W = TypeVar("_W", bound=QWidget)
+
+
+def load_ui(name: str, parent: QWidget | None = None) -> QWidget:
+    """Load ``ui/<name>`` with QUiLoader.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read or parsed.
+    """
+    path = ui_dir() / name
+    file = QFile(str(path))
+    if not file.open(QIODevice.OpenModeFlag.ReadOnly):
+        raise OSError(f"{path}: cannot open ({file.errorString()})")
+    loader = QUiLoader()
+    try:
+        widget = loader.load(file, parent)
+    except RuntimeError as error:
+        raise OSError(f"{path}: {loader.errorString() or error}") from error
+    finally:
+        file.close()
+    if widget is None:
+        raise OSError(f"{path}: not a valid Designer file ({loader.errorString()})")
+    return widget
+
+
+def _child(root: QWidget, kind: type[_W], name: str) -> _W:
+    widget = root.findChild(kind, name)
+    if widget is None:
+        raise LookupError(f"params_panel.ui: no {kind.__name__} named {name}")
+    return widget
+
+
+class ParamsPanel(QWidget):
+    """Edits the document's MotionParams; shows them back whenever they change.
+
+    Parameters
+    ----------
+    document : LeafDocument
+        The state the panel edits.
+    parent : QWidget, optional
+        Qt parent.
+    """
+
+    def __init__(self, document: LeafDocument, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setObjectName("params_panel")
+        self._document = document
+        self.form = load_ui("params_panel.ui")
+        scroll = QScrollArea(self)
+        scroll.setWidgetResizable(True)
+        scroll.setWidget(self.form)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(scroll)
+
+        self.bindings: dict[str, FieldBinding] = bind_fields(self.form, document)
+        self.combo_preset = _child(self.form, QComboBox, "combo_preset")
+        self.slider_wind_strength = _child(self.form, QSlider, "slider_wind_strength")
+        self.spin_wind_strength = _child(self.form, QSpinBox, "spin_wind_strength")
+        self._wind_percent = 100
+        self._fill_presets()
+        self.combo_preset.activated.connect(self._on_preset_activated)
+        _child(self.form, QToolButton, "button_save_preset").clicked.connect(self._save_preset)
+        _child(self.form, QToolButton, "button_delete_preset").clicked.connect(self._delete_preset)
+        self.slider_wind_strength.valueChanged.connect(self.spin_wind_strength.setValue)
+        self.spin_wind_strength.valueChanged.connect(self._on_wind_strength)
+        document.model_changed.connect(self._reset_wind_strength)
+
+    # -- presets -----------------------------------------------------------------------------
+    def _fill_presets(self, select: str = _CUSTOM) -> None:
+        with QSignalBlocker(self.combo_preset):
+            self.combo_preset.clear()
+            self.combo_preset.addItem(_CUSTOM)
+            self.combo_preset.addItems(list(BUILTIN_PRESETS))
+            users = sorted(user_presets())
+            if users:
+                self.combo_preset.insertSeparator(self.combo_preset.count())
+                self.combo_preset.addItems(users)
+            self.combo_preset.setCurrentText(select)
+
+    def apply_preset(self, name: str) -> None:
+        """Set the parameters to the built-in or user preset `name` (one undo step).
+
+        Raises
+        ------
+        KeyError
+            When there is no such preset.
+        """
+        params = BUILTIN_PRESETS.get(name) or user_presets()[name]
+        self._document.set_params(params, f"Preset {name}")
+        self._reset_wind_strength()
+
+    def _on_preset_activated(self, index: int) -> None:
+        name = self.combo_preset.itemText(index)
+        if name and name != _CUSTOM:
+            self.apply_preset(name)
+
+    def save_preset(self, name: str) -> None:
+        """Store the current parameters as the user preset `name` (in QSettings)."""
+        save_user_preset(name, self._document.params)
+        self._fill_presets(name)
+
+    def _save_preset(self) -> None:
+        name, ok = QInputDialog.getText(self, "Save preset", "Preset name:")
+        name = name.strip()
+        if ok and name and name not in BUILTIN_PRESETS and name != _CUSTOM:
+            self.save_preset(name)
+
+    def _delete_preset(self) -> None:
+        name = self.combo_preset.currentText()
+        if name in user_presets():
+            delete_user_preset(name)
+            self._fill_presets()
+
+    # -- wind strength -----------------------------------------------------------------------
+    def _on_wind_strength(self, percent: int) -> None:
+        with QSignalBlocker(self.slider_wind_strength):
+            self.slider_wind_strength.setValue(percent)
+        if percent != self._wind_percent and self._wind_percent > 0:
+            factor = percent / self._wind_percent
+            self._wind_percent = percent
+            self._document.scale_wind(factor)
+
+    def _reset_wind_strength(self) -> None:
+        self._wind_percent = 100
+        for widget in (self.spin_wind_strength, self.slider_wind_strength):
+            with QSignalBlocker(widget):
+                widget.setValue(100)

@@ -1,0 +1,271 @@
+"""The scan panel: the scan with what the digitizer found drawn over it, settings, measurements.
+
+Contour, polygon vertices, petiole centreline, junction and tip come from
+``model.landmarks`` (image pixels, (row, col)); the digitize settings re-run the build in the
+worker (:class:`~leafstudio.gui.builder.ScanBuilder`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+from numpy.typing import NDArray
+from PIL import Image
+from PySide6.QtCore import QPointF, Qt
+from PySide6.QtGui import QKeySequence, QShortcut
+from PySide6.QtWidgets import (
+    QApplication,
+    QDoubleSpinBox,
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
+
+from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
+from leafstudio.gui.document import LeafDocument
+from leafstudio.model import LeafModel
+
+#: Largest side of the scan shown (bigger scans are shown subsampled).
+MAX_DISPLAY_PX = 2048
+
+
+def _xy(points_rc: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(x, y) = (col, row) of (row, col) points, closed rings left as given."""
+    pts = np.asarray(points_rc, dtype=np.float64).reshape(-1, 2)
+    return pts[:, 1], pts[:, 0]
+
+
+def _closed(points_rc: NDArray[np.float64]) -> NDArray[np.float64]:
+    pts = np.asarray(points_rc, dtype=np.float64).reshape(-1, 2)
+    return np.vstack([pts, pts[:1]]) if len(pts) else pts
+
+
+def _auto(value: float) -> float | None:
+    return None if value <= 0 else value
+
+
+class ScanPanel(QWidget):
+    """Shows the current leaf's scan and landmarks; edits the digitize settings.
+
+    Parameters
+    ----------
+    document : LeafDocument
+        Supplies the model whose scan and landmarks are shown.
+    builder : ScanBuilder
+        Where a re-run of the digitizer goes.
+    parent : QWidget, optional
+        Qt parent.
+    """
+
+    def __init__(
+        self, document: LeafDocument, builder: ScanBuilder, parent: QWidget | None = None
+    ) -> None:
+        super().__init__(parent)
+        self.setObjectName("scan_panel")
+        self._document = document
+        self._builder = builder
+        self._shown_scan: str | None = None
+        self._picking = False
+        self._display_step = 1
+
+        self.plot = pg.PlotWidget()
+        self.plot.setAspectLocked(True)
+        self.plot.invertY(True)
+        self.plot.hideAxis("left")
+        self.plot.hideAxis("bottom")
+        self.image = pg.ImageItem(axisOrder="row-major")
+        self.plot.addItem(self.image)
+        self.contour = self.plot.plot(pen=pg.mkPen("#ffd700", width=1.5))
+        self.polygon = self.plot.plot(
+            pen=pg.mkPen("#00bfff", width=1), symbol="o", symbolSize=5, symbolBrush="#00bfff"
+        )
+        self.petiole = self.plot.plot(pen=pg.mkPen("#ff4500", width=2))
+        self.points = pg.ScatterPlotItem(size=10, pen=pg.mkPen("k"))
+        self.plot.addItem(self.points)
+        self.plot.scene().sigMouseClicked.connect(self._on_click)
+
+        self.spin_dpi = self._spin(0.0, 4800.0, 0, " dpi", "Scanner resolution (0: from the file)")
+        self.spin_px_per_cm = self._spin(0.0, 2000.0, 2, " px/cm", "Scale (0: automatic)")
+        self.spin_tolerance = self._spin(
+            0.0, 10.0, 2, " mm", "Outline simplification (0: fewest vertices with IoU ≥ 0.99)"
+        )
+        self.button_pick = QPushButton("Pick leaf")
+        self.button_pick.setCheckable(True)
+        self.button_pick.setToolTip("Click a leaf in the scan to digitize that one")
+        self.button_pick.toggled.connect(self._set_picking)
+        self.button_rebuild = QPushButton("Rebuild")
+        self.button_rebuild.setToolTip("Digitize the scan again with these settings")
+        self.button_rebuild.clicked.connect(self.rebuild)
+        self.status = QLabel()
+
+        self.table = QTableWidget(0, 2)
+        self.table.setObjectName("measurements_table")
+        self.table.setHorizontalHeaderLabels(["Measurement", "Value"])
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.table.verticalHeader().hide()
+        copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
+        copy.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
+        copy.activated.connect(self.copy_measurements)
+
+        form = QFormLayout()
+        form.addRow("Resolution", self.spin_dpi)
+        form.addRow("Scale", self.spin_px_per_cm)
+        form.addRow("Tolerance", self.spin_tolerance)
+        buttons = QHBoxLayout()
+        buttons.addWidget(self.button_pick)
+        buttons.addWidget(self.button_rebuild)
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.plot, 3)
+        layout.addLayout(form)
+        layout.addLayout(buttons)
+        layout.addWidget(self.status)
+        layout.addWidget(self.table, 1)
+
+        document.model_changed.connect(self._on_model_changed)
+        self._on_model_changed()
+
+    @staticmethod
+    def _spin(low: float, high: float, decimals: int, suffix: str, tip: str) -> QDoubleSpinBox:
+        spin = QDoubleSpinBox()
+        spin.setRange(low, high)
+        spin.setDecimals(decimals)
+        spin.setSuffix(suffix)
+        spin.setSpecialValueText("auto")
+        spin.setToolTip(tip)
+        return spin
+
+    # -- document -> view --------------------------------------------------------------------
+    def _on_model_changed(self) -> None:
+        model = self._document.model
+        self._show_scan(model)
+        self._show_landmarks(model)
+        self._show_measurements(model)
+
+    def scan_path(self) -> Path | None:
+        """The current model's scan file, when it exists on disk."""
+        model = self._document.model
+        if model is None or model.source.path is None:
+            return None
+        path = Path(model.source.path)
+        if not path.is_absolute() and self._document.path is not None:
+            path = self._document.path.parent / path
+        return path if path.is_file() else None
+
+    def _show_scan(self, model: LeafModel | None) -> None:
+        path = self.scan_path()
+        key = str(path) if path is not None else None
+        if key == self._shown_scan:
+            return
+        self._shown_scan = key
+        if path is None:
+            self.image.clear()
+            self.status.setText("scan not found" if model is not None else "")
+            return
+        try:
+            with Image.open(path) as img:
+                rgb = np.asarray(img.convert("RGB"))
+        except OSError as error:
+            self.image.clear()
+            self.status.setText(f"{path.name}: {error}")
+            return
+        step = max(1, int(np.ceil(max(rgb.shape[:2]) / MAX_DISPLAY_PX)))
+        self._display_step = step
+        self.image.setImage(rgb[::step, ::step], autoLevels=False, levels=(0, 255))
+        self.image.setRect(0.0, 0.0, float(rgb.shape[1]), float(rgb.shape[0]))
+        self.status.setText(path.name)
+
+    def _show_landmarks(self, model: LeafModel | None) -> None:
+        if model is None:
+            for item in (self.contour, self.polygon, self.petiole):
+                item.setData([], [])
+            self.points.setData([])
+            return
+        marks = model.landmarks
+        self.contour.setData(*_xy(_closed(marks.contour_px)))
+        self.polygon.setData(*_xy(_closed(marks.polygon_px)))
+        self.petiole.setData(*_xy(marks.petiole_centreline_px))
+        spots = [
+            {"pos": (marks.junction_px[1], marks.junction_px[0]), "brush": "#ff00ff"},
+            {"pos": (marks.tip_px[1], marks.tip_px[0]), "brush": "#00ff00"},
+            {"pos": (marks.base_px[1], marks.base_px[0]), "brush": "#ff4500"},
+        ]
+        self.points.setData(spots)
+        self.plot.autoRange()
+
+    def measurement_rows(self) -> list[tuple[str, str]]:
+        """(name, value with unit) of the current model's measurements."""
+        model = self._document.model
+        if model is None:
+            return []
+        m = model.measurements
+        unit = m.unit
+        rows = [
+            ("Blade length", f"{m.blade_length:.3f} {unit}"),
+            ("Blade width", f"{m.blade_width:.3f} {unit}"),
+            ("Tissue area", f"{m.tissue_area:.3f} {unit}²"),
+            ("Filled area", f"{m.filled_area:.3f} {unit}²"),
+            ("Perimeter", f"{m.perimeter:.3f} {unit}"),
+            ("Petiole length", f"{m.petiole_length:.3f} {unit}"),
+            ("Polygon vertices", str(len(model.landmarks.polygon_px))),
+            ("Mesh triangles", str(len(model.mesh.triangles))),
+            ("Scale", f"{model.scale.px_per_cm or 0:.2f} px/cm ({model.scale.source})"),
+        ]
+        return rows
+
+    def _show_measurements(self, _model: LeafModel | None) -> None:
+        rows = self.measurement_rows()
+        self.table.setRowCount(len(rows))
+        for r, (name, value) in enumerate(rows):
+            self.table.setItem(r, 0, QTableWidgetItem(name))
+            self.table.setItem(r, 1, QTableWidgetItem(value))
+
+    def copy_measurements(self) -> str:
+        """Copy the measurements to the clipboard as tab-separated text (Ctrl+C); return it."""
+        text = "\n".join(f"{name}\t{value}" for name, value in self.measurement_rows())
+        QApplication.clipboard().setText(text)
+        return text
+
+    # -- settings -> digitizer ---------------------------------------------------------------
+    def settings(self) -> DigitizeSettings:
+        """The digitize settings shown (0 reads as automatic)."""
+        return DigitizeSettings(
+            dpi=_auto(self.spin_dpi.value()),
+            px_per_cm=_auto(self.spin_px_per_cm.value()),
+            tolerance_mm=_auto(self.spin_tolerance.value()),
+            pick=self._builder.settings.pick,
+        )
+
+    def rebuild(self, pick: tuple[float, float] | None = None) -> bool:
+        """Re-run the digitizer on the current scan with the settings; False with no scan."""
+        path = self.scan_path()
+        if path is None:
+            self.status.setText("no scan to digitize")
+            return False
+        settings = self.settings()
+        if pick is not None:
+            settings = DigitizeSettings(
+                settings.dpi, settings.px_per_cm, settings.tolerance_mm, pick
+            )
+        self._shown_scan = None
+        self._builder.build(path, settings, self._document.params)
+        return True
+
+    def _set_picking(self, on: bool) -> None:
+        self._picking = on
+
+    def _on_click(self, event: object) -> None:
+        if not self._picking:
+            return
+        scene_pos = getattr(event, "scenePos", None)
+        if scene_pos is None:
+            return
+        point: QPointF = self.plot.getViewBox().mapSceneToView(scene_pos())
+        self.button_pick.setChecked(False)
+        self.rebuild(pick=(point.y(), point.x()))

@@ -1,0 +1,210 @@
+"""Live plots of the wind: Nx, Ny, NR and x, y, R over the last 10 s, and their spectra.
+
+pyqtgraph habits (``examples/scrollingPlots.py``): every curve is created once and fed with
+``setData`` from a ring buffer each tick, with clip-to-view and downsampling on. The spectra
+(Welch over the last minute) are refreshed a few times a second, not every frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyqtgraph as pg
+import scipy.signal
+from numpy.typing import NDArray
+from PySide6.QtCore import QTimer
+from PySide6.QtWidgets import QVBoxLayout, QWidget
+
+from leafstudio.gui.clock import AnimationClock
+from leafstudio.gui.document import LeafDocument
+from leafstudio.motion import MotionParams, leaf_pose
+from leafstudio.noise import spectral_slope
+
+#: Sampling rate of the plotted signals, Hz.
+SAMPLE_HZ = 50.0
+#: Seconds shown by the scrolling plots.
+WINDOW_S = 10.0
+#: Seconds of history the spectra are estimated from.
+HISTORY_S = 60.0
+#: Milliseconds between spectrum updates.
+SPECTRUM_MS = 300
+
+#: Row names of :class:`SignalHistory`'s buffer: the noises and the pose angles (degrees).
+SERIES = ("Nx", "Ny", "NR", "x", "y", "R")
+_COLOURS = ("#e6550d", "#31a354", "#3182bd")
+_CHANNELS = ("channel_x", "channel_y", "channel_roll")
+
+
+class SignalHistory:
+    """A ring buffer of the six signals on the grid ``k / SAMPLE_HZ``, up to `HISTORY_S` long.
+
+    Parameters
+    ----------
+    capacity : int
+        Samples kept.
+    """
+
+    def __init__(self, capacity: int = int(HISTORY_S * SAMPLE_HZ)) -> None:
+        self.capacity = capacity
+        self._data = np.zeros((len(SERIES), capacity))
+        self._times = np.zeros(capacity)
+        self._next = 0  # ring position written next
+        self._count = 0
+        self._last_k = -1  # grid index of the newest sample
+        self.params = MotionParams()
+
+    def _sample(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
+        pose = leaf_pose(self.params, k / SAMPLE_HZ)
+        return np.stack(
+            [
+                pose.noise_x,
+                pose.noise_y,
+                pose.noise_roll,
+                np.degrees(pose.angle_x_rad),
+                np.degrees(pose.angle_y_rad),
+                np.degrees(pose.roll_rad),
+            ]
+        )
+
+    def _append(self, k: NDArray[np.int64]) -> None:
+        values = self._sample(k)
+        slots = (self._next + np.arange(k.size)) % self.capacity
+        self._data[:, slots] = values
+        self._times[slots] = k / SAMPLE_HZ
+        self._next = int((self._next + k.size) % self.capacity)
+        self._count = min(self.capacity, self._count + k.size)
+        self._last_k = int(k[-1])
+
+    def reset(self, params: MotionParams, time_s: float) -> None:
+        """Forget everything and fill the history up to `time_s` with `params`."""
+        self.params = params
+        self._next = self._count = 0
+        newest = math.floor(time_s * SAMPLE_HZ)
+        oldest = max(0, newest - self.capacity + 1)
+        self._last_k = oldest - 1
+        self.advance(time_s)
+
+    def advance(self, time_s: float) -> None:
+        """Add the grid samples up to `time_s` (a jump backwards refills from scratch)."""
+        newest = math.floor(time_s * SAMPLE_HZ)
+        if newest < self._last_k:
+            self.reset(self.params, time_s)
+            return
+        if newest == self._last_k:
+            return
+        first = max(self._last_k + 1, newest - self.capacity + 1)
+        self._append(np.arange(first, newest + 1, dtype=np.int64))
+
+    def ordered(
+        self, seconds: float | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(times, data) oldest first, the last `seconds` of them (all by default)."""
+        n = self._count
+        if seconds is not None:
+            n = min(n, int(seconds * SAMPLE_HZ) + 1)
+        index = (self._next - n + np.arange(n)) % self.capacity
+        return self._times[index], self._data[:, index]
+
+
+class SignalsPanel(QWidget):
+    """Scrolling plots of N and of the pose, and log-log spectra with fitted slopes.
+
+    Parameters
+    ----------
+    document : LeafDocument
+        Supplies the motion parameters.
+    clock : AnimationClock
+        The animation time the plots follow.
+    parent : QWidget, optional
+        Qt parent.
+    """
+
+    def __init__(
+        self, document: LeafDocument, clock: AnimationClock, parent: QWidget | None = None
+    ) -> None:
+        super().__init__(parent)
+        self.setObjectName("signals_panel")
+        self._document = document
+        self._clock = clock
+        self.history = SignalHistory()
+        self.graphics = pg.GraphicsLayoutWidget()
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.graphics)
+
+        self.noise_plot = self.graphics.addPlot(row=0, col=0, title="Noise N(t)")
+        self.pose_plot = self.graphics.addPlot(row=1, col=0, title="Pose x, y, R (°)")
+        self.spectrum_plot = self.graphics.addPlot(
+            row=0, col=1, rowspan=2, title="Spectrum (Welch, last 60 s)"
+        )
+        self.pose_plot.setXLink(self.noise_plot)
+        self.noise_plot.setYRange(-1.0, 1.0)
+        self.pose_plot.setLabel("bottom", "t", units="s")
+        self.spectrum_plot.setLogMode(x=True, y=True)
+        self.spectrum_plot.setLabel("bottom", "f", units="Hz")
+        self.spectrum_legend = self.spectrum_plot.addLegend(offset=(-5, 5), brush=(0, 0, 0, 170))
+
+        self.curves: dict[str, pg.PlotDataItem] = {}
+        for i, name in enumerate(SERIES):
+            plot = self.noise_plot if i < 3 else self.pose_plot
+            curve = plot.plot(pen=pg.mkPen(_COLOURS[i % 3], width=1.5), name=name)
+            curve.setClipToView(True)
+            curve.setDownsampling(auto=True, method="peak")
+            self.curves[name] = curve
+        self.spectrum_curves: list[pg.PlotDataItem] = []
+        self.fitted_slopes: list[float] = [math.nan] * 3
+        for i, name in enumerate(SERIES[:3]):
+            curve = self.spectrum_plot.plot(pen=pg.mkPen(_COLOURS[i], width=1.5), name=name)
+            self.spectrum_curves.append(curve)
+
+        self._spectrum_timer = QTimer(self)
+        self._spectrum_timer.setInterval(SPECTRUM_MS)
+        self._spectrum_timer.timeout.connect(self.update_spectra)
+        self._spectrum_timer.start()
+
+        document.params_changed.connect(self._on_params_changed)
+        clock.ticked.connect(self._on_tick)
+        self._on_params_changed("")
+
+    def _on_params_changed(self, _field: str) -> None:
+        self.history.reset(self._document.params, self._clock.time_s)
+        self._redraw()
+        self.update_spectra()
+
+    def _on_tick(self, time_s: float) -> None:
+        self.history.advance(time_s)
+        self._redraw()
+
+    def _redraw(self) -> None:
+        times, data = self.history.ordered(WINDOW_S)
+        for row, name in enumerate(SERIES):
+            self.curves[name].setData(times, data[row])
+        now = self._clock.time_s
+        self.noise_plot.setXRange(max(0.0, now - WINDOW_S), max(WINDOW_S, now), padding=0)
+
+    def update_spectra(self) -> None:
+        """Welch spectra of Nx, Ny, NR over the history, with the fitted slope in the legend."""
+        _times, data = self.history.ordered()
+        params = self._document.params
+        for i, channel_name in enumerate(_CHANNELS):
+            hurst = getattr(params, channel_name).hurst
+            signal = data[i]
+            slope = math.nan
+            if signal.size >= 64:
+                nperseg = min(signal.size, 1024)
+                f, power = scipy.signal.welch(
+                    signal, fs=SAMPLE_HZ, nperseg=nperseg, detrend="linear"
+                )
+                keep = (f > 0) & (power > 0)
+                self.spectrum_curves[i].setData(f[keep], power[keep])
+                try:
+                    slope = spectral_slope(signal, fs=SAMPLE_HZ, nperseg=nperseg)
+                except ValueError:
+                    slope = math.nan
+            else:
+                self.spectrum_curves[i].setData([], [])
+            self.fitted_slopes[i] = slope
+            label = self.spectrum_legend.getLabel(self.spectrum_curves[i])
+            if label is not None:
+                label.setText(f"{SERIES[i]}: fit β = {slope:.2f}, 2H+1 = {2 * hurst + 1:.2f}")

@@ -1,0 +1,31 @@
+"""Rendering the leaf with OpenGL (moderngl): on screen, as stills and as clips.
+
+* :mod:`~leafstudio.render.renderer`: :class:`LeafRenderer`, the textured, double-sided
+  blade with its bending petiole, sun and sky light, a ground plane and the leaf's soft
+  shadow, into any framebuffer (Qt's included).
+* :mod:`~leafstudio.render.camera`: :class:`OrbitCamera`, pure numpy, shared with the GUI.
+* :mod:`~leafstudio.render.leafmesh`: the geometry as drawn (blade skirt, capped and
+  tapered petiole tube), pure numpy.
+* :mod:`~leafstudio.render.offscreen`: stills (PNG) and clips (MP4, GIF) through a headless
+  EGL context: :func:`render_still`, :func:`render_clip`.
+
+This layer imports the model, motion, geometry and numpy, never Qt or OpenCV
+(ARCHITECTURE.md). The GLSL lives in ``shaders/`` and is loaded by name
+(:func:`~leafstudio.render.shaders.shader_source`).
+"""
+
+from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
+from leafstudio.render.offscreen import OffscreenRenderer, render_clip, render_still
+from leafstudio.render.renderer import LeafRenderer, RenderSettings, Scene
+
+__all__ = [
+    "LeafRenderer",
+    "OffscreenRenderer",
+    "OrbitCamera",
+    "RenderSettings",
+    "Scene",
+    "bounding_sphere",
+    "motion_envelope_cm",
+    "render_clip",
+    "render_still",
+]

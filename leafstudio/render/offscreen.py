@@ -1,0 +1,517 @@
+"""Headless rendering: stills (PNG) and clips (MP4, GIF) of a leaf moving in the wind.
+
+An EGL standalone context (software Mesa is fine) renders into a multisampled framebuffer
+that is resolved and read back each frame. Rendering is deterministic (same model, seed,
+times and size give the same pixels) and the encoders run with fixed settings, so the
+same call writes the same bytes:
+
+* ``.png``: Pillow, no timestamps.
+* ``.mp4``: H.264 (libx264, CRF 18, preset medium, one thread, ``yuv420p``) by the ffmpeg
+  that the ``imageio-ffmpeg`` wheel ships, with ffmpeg's ``bitexact`` flags and no
+  metadata, so no version string or creation time varies between runs. Odd sizes are padded
+  by one row or column (repeating the edge), as 4:2:0 chroma needs even ones.
+* ``.gif``: Pillow, one 256-colour palette for the whole clip (taken from frames spread
+  over it) so colours do not flicker from frame to frame, Floyd-Steinberg dithering.
+
+Files are written to a temporary name beside the target and renamed into place, so a
+failed or interrupted render never leaves a truncated file under the requested name.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from leafstudio.model import LeafModel
+from leafstudio.motion import leaf_pose
+from leafstudio.render.camera import OrbitCamera
+from leafstudio.render.renderer import LeafRenderer, RenderSettings
+
+__all__ = [
+    "CLIP_SUFFIXES",
+    "MAX_CLIP_FRAMES",
+    "MAX_SIZE_PX",
+    "STILL_SUFFIXES",
+    "OffscreenRenderer",
+    "clip_times_s",
+    "render_clip",
+    "render_still",
+    "write_png",
+]
+
+UInt8Image = NDArray[np.uint8]
+#: ``progress(frames_done, frames_total)``, called after each frame of a clip.
+ProgressCallback = Callable[[int, int], None]
+
+STILL_SUFFIXES = (".png",)
+CLIP_SUFFIXES = (".mp4", ".gif")
+#: Largest width or height accepted (a safe renderbuffer size on any GL 3.3 driver).
+MAX_SIZE_PX = 8192
+#: Longest clip accepted, in frames (an hour at 30 fps).
+MAX_CLIP_FRAMES = 108_000
+#: x264's constant rate factor for MP4 clips (18: visually lossless for this content).
+MP4_CRF = 18
+
+
+def clip_times_s(seconds: float, fps: float) -> NDArray[np.float64]:
+    """Frame times of a clip: ``i / fps`` for ``i = 0 .. round(seconds * fps) - 1``.
+
+    Parameters
+    ----------
+    seconds : float
+        Length of the clip, > 0.
+    fps : float
+        Frames per second, > 0.
+
+    Returns
+    -------
+    ndarray
+        At least one time.
+
+    Examples
+    --------
+    >>> clip_times_s(0.1, 30.0).tolist()
+    [0.0, 0.03333333333333333, 0.06666666666666667]
+    """
+    if not (math.isfinite(seconds) and seconds > 0.0):
+        raise ValueError(f"seconds: must be finite and > 0, got {seconds!r}")
+    if not (math.isfinite(fps) and fps > 0.0):
+        raise ValueError(f"fps: must be finite and > 0, got {fps!r}")
+    frames = max(1, round(seconds * fps))
+    if frames > MAX_CLIP_FRAMES:
+        raise ValueError(f"seconds x fps: at most {MAX_CLIP_FRAMES} frames, got {frames}")
+    return np.arange(frames, dtype=np.float64) / fps
+
+
+def _check_size(size: tuple[int, int]) -> tuple[int, int]:
+    if len(size) != 2:
+        raise ValueError(f"size: must be (width, height), got {size!r}")
+    w, h = (int(v) for v in size)
+    if not (1 <= w <= MAX_SIZE_PX and 1 <= h <= MAX_SIZE_PX) or (w, h) != tuple(size):
+        raise ValueError(f"size: width and height must be integers in 1..{MAX_SIZE_PX}, got {size}")
+    return w, h
+
+
+# ---------------------------------------------------------------------------------------------
+# the context
+
+
+class _EglCurrent:
+    """Save and restore whichever EGL context is current on this thread.
+
+    Creating a standalone context makes it current and releasing it leaves none current,
+    which would silently break a caller that has its own EGL context current (the test
+    session's, or an application's). glcontext does not expose the current context, so
+    this asks libEGL directly.
+    """
+
+    EGL_DRAW, EGL_READ = 0x3059, 0x305A
+
+    def __init__(self) -> None:
+        self._lib: Any = None
+        name = ctypes.util.find_library("EGL") or "libEGL.so.1"
+        try:
+            lib = ctypes.CDLL(name)
+            for fn in ("eglGetCurrentContext", "eglGetCurrentDisplay", "eglGetCurrentSurface"):
+                getattr(lib, fn).restype = ctypes.c_void_p
+            lib.eglGetCurrentSurface.argtypes = [ctypes.c_int]
+            lib.eglMakeCurrent.argtypes = [ctypes.c_void_p] * 4
+            lib.eglMakeCurrent.restype = ctypes.c_uint
+            self._lib = lib
+        except (OSError, AttributeError):  # no libEGL: nothing can be current
+            self._lib = None
+        self._saved: tuple[Any, Any, Any, Any] | None = None
+
+    def save(self) -> None:
+        lib = self._lib
+        if lib is None:
+            return
+        context = lib.eglGetCurrentContext()
+        if context:
+            self._saved = (
+                lib.eglGetCurrentDisplay(),
+                lib.eglGetCurrentSurface(self.EGL_DRAW),
+                lib.eglGetCurrentSurface(self.EGL_READ),
+                context,
+            )
+
+    def restore(self) -> None:
+        if self._lib is not None and self._saved is not None:
+            self._lib.eglMakeCurrent(*self._saved)
+        self._saved = None
+
+
+@contextmanager
+def _standalone_context(ctx: moderngl.Context | None) -> Iterator[moderngl.Context]:
+    """`ctx` as it is, or a new EGL context released afterwards (the caller's restored)."""
+    if ctx is not None:
+        yield ctx
+        return
+    current = _EglCurrent()
+    current.save()
+    try:
+        own = moderngl.create_standalone_context(require=330, backend="egl")  # type: ignore[arg-type]
+    except Exception:
+        current.restore()
+        raise
+    try:
+        yield own
+    finally:
+        own.release()
+        current.restore()
+
+
+class OffscreenRenderer:
+    """A :class:`LeafRenderer` with its own framebuffers, returning frames as arrays.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        A current context (e.g. an EGL standalone one).
+    size : (width, height)
+        Frame size in pixels.
+    samples : int, keyword-only
+        MSAA samples, 0 (none) or 2, 4, ... up to ``ctx.max_samples`` (more are clamped).
+    settings : RenderSettings, optional
+
+    Notes
+    -----
+    Frames come back as ``(height, width, 4)`` uint8 RGBA, top row first (an image, not
+    GL's bottom-up rows).
+    """
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        size: tuple[int, int],
+        *,
+        samples: int = 4,
+        settings: RenderSettings | None = None,
+    ) -> None:
+        self.ctx = ctx
+        self.size = _check_size(size)
+        if samples < 0:
+            raise ValueError(f"samples: must be >= 0, got {samples}")
+        self.samples = min(int(samples), int(ctx.max_samples))
+        # Bound again before our framebuffers go: moderngl re-binds the last framebuffer
+        # used whenever it makes a new one, and binding a released one is a GL error.
+        self._previous_fbo = ctx.fbo
+        self.renderer = LeafRenderer(ctx, settings)
+        self._objects: list[Any] = []
+        w, h = self.size
+        self._resolved = ctx.framebuffer(
+            color_attachments=[ctx.renderbuffer((w, h), 4)],
+            depth_attachment=ctx.depth_renderbuffer((w, h)),
+        )
+        self._objects += [self._resolved, *self._resolved.color_attachments]
+        self._objects.append(self._resolved.depth_attachment)
+        if self.samples > 0:
+            self._msaa = ctx.framebuffer(
+                color_attachments=[ctx.renderbuffer((w, h), 4, samples=self.samples)],
+                depth_attachment=ctx.depth_renderbuffer((w, h), samples=self.samples),
+            )
+            self._objects += [self._msaa, *self._msaa.color_attachments]
+            self._objects.append(self._msaa.depth_attachment)
+        else:
+            self._msaa = self._resolved
+
+    @property
+    def settings(self) -> RenderSettings:
+        """The renderer's settings (mutable)."""
+        return self.renderer.settings
+
+    def set_model(self, model: LeafModel) -> None:
+        """Upload `model` (releasing the previous one)."""
+        self.renderer.set_model(model)
+
+    def render(self, pose: Any, camera: OrbitCamera) -> UInt8Image:
+        """One frame at `pose` (a 4 x 4 transform or a one-time LeafPose) as RGBA."""
+        self.renderer.render(self._msaa, pose, camera)
+        if self._msaa is not self._resolved:
+            self.ctx.copy_framebuffer(dst=self._resolved, src=self._msaa)
+        w, h = self.size
+        data = self._resolved.read(components=4, alignment=1)
+        return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def release(self) -> None:
+        """Release the renderer and the framebuffers (idempotent).
+
+        The framebuffer bound before this renderer was made is bound again first.
+        """
+        if self._objects and self._previous_fbo is not None:
+            self._previous_fbo.use()
+        self.renderer.release()
+        for obj in reversed(self._objects):
+            if obj is not None:
+                obj.release()
+        self._objects.clear()
+
+    def __enter__(self) -> OffscreenRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def _camera_for(model: LeafModel, size: tuple[int, int], camera: OrbitCamera | None) -> OrbitCamera:
+    return (
+        camera if camera is not None else OrbitCamera().frame_model(model, aspect=size[0] / size[1])
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# stills and clips
+
+
+def render_still(
+    model: LeafModel,
+    t_s: float,
+    size: tuple[int, int] = (1280, 720),
+    *,
+    samples: int = 4,
+    camera: OrbitCamera | None = None,
+    settings: RenderSettings | None = None,
+    ctx: moderngl.Context | None = None,
+) -> UInt8Image:
+    """The leaf at time `t_s` of its motion (paper eq. 9-13), as an RGBA image.
+
+    Parameters
+    ----------
+    model : LeafModel
+        The leaf and its motion parameters.
+    t_s : float
+        Time in seconds (>= 0).
+    size : (width, height)
+        Pixels.
+    samples : int, keyword-only
+        MSAA samples (0 = off; default 4).
+    camera : OrbitCamera, optional
+        Default: :meth:`OrbitCamera.frame_model` for this size.
+    settings : RenderSettings, optional
+        Scene options.
+    ctx : moderngl.Context, optional
+        A current context to use; default: a new EGL standalone context, released after
+        (any EGL context current before stays current).
+
+    Returns
+    -------
+    ndarray, shape (height, width, 4), uint8
+        Top row first.
+    """
+    if not (math.isfinite(t_s) and t_s >= 0.0):
+        raise ValueError(f"t_s: must be finite and >= 0, got {t_s!r}")
+    size = _check_size(size)
+    pose = leaf_pose(model.motion, float(t_s))
+    with (
+        _standalone_context(ctx) as context,
+        OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
+    ):
+        off.set_model(model)
+        return off.render(pose, _camera_for(model, size, camera))
+
+
+def write_png(rgba: UInt8Image, path: str | os.PathLike[str]) -> Path:
+    """Write an RGBA (or RGB) uint8 image as PNG, atomically; returns the path."""
+    target = Path(path)
+    with _atomic_target(target) as tmp:
+        Image.fromarray(np.ascontiguousarray(rgba)).save(tmp, format="PNG")
+    return target
+
+
+def render_clip(
+    model: LeafModel,
+    seconds: float,
+    fps: float,
+    size: tuple[int, int],
+    path: str | os.PathLike[str],
+    *,
+    samples: int = 4,
+    camera: OrbitCamera | None = None,
+    settings: RenderSettings | None = None,
+    progress: ProgressCallback | None = None,
+    ctx: moderngl.Context | None = None,
+) -> int:
+    """Render `seconds` of the leaf's motion at `fps` to an ``.mp4`` or ``.gif`` file.
+
+    Parameters
+    ----------
+    model : LeafModel
+        The leaf and its motion parameters (the channels' seeds fix the motion).
+    seconds, fps : float
+        Clip length and frame rate; frames at :func:`clip_times_s`.
+    size : (width, height)
+        Pixels.
+    path : path-like
+        The file; its suffix picks the format (see the module notes).
+    samples : int, keyword-only
+        MSAA samples.
+    camera : OrbitCamera, optional
+        Default: :meth:`OrbitCamera.frame_model` for this size.
+    settings : RenderSettings, optional
+        Scene options.
+    progress : callable, optional
+        ``progress(done, total)`` after each frame.
+    ctx : moderngl.Context, optional
+        As for :func:`render_still`.
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Raises
+    ------
+    ValueError
+        For a suffix other than ``.mp4`` / ``.gif``, or bad times or size.
+    RuntimeError
+        If ffmpeg fails.
+    """
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in CLIP_SUFFIXES:
+        raise ValueError(
+            f"{target.name}: clips are {' or '.join(CLIP_SUFFIXES)} (a still is .png), "
+            f"got {suffix or 'no suffix'!r}"
+        )
+    size = _check_size(size)
+    times = clip_times_s(seconds, fps)
+    transforms = leaf_pose(model.motion, times).transform
+    total = len(times)
+
+    with (
+        _standalone_context(ctx) as context,
+        OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
+    ):
+        off.set_model(model)
+        cam = _camera_for(model, size, camera)
+
+        def frame(i: int) -> UInt8Image:
+            return off.render(transforms[i], cam)
+
+        def frames() -> Iterator[UInt8Image]:
+            for i in range(total):
+                yield frame(i)
+                if progress is not None:
+                    progress(i + 1, total)
+
+        with _atomic_target(target) as tmp:
+            if suffix == ".mp4":
+                _write_mp4(frames(), tmp, size, fps)
+            else:
+                _write_gif(frames(), frame, total, tmp, fps)
+    return total
+
+
+def _write_mp4(frames: Iterator[UInt8Image], path: Path, size: tuple[int, int], fps: float) -> None:
+    try:
+        import imageio_ffmpeg  # type: ignore[import-untyped]
+    except ImportError as error:  # pragma: no cover - a declared dependency
+        raise RuntimeError("MP4 output needs the imageio-ffmpeg package") from error
+    w, h = size
+    even = (w + w % 2, h + h % 2)
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        even,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        quality=None,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=[
+            "-crf",
+            str(MP4_CRF),
+            "-preset",
+            "medium",
+            "-threads",
+            "1",
+            "-fflags",
+            "+bitexact",
+            "-flags:v",
+            "+bitexact",
+            "-map_metadata",
+            "-1",
+            "-f",
+            "mp4",
+        ],
+    )
+    writer.send(None)  # start ffmpeg
+    try:
+        for frame in frames:
+            rgb = frame[..., :3]
+            if even != (w, h):
+                rgb = np.pad(rgb, ((0, even[1] - h), (0, even[0] - w), (0, 0)), mode="edge")
+            writer.send(np.ascontiguousarray(rgb))
+    except OSError as error:
+        raise RuntimeError(f"ffmpeg failed while writing {path.name}: {error}") from error
+    finally:
+        writer.close()
+
+
+def _write_gif(
+    frames: Iterator[UInt8Image],
+    frame: Callable[[int], UInt8Image],
+    total: int,
+    path: Path,
+    fps: float,
+) -> None:
+    # One palette for the whole clip, so colours do not flicker: from up to 8 frames spread
+    # over it (rendered once more here; rendering is deterministic), side by side.
+    picks = np.unique(np.linspace(0, total - 1, min(total, 8)).round().astype(int))
+    mosaic = Image.fromarray(np.concatenate([frame(int(i))[..., :3] for i in picks], axis=1))
+    palette = mosaic.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    quantized = (
+        Image.fromarray(np.ascontiguousarray(f[..., :3])).quantize(
+            palette=palette, dither=Image.Dither.FLOYDSTEINBERG
+        )
+        for f in frames
+    )
+    first = next(quantized)
+    duration_ms = max(20, round(1000.0 / fps / 10.0) * 10)  # GIF delays are centiseconds
+    first.save(
+        path,
+        format="GIF",
+        save_all=True,
+        append_images=quantized,
+        duration=duration_ms,
+        loop=0,
+        optimize=False,
+        disposal=1,
+    )
+
+
+@contextmanager
+def _atomic_target(target: Path) -> Iterator[Path]:
+    """A temporary path beside `target` (same suffix) that replaces it on success."""
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{target}: folder {folder} does not exist")
+    fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o644 & ~_umask())
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

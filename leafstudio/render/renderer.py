@@ -1,0 +1,684 @@
+"""Draw a leaf model in any pose: textured blade, bending petiole, ground and soft shadow.
+
+:class:`LeafRenderer` owns the GPU side of one :class:`~leafstudio.model.LeafModel` on one
+moderngl context, and draws it into whatever framebuffer it is given (an offscreen MSAA
+framebuffer, Qt's widget framebuffer wrapped by ``ctx.detect_framebuffer``, ...). It imports
+no Qt.
+
+The picture (paper section 1 and 2.2, as NOTES.md reads them):
+
+* The blade is the model's triangulated outline textured with the scan; the scan's alpha
+  (the tissue mask) cuts out the true edge, holes and teeth: ``discard`` below 0.5 without
+  MSAA, alpha-to-coverage with a sharpened alpha when the framebuffer is multisampled.
+  Both sides are drawn; the underside is lit with the flipped normal and tinted paler, and
+  light from behind shines through a little (``shaders/scene.vert``, ``shaders/leaf.frag``).
+* The petiole is the paper's ``gluCylinder`` bent along its centreline. Its base stays
+  fixed and its top follows the blade (``shaders/scene.vert``); with
+  ``RenderSettings.rigid_petiole`` it moves with the blade's single matrix as in the paper.
+* One directional sun and a sky/ground hemisphere light the scene (per vertex: the blade
+  is flat and the sun directional); a ground plane below the leaf catches its soft shadow
+  (the silhouette projected along the sun and blurred), so the flap (eq. 10) reads in
+  depth.
+
+Every GPU object is created and released explicitly (the session's contexts use
+``gc_mode=None``): :meth:`LeafRenderer.set_model` releases the previous model's objects,
+:meth:`LeafRenderer.release` everything.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import moderngl
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import gaussian_filter
+
+from leafstudio.model import LeafModel
+from leafstudio.motion import LeafPose
+from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
+from leafstudio.render.leafmesh import (
+    MIN_PETIOLE_SLICES,
+    MIN_PETIOLE_STACKS,
+    SKIRT_TEXELS,
+    blade_with_skirt,
+    petiole_geometry,
+    petiole_uv,
+)
+from leafstudio.render.shaders import DefineValue, shader_source
+
+__all__ = [
+    "GROUND_SHADOW_TEXELS",
+    "LeafRenderer",
+    "RenderSettings",
+    "Scene",
+    "linear_to_srgb",
+    "srgb_to_linear",
+]
+
+F32 = NDArray[np.float32]
+F64 = NDArray[np.float64]
+
+#: glEnable names moderngl has no flag for.
+GL_SAMPLE_ALPHA_TO_COVERAGE = 0x809E
+GL_SAMPLE_ALPHA_TO_ONE = 0x809F
+#: Texels per side of the ground-aligned texture holding the leaf's projected silhouette.
+GROUND_SHADOW_TEXELS = 256
+#: Gamma of the encoding the shaders multiply light in (sRGB is close to a 2.2 power law).
+GAMMA = 2.2
+
+
+def srgb_to_linear(rgb: ArrayLike) -> F64:
+    """The sRGB transfer function's inverse, element-wise on values in [0, 1]."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(
+        np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4), dtype=np.float64
+    )
+
+
+def linear_to_srgb(rgb: ArrayLike) -> F64:
+    """The sRGB transfer function, element-wise (values clipped to [0, 1])."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(
+        np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055), dtype=np.float64
+    )
+
+
+@dataclass
+class RenderSettings:
+    """What the renderer draws and how the scene is lit; change fields between frames.
+
+    Parameters
+    ----------
+    rigid_petiole : bool
+        False (default): the petiole bends, its base fixed and its top on the blade.
+        True: the paper's motion, the petiole moving with the blade under one matrix.
+    show_ground : bool
+        Draw the ground plane (with the shadow when `show_shadow`).
+    show_shadow : bool
+        The leaf's shadow on the ground.
+    transparent_background : bool
+        Clear to transparent black instead of `background_srgb` (and draw no ground):
+        the leaf alone, its alpha its coverage, for compositing or masks.
+    background_srgb : tuple of float
+        The backdrop the ground fades into.
+    ground_srgb : tuple of float
+        The ground's colour (a pale, matte surface, so the shadow reads).
+    sun_direction : tuple of float
+        Towards the sun, rest frame (+Y up); normalised when used.
+    sun_rgb : tuple of float
+        The sun's linear radiance.
+    sky_rgb, bounce_rgb : tuple of float
+        Linear ambient light from above (sky) and from below (light off the ground).
+    translucency : float
+        Fraction of the sun transmitted through the blade when it is behind it.
+    underside_saturation : float
+        The underside's colour is its top texture's, desaturated to this fraction.
+    underside_lift : float
+        ... and brightened by this factor (in linear light).
+    shadow_softness_cm : float
+        Width of the shadow's penumbra on the ground (its blur).
+    shadow_strength : float
+        How much of the sun the leaf blocks in the umbra (1 = all; a leaf lets some through).
+    sky_occlusion : float
+        How much of the sky light the leaf hides from the ground in its umbra.
+    ground_gap : float
+        Height of the leaf's lowest reach above the ground, as a fraction of the radius of
+        its motion envelope.
+    """
+
+    rigid_petiole: bool = False
+    show_ground: bool = True
+    show_shadow: bool = True
+    transparent_background: bool = False
+    background_srgb: tuple[float, float, float] = (0.84, 0.88, 0.90)
+    ground_srgb: tuple[float, float, float] = (0.80, 0.78, 0.73)
+    sun_direction: tuple[float, float, float] = (-0.25, 1.0, -0.55)
+    sun_rgb: tuple[float, float, float] = (0.98, 0.95, 0.88)
+    sky_rgb: tuple[float, float, float] = (0.34, 0.37, 0.42)
+    bounce_rgb: tuple[float, float, float] = (0.24, 0.23, 0.19)
+    translucency: float = 0.5
+    underside_saturation: float = 0.45
+    underside_lift: float = 2.0
+    shadow_softness_cm: float = 0.3
+    shadow_strength: float = 0.7
+    sky_occlusion: float = 0.2
+    ground_gap: float = 0.25
+
+    def sun_unit(self) -> F64:
+        """`sun_direction` normalised (straight up if it is zero)."""
+        d = np.asarray(self.sun_direction, dtype=np.float64)
+        n = float(np.linalg.norm(d))
+        return d / n if n > 0.0 and math.isfinite(n) else np.array([0.0, 1.0, 0.0])
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Where the renderer puts the ground and the leaf's shadow for one model.
+
+    Attributes
+    ----------
+    centre_cm : ndarray, shape (3,)
+        Centre of the bounding sphere of the leaf's motion envelope.
+    radius_cm : float
+        Its radius.
+    ground_y_cm : float
+        Height of the ground plane.
+    """
+
+    centre_cm: F64
+    radius_cm: float
+    ground_y_cm: float
+
+    @classmethod
+    def for_model(cls, model: LeafModel, settings: RenderSettings) -> Scene:
+        """The scene around `model`'s motion envelope (see :func:`motion_envelope_cm`)."""
+        points = motion_envelope_cm(model)
+        centre, radius = bounding_sphere(points)
+        ground = float(points[:, 1].min()) - settings.ground_gap * radius
+        return cls(centre, radius, ground)
+
+    def ground_shadow_region(self, sun_unit: F64) -> tuple[float, float, float, float]:
+        """``(x0, z0, width, depth)`` of the ground that the leaf's shadow can fall on.
+
+        The envelope sphere's shadow along the sun onto the ground plane: an ellipse
+        ``R / sun_y`` long in the sun's azimuth, ``R`` across; this is its bounding square,
+        grown by 10 %.
+        """
+        c = self.centre_cm
+        sy = max(float(sun_unit[1]), 0.2)
+        foot = c - sun_unit * (float(c[1]) - self.ground_y_cm) / sy
+        half = 1.1 * self.radius_cm / sy
+        return (float(foot[0]) - half, float(foot[2]) - half, 2.0 * half, 2.0 * half)
+
+    def shadow_projection(self, sun_unit: F64) -> F32:
+        """Rest frame -> clip space of the ground-shadow texture (an oblique projection).
+
+        A point ``p`` casts its shadow at ``q = p - sun (p_y - g) / sun_y`` on the ground
+        plane ``y = g``; ``q``'s ``(x, z)`` inside :meth:`ground_shadow_region` map to
+        the texture's ``[-1, 1]^2`` (x to its columns, z to its rows).
+        """
+        x0, z0, w, d = self.ground_shadow_region(sun_unit)
+        sy = max(float(sun_unit[1]), 0.2)
+        kx, kz = float(sun_unit[0]) / sy, float(sun_unit[2]) / sy
+        g = self.ground_y_cm
+        m = np.zeros((4, 4), dtype=np.float64)
+        # q_x = p_x - kx (p_y - g); ndc_x = 2 (q_x - x0) / w - 1; likewise z -> ndc_y.
+        m[0] = [2.0 / w, -2.0 * kx / w, 0.0, 2.0 * (kx * g - x0) / w - 1.0]
+        m[1] = [0.0, -2.0 * kz / d, 2.0 / d, 2.0 * (kz * g - z0) / d - 1.0]
+        m[3, 3] = 1.0
+        return m.astype(np.float32)
+
+
+def _pose_matrix(pose: LeafPose | ArrayLike | None) -> F32:
+    if pose is None:
+        return np.eye(4, dtype=np.float32)
+    m = np.asarray(pose.transform if isinstance(pose, LeafPose) else pose, dtype=np.float64)
+    if m.shape != (4, 4):
+        raise ValueError(
+            f"pose: need one 4x4 transform (a LeafPose at one time), got shape {m.shape}"
+        )
+    if not np.all(np.isfinite(m)):
+        raise ValueError("pose: transform has NaN or infinite entries")
+    return m.astype(np.float32)
+
+
+def _set(program: moderngl.Program, name: str, value: Any) -> None:
+    """Set a uniform if the program has it (the compiler drops unused ones)."""
+    member = program.get(name, None)
+    if not isinstance(member, moderngl.Uniform):
+        return
+    if isinstance(value, np.ndarray) and value.ndim == 2:
+        member.write(np.ascontiguousarray(value.T, dtype=np.float32).tobytes())
+    elif isinstance(value, np.ndarray):
+        member.value = tuple(float(x) for x in value)
+    else:
+        member.value = value
+
+
+def _vertex_array(
+    ctx: moderngl.Context,
+    program: moderngl.Program,
+    buffer: moderngl.Buffer,
+    layout: list[tuple[str, int]],
+    index_buffer: moderngl.Buffer,
+) -> moderngl.VertexArray:
+    """A VAO for an interleaved float32 buffer; attributes the program lacks are skipped."""
+    fmt: list[str] = []
+    names: list[str] = []
+    for name, width in layout:
+        if isinstance(program.get(name, None), moderngl.Attribute):
+            fmt.append(f"{width}f")
+            names.append(name)
+        else:
+            fmt.append(f"{width}x4")
+    return ctx.vertex_array(
+        program, [(buffer, " ".join(fmt), *names)], index_buffer=index_buffer, index_element_size=4
+    )
+
+
+class _Mesh:
+    """One uploaded mesh: its buffers and a VAO for the colour and the shadow programs."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        programs: tuple[moderngl.Program, moderngl.Program],
+        data: F32,
+        triangles: NDArray[np.int32],
+        layout: list[tuple[str, int]],
+    ) -> None:
+        self.vbo = ctx.buffer(np.ascontiguousarray(data, dtype=np.float32).tobytes())
+        self.ibo = ctx.buffer(np.ascontiguousarray(triangles, dtype=np.int32).tobytes())
+        self.count = int(triangles.size)
+        self.vaos = tuple(_vertex_array(ctx, p, self.vbo, layout, self.ibo) for p in programs)
+
+    @property
+    def objects(self) -> tuple[Any, ...]:
+        return (*self.vaos, self.ibo, self.vbo)
+
+    def release(self) -> None:
+        for obj in self.objects:
+            obj.release()
+
+
+class LeafRenderer:
+    """Draws one leaf model with moderngl; no Qt.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        The context to draw with; it must be current whenever a method is called.
+    settings : RenderSettings, optional
+        Scene options; :attr:`settings` may be changed between frames.
+
+    Examples
+    --------
+    The offscreen helpers in :mod:`leafstudio.render.offscreen` wrap this; directly::
+
+        renderer = LeafRenderer(ctx)
+        renderer.set_model(model)
+        camera = OrbitCamera().frame_model(model, aspect=w / h)
+        renderer.render(fbo, leaf_pose(model.motion, t), camera)
+        ...
+        renderer.release()
+    """
+
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings | None = None) -> None:
+        self.ctx = ctx
+        self.settings = settings if settings is not None else RenderSettings()
+        self._static: list[Any] = []
+        self._model: LeafModel | None = None
+        self._scene: Scene | None = None
+        self._scene_key: tuple[int, float] | None = None
+        self._blade: _Mesh | None = None
+        self._petiole: _Mesh | None = None
+        self._texture: moderngl.Texture | None = None
+        self._shadow_key: tuple[Any, ...] | None = None
+        self._region = (0.0, 0.0, 1.0, 1.0)
+        self._released = False
+
+        def program(vs: str, fs: str, defines: dict[str, DefineValue]) -> moderngl.Program:
+            prog = ctx.program(
+                vertex_shader=shader_source(vs, defines),
+                fragment_shader=shader_source(fs, defines),
+            )
+            self._static.append(prog)
+            return prog
+
+        self._blade_prog = program("scene.vert", "leaf.frag", {})
+        self._petiole_prog = program("scene.vert", "leaf.frag", {"PETIOLE": None})
+        self._blade_shadow_prog = program(
+            "scene.vert", "shadow.frag", {"SHADOW": None, "ALPHA_TEST": None}
+        )
+        self._petiole_shadow_prog = program(
+            "scene.vert", "shadow.frag", {"SHADOW": None, "PETIOLE": None}
+        )
+        self._ground_prog = program("ground.vert", "ground.frag", {"SHADOW_RECEIVER": None})
+        self._ground_plain_prog = program("ground.vert", "ground.frag", {})
+        for prog in (self._blade_prog, self._petiole_prog, self._blade_shadow_prog):
+            _set(prog, "u_texture", 0)
+        _set(self._petiole_shadow_prog, "u_texture", 0)
+        _set(self._ground_prog, "u_shadow", 1)
+
+        # The ground, placed per model and sun (see _place_ground): the square the shadow
+        # can fall on, drawn by the shadow-receiving program, and the frame around it, by
+        # the plain one (texture lookups are what a software rasteriser pays most for).
+        self._ground_vbo = ctx.buffer(reserve=30 * 3 * 4)
+        self._ground_vaos = tuple(
+            ctx.vertex_array(prog, [(self._ground_vbo, "3f", "in_position")])
+            for prog in (self._ground_prog, self._ground_plain_prog)
+        )
+        self._ground_key: tuple[Any, ...] | None = None
+        # The leaf's silhouette projected onto the ground, and its blurred copy.
+        size = GROUND_SHADOW_TEXELS
+        self._silhouette = ctx.texture((size, size), 1, dtype="f1")
+        self._silhouette_fbo = ctx.framebuffer(color_attachments=[self._silhouette])
+        self._shadow_tex = ctx.texture((size, size), 1, dtype="f1")
+        self._shadow_tex.repeat_x = False
+        self._shadow_tex.repeat_y = False
+        self._shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self._static += [
+            self._ground_vbo,
+            *self._ground_vaos,
+            self._silhouette,
+            self._silhouette_fbo,
+            self._shadow_tex,
+        ]
+
+    # -- model ----------------------------------------------------------------------------
+
+    @property
+    def model(self) -> LeafModel | None:
+        """The model being drawn (None before :meth:`set_model`)."""
+        return self._model
+
+    @property
+    def scene(self) -> Scene | None:
+        """Ground height and envelope of the current model (None without a model)."""
+        return self._scene
+
+    @property
+    def gpu_objects(self) -> tuple[Any, ...]:
+        """Every GPU object this renderer holds now (programs, buffers, VAOs, textures...)."""
+        model: list[Any] = []
+        for mesh in (self._blade, self._petiole):
+            if mesh is not None:
+                model += mesh.objects
+        if self._texture is not None:
+            model.append(self._texture)
+        return (*self._static, *model)
+
+    def set_model(self, model: LeafModel | None) -> None:
+        """Upload `model` (blade mesh, texture, petiole tube); release the previous one's.
+
+        Parameters
+        ----------
+        model : LeafModel or None
+            None just releases the current model.
+        """
+        self._check_alive()
+        self._release_model()
+        if model is None:
+            return
+        ctx = self.ctx
+        try:
+            # Blade: position, normal, uv (v = 0 at the texture's first row: uploading the
+            # array unflipped puts that row at t = 0, so the scan is right side up).
+            verts, normals, uv, tris = blade_with_skirt(model, SKIRT_TEXELS / model.frame.px_per_cm)
+            self._blade = _Mesh(
+                ctx,
+                (self._blade_prog, self._blade_shadow_prog),
+                np.hstack([verts, normals, uv]).astype(np.float32),
+                tris,
+                [("in_position", 3), ("in_normal", 3), ("in_uv", 2)],
+            )
+            tex = np.ascontiguousarray(model.texture_rgba)
+            h, w = tex.shape[:2]
+            # The sRGB values are sampled as they are: the lighting multiplies them with an
+            # encoded light factor (shaders/scene.vert), and mipmaps average them as stored.
+            self._texture = ctx.texture((w, h), 4, tex.tobytes())
+            self._texture.repeat_x = False
+            self._texture.repeat_y = False
+            self._texture.build_mipmaps()
+            self._texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            # No anisotropic filtering: on llvmpipe it doubles the blade's cost per pixel.
+
+            pet = model.petiole
+            if pet.present:
+                stacks = max(pet.stacks, MIN_PETIOLE_STACKS)
+                slices = max(pet.slices, MIN_PETIOLE_SLICES)
+                v, n, t, s = petiole_geometry(pet, slices, stacks)
+                self._petiole = _Mesh(
+                    ctx,
+                    (self._petiole_prog, self._petiole_shadow_prog),
+                    np.hstack([v, n, petiole_uv(model, v), s[:, None]]).astype(np.float32),
+                    t,
+                    [("in_position", 3), ("in_normal", 3), ("in_uv", 2), ("in_arc", 1)],
+                )
+        except BaseException:
+            self._release_model()
+            raise
+        self._model = model
+        self._update_scene()
+
+    def _update_scene(self) -> None:
+        assert self._model is not None
+        scene = Scene.for_model(self._model, self.settings)
+        self._scene = scene
+        self._ground_key = None
+        self._shadow_key = None
+        self._scene_key = (id(self._model), self.settings.ground_gap)
+
+    def _release_model(self) -> None:
+        for mesh in (self._petiole, self._blade):
+            if mesh is not None:
+                mesh.release()
+        if self._texture is not None:
+            self._texture.release()
+        self._blade = self._petiole = None
+        self._texture = None
+        self._model = None
+        self._scene = None
+        self._shadow_key = None
+
+    # -- drawing --------------------------------------------------------------------------
+
+    def _place_ground(self, region: tuple[float, float, float, float]) -> None:
+        """Write the ground's two parts: `region` (6 vertices) and the frame around it (24)."""
+        assert self._scene is not None
+        key = (region, self._scene.ground_y_cm, self._scene.radius_cm)
+        if key == self._ground_key:
+            return
+        scene = self._scene
+        half = 6.0 * scene.radius_cm
+        cx, cz = float(scene.centre_cm[0]), float(scene.centre_cm[2])
+        outer = (cx - half, cz - half, cx + half, cz + half)
+        x0, z0 = max(region[0], outer[0]), max(region[1], outer[1])
+        x1, z1 = min(region[0] + region[2], outer[2]), min(region[1] + region[3], outer[3])
+        rects = [
+            (x0, z0, x1, z1),  # the region
+            (outer[0], outer[1], x0, outer[3]),  # left of it
+            (x1, outer[1], outer[2], outer[3]),  # right
+            (x0, outer[1], x1, z0),  # in front
+            (x0, z1, x1, outer[3]),  # behind
+        ]
+        y = scene.ground_y_cm
+        tris = []
+        for a0, b0, a1, b1 in rects:
+            tris += [(a0, b0), (a1, b0), (a0, b1), (a1, b0), (a1, b1), (a0, b1)]
+        data = np.array([(a, y, b) for a, b in tris], dtype=np.float32)
+        self._ground_vbo.write(data.tobytes())
+        self._ground_key = key
+
+    def _shadow_pass(self, model_m: F32, sun: F64) -> None:
+        """The leaf's silhouette projected along the sun onto the ground, then blurred.
+
+        The silhouette is rasterised into a ground-aligned texture, read back, blurred by a
+        Gaussian of the penumbra's width on the CPU (a fraction of a millisecond for 256 x
+        256 texels, and exact, where a blur shader would cost a software rasteriser more)
+        and uploaded for the ground to read with one bilinear lookup per pixel.
+        """
+        assert self._scene is not None and self._blade is not None and self._texture is not None
+        settings = self.settings
+        region = self._scene.ground_shadow_region(sun)
+        key = (
+            model_m.tobytes(),
+            sun.tobytes(),
+            settings.rigid_petiole,
+            region,
+            settings.shadow_softness_cm,
+        )
+        if key == self._shadow_key:
+            return  # the camera moved, the leaf did not: the shadow is still right
+        projection = self._scene.shadow_projection(sun)
+        self._silhouette_fbo.use()
+        self._silhouette_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        self._texture.use(0)
+        draws = [(self._blade_shadow_prog, self._blade)]
+        if self._petiole is not None:
+            draws.append((self._petiole_shadow_prog, self._petiole))
+        for prog, mesh in draws:
+            _set(prog, "u_model", model_m)
+            _set(prog, "u_view_proj", projection)
+            _set(prog, "u_rigid", bool(settings.rigid_petiole))
+            mesh.vaos[1].render(moderngl.TRIANGLES, vertices=mesh.count)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        size = GROUND_SHADOW_TEXELS
+        cover = np.frombuffer(self._silhouette.read(alignment=1), dtype=np.uint8)
+        sigma = settings.shadow_softness_cm / (region[2] / size) / 2.0
+        blurred = gaussian_filter(
+            cover.reshape(size, size).astype(np.float32), sigma, mode="constant"
+        )
+        self._shadow_tex.write(np.clip(blurred + 0.5, 0, 255).astype(np.uint8).tobytes())
+        self._region = region
+        self._shadow_key = key
+
+    def render(
+        self,
+        fbo: moderngl.Framebuffer,
+        pose: LeafPose | ArrayLike | None,
+        camera: OrbitCamera,
+        *,
+        clear: bool = True,
+    ) -> None:
+        """Draw the leaf at `pose` seen by `camera` into `fbo` (its viewport).
+
+        Parameters
+        ----------
+        fbo : moderngl.Framebuffer
+            Any framebuffer with a depth attachment: single-sampled or multisampled (then
+            the blade's edge is anti-aliased by alpha-to-coverage), offscreen or Qt's.
+        pose : LeafPose, array_like (4, 4) or None
+            The leaf's transform, leaf-local to rest frame (eq. 9-13): a 4 x 4 matrix or a
+            :class:`~leafstudio.motion.LeafPose` evaluated at one time. None: at rest.
+        camera : OrbitCamera
+            The view; its aspect comes from the framebuffer's viewport.
+        clear : bool, keyword-only
+            Clear colour and depth first (to the background, or transparent).
+
+        Notes
+        -----
+        Sets the GL state it needs (depth test on, no culling, no blending) and leaves
+        alpha-to-coverage off afterwards. The shadow is redrawn only when the pose, the sun
+        or the petiole mode changed, not when only the camera moves.
+        """
+        self._check_alive()
+        ctx = self.ctx
+        settings = self.settings
+        model_m = _pose_matrix(pose)
+        _, _, width, height = fbo.viewport
+        view_proj = camera.view_projection(width / max(height, 1))
+        sun = settings.sun_unit()
+        transparent = settings.transparent_background
+        if self._model is not None and self._scene_key != (id(self._model), settings.ground_gap):
+            self._update_scene()  # the ground gap setting changed
+        scene = self._scene
+        ground = (
+            scene is not None
+            and settings.show_ground
+            and not transparent
+            # from below, the ground would hide the leaf: it is seen from above only
+            and float(camera.eye_cm[1]) > scene.ground_y_cm
+        )
+        shadow = ground and settings.show_shadow
+
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        if shadow:
+            self._shadow_pass(model_m, sun)
+
+        fbo.use()
+        if clear:
+            if transparent:
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            else:
+                fbo.clear(*settings.background_srgb, 1.0, depth=1.0)
+        if self._blade is None or self._texture is None:
+            return
+
+        sun_f = sun.astype(np.float32)
+        eye = camera.eye_cm.astype(np.float32)
+        self._texture.use(0)
+        multisampled = fbo.samples > 0
+        draws = [(self._blade_prog, self._blade)]
+        if self._petiole is not None:
+            draws.insert(0, (self._petiole_prog, self._petiole))
+        for prog, mesh in draws:
+            _set(prog, "u_model", model_m)
+            _set(prog, "u_view_proj", view_proj)
+            _set(prog, "u_rigid", bool(settings.rigid_petiole))
+            _set(prog, "u_eye", eye)
+            _set(prog, "u_sun_dir", sun_f)
+            _set(prog, "u_sun_rgb", tuple(settings.sun_rgb))
+            _set(prog, "u_sun_srgb", tuple(np.asarray(settings.sun_rgb) ** (1.0 / GAMMA)))
+            _set(prog, "u_sky_rgb", tuple(settings.sky_rgb))
+            _set(prog, "u_bounce_rgb", tuple(settings.bounce_rgb))
+            _set(prog, "u_translucency", float(settings.translucency))
+            _set(prog, "u_underside_saturation", float(settings.underside_saturation))
+            _set(prog, "u_underside_lift", float(settings.underside_lift) ** (1.0 / GAMMA))
+            a2c = multisampled and prog is self._blade_prog
+            _set(prog, "u_alpha_to_coverage", a2c)
+            if a2c:
+                ctx.enable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
+                ctx.enable_direct(GL_SAMPLE_ALPHA_TO_ONE)
+            mesh.vaos[0].render(moderngl.TRIANGLES, vertices=mesh.count)
+            if a2c:
+                ctx.disable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
+                ctx.disable_direct(GL_SAMPLE_ALPHA_TO_ONE)
+
+        if ground and scene is not None:
+            self._draw_ground(view_proj, sun, shadow, scene)
+
+    def _draw_ground(self, view_proj: F32, sun: F64, shadow: bool, scene: Scene) -> None:
+        settings = self.settings
+        self._place_ground(self._region if shadow else scene.ground_shadow_region(sun))
+        albedo = srgb_to_linear(settings.ground_srgb)
+        sky = np.asarray(settings.sky_rgb, dtype=np.float64)
+        sun_light = np.asarray(settings.sun_rgb, dtype=np.float64) * max(float(sun[1]), 0.0)
+        lit = linear_to_srgb(albedo * (sky + sun_light))
+        umbra = linear_to_srgb(
+            albedo
+            * (sky * (1.0 - settings.sky_occlusion) + sun_light * (1.0 - settings.shadow_strength))
+        )
+        self._shadow_tex.use(1)
+        for prog in (self._ground_prog, self._ground_plain_prog):
+            _set(prog, "u_view_proj", view_proj)
+            _set(prog, "u_shadow_on", bool(shadow))
+            _set(prog, "u_region", self._region)
+            _set(prog, "u_lit_srgb", tuple(float(c) for c in lit))
+            _set(prog, "u_umbra_srgb", tuple(float(c) for c in umbra))
+            _set(prog, "u_background", tuple(settings.background_srgb))
+            _set(prog, "u_centre", (float(scene.centre_cm[0]), float(scene.centre_cm[2])))
+            _set(prog, "u_fade", (2.0 * scene.radius_cm, 5.5 * scene.radius_cm))
+        receiver, plain = self._ground_vaos
+        if shadow:
+            receiver.render(moderngl.TRIANGLES, vertices=6)
+            plain.render(moderngl.TRIANGLES, first=6, vertices=24)
+        else:
+            plain.render(moderngl.TRIANGLES, vertices=30)
+
+    # -- lifetime -------------------------------------------------------------------------
+
+    def _check_alive(self) -> None:
+        if self._released:
+            raise RuntimeError("LeafRenderer: used after release()")
+
+    def release(self) -> None:
+        """Release every GPU object (idempotent); the renderer is unusable afterwards."""
+        if self._released:
+            return
+        self._release_model()
+        for obj in reversed(self._static):
+            obj.release()
+        self._static.clear()
+        self._released = True
+
+    def __enter__(self) -> LeafRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()

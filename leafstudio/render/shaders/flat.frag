@@ -1,0 +1,9 @@
+#version 330 core
+// One flat colour.
+
+uniform vec4 u_color;
+out vec4 f_color;
+
+void main() {
+    f_color = u_color;
+}

@@ -1,0 +1,170 @@
+"""``leafstudio render``: a leaf model to a still (PNG) or a clip (MP4, GIF) of it in the wind.
+
+::
+
+    leafstudio render LEAF.json -o OUT.(png|mp4|gif) [--seconds S] [--fps F] [--size WxH] [--t T]
+
+A ``.png`` is the leaf at time ``--t``; ``.mp4`` and ``.gif`` are ``--seconds`` of its
+motion (paper eq. 9-13) at ``--fps``, with a progress bar on stderr. The same model (its
+motion seeds) and options give the same bytes. :func:`run_render` does the work;
+:func:`add_render_parser` describes the options for ``leafstudio.cli``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+import time
+from pathlib import Path
+from typing import TextIO
+
+__all__ = ["add_render_parser", "parse_size", "run_render"]
+
+_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"1280x720"`` -> ``(1280, 720)``.
+
+    Raises
+    ------
+    ValueError
+        Unless the text is ``WIDTHxHEIGHT`` with both between 16 and the renderer's limit.
+
+    Examples
+    --------
+    >>> parse_size("640x360")
+    (640, 360)
+    """
+    from leafstudio.render.offscreen import MAX_SIZE_PX
+
+    match = _SIZE.match(text)
+    if match is None:
+        raise ValueError(f"--size: expected WIDTHxHEIGHT such as 1280x720, got {text!r}")
+    w, h = int(match.group(1)), int(match.group(2))
+    if not (16 <= w <= MAX_SIZE_PX and 16 <= h <= MAX_SIZE_PX):
+        raise ValueError(f"--size: width and height must be in 16..{MAX_SIZE_PX}, got {w}x{h}")
+    return w, h
+
+
+def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``render`` subcommand to `commands` (``parser.add_subparsers()``)."""
+    render = commands.add_parser(
+        "render",
+        help="render a leaf model as a still (PNG) or a clip of it in the wind (MP4, GIF)",
+        description="Render LEAF.json with its wind motion: OUT.png is the leaf at --t, "
+        "OUT.mp4 and OUT.gif are --seconds of motion at --fps. Deterministic: the same "
+        "model and options write the same bytes.",
+    )
+    render.add_argument("model", metavar="LEAF.json", help="a leaf model file")
+    render.add_argument("-o", "--out", required=True, metavar="OUT", help=".png, .mp4 or .gif")
+    render.add_argument("--seconds", type=float, default=5.0, help="clip length (default 5)")
+    render.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    render.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT (default 1280x720)")
+    render.add_argument("--t", type=float, default=0.0, help="time of a still, s (default 0)")
+
+
+class _ProgressBar:
+    """``[#####.....]  45/150 frames  2.1 s`` on one line of a terminal (or a log)."""
+
+    def __init__(self, stream: TextIO, label: str, width: int = 30) -> None:
+        self.stream, self.label, self.width = stream, label, width
+        self.start = time.monotonic()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._last_decile = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        fraction = done / total if total else 1.0
+        if not self.tty:  # a log: one line per tenth, not a carriage-return storm
+            decile = int(fraction * 10)
+            if decile == self._last_decile and done != total:
+                return
+            self._last_decile = decile
+        filled = round(self.width * fraction)
+        bar = "#" * filled + "." * (self.width - filled)
+        elapsed = time.monotonic() - self.start
+        end = "\n" if (done == total or not self.tty) else ""
+        self.stream.write(f"\r{self.label} [{bar}] {done}/{total} frames {elapsed:.1f} s{end}")
+        self.stream.flush()
+
+
+def run_render(
+    model_path: str | Path,
+    out: str | Path,
+    *,
+    seconds: float = 5.0,
+    fps: float = 30.0,
+    size: str = "1280x720",
+    t: float = 0.0,
+    stderr: TextIO | None = None,
+) -> int:
+    """Render the leaf model at `model_path` to `out`; the ``leafstudio render`` command.
+
+    Parameters
+    ----------
+    model_path : path-like
+        A leaf model file (``leafstudio.io.load_leaf``).
+    out : path-like
+        ``.png`` (a still at `t`), ``.mp4`` or ``.gif`` (a clip).
+    seconds, fps : float, keyword-only
+        Clip length and frame rate (clips only).
+    size : str, keyword-only
+        ``"WIDTHxHEIGHT"``.
+    t : float, keyword-only
+        Time of the still, in seconds (>= 0).
+    stderr : text stream, keyword-only
+        Where errors and the progress bar go (default ``sys.stderr``).
+
+    Returns
+    -------
+    int
+        0 on success; 2 with a one-line message on stderr for a bad size, an unknown
+        suffix, bad times, a model that cannot be read, or a folder that does not exist;
+        1 when rendering or encoding itself fails (no OpenGL, ffmpeg error).
+    """
+    err = sys.stderr if stderr is None else stderr
+    prefix = "leafstudio render"
+    target = Path(out)
+    suffix = target.suffix.lower()
+
+    from leafstudio.io import LeafModelError, load_leaf
+    from leafstudio.render.offscreen import CLIP_SUFFIXES, STILL_SUFFIXES, clip_times_s
+
+    try:
+        dims = parse_size(size)
+        if suffix not in STILL_SUFFIXES + CLIP_SUFFIXES:
+            known = ", ".join(STILL_SUFFIXES + CLIP_SUFFIXES)
+            raise ValueError(
+                f"{target.name}: unknown output type {suffix or '(none)'!r}: use {known}"
+            )
+        if suffix in CLIP_SUFFIXES:
+            clip_times_s(seconds, fps)  # validates both
+        elif not (math.isfinite(t) and t >= 0.0):
+            raise ValueError(f"--t: must be finite and >= 0, got {t!r}")
+        folder = target.parent if str(target.parent) else Path(".")
+        if not folder.is_dir():
+            raise ValueError(f"{target}: folder {folder} does not exist")
+        model = load_leaf(model_path)
+    except LeafModelError as error:
+        print(f"{prefix}: cannot read the model: {error}", file=err)
+        return 2
+    except (ValueError, OSError) as error:
+        print(f"{prefix}: {error}", file=err)
+        return 2
+
+    from leafstudio.render.offscreen import render_clip, render_still, write_png
+
+    try:
+        if suffix in STILL_SUFFIXES:
+            write_png(render_still(model, t, dims), target)
+        else:
+            bar = _ProgressBar(err, target.name)
+            render_clip(model, seconds, fps, dims, target, progress=bar)
+    except Exception as error:  # no EGL context, a GL or ffmpeg failure: report, don't trace
+        print(
+            f"{prefix}: rendering {target.name} failed: {type(error).__name__}: {error}", file=err
+        )
+        return 1
+    return 0

@@ -1,0 +1,449 @@
+"""The LeafStudio window end to end: real windows on Xvfb, real GL, real files."""
+
+from __future__ import annotations
+
+import warnings as warnings_module
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+from PySide6.QtCore import QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
+from PySide6.QtGui import QDragEnterEvent, QDropEvent, QImage
+from PySide6.QtWidgets import QApplication, QFileDialog, QMessageBox, QSlider
+from pytestqt.qtbot import QtBot
+
+from leafstudio.gui import view3d
+from leafstudio.gui.app import main
+from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.main_window import MainWindow
+from leafstudio.gui.presets import BUILTIN_PRESETS
+from leafstudio.io import load_leaf, save_leaf
+from leafstudio.paths import samples_dir
+
+pytestmark = pytest.mark.gui
+
+SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
+SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
+
+
+class Recorder:
+    """Stands in for QMessageBox's static functions: records, never blocks."""
+
+    def __init__(self, answer: QMessageBox.StandardButton) -> None:
+        self.calls: list[str] = []
+        self.answer = answer
+
+    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
+        self.calls.append(text)
+        return self.answer
+
+
+@pytest.fixture
+def warnings(monkeypatch: pytest.MonkeyPatch) -> Recorder:
+    recorder = Recorder(QMessageBox.StandardButton.Ok)
+    monkeypatch.setattr(QMessageBox, "warning", recorder)
+    return recorder
+
+
+@pytest.fixture
+def questions(monkeypatch: pytest.MonkeyPatch) -> Recorder:
+    recorder = Recorder(QMessageBox.StandardButton.Discard)
+    monkeypatch.setattr(QMessageBox, "question", recorder)
+    return recorder
+
+
+@pytest.fixture
+def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[MainWindow]:
+    win = MainWindow()
+    qtbot.addWidget(win)
+    assert win.open_path(SAMPLE_MODEL)
+    win.show()
+    qtbot.waitExposed(win)
+    qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)
+    yield win
+    win.builder.wait(30_000)
+    win.clock.pause()
+    questions.answer = QMessageBox.StandardButton.Discard  # close without blocking
+    win.close()
+
+
+def rgb(image: QImage) -> npt.NDArray[np.uint8]:
+    image = image.convertToFormat(QImage.Format.Format_RGBA8888)
+    rows = np.frombuffer(image.constBits(), dtype=np.uint8, count=image.sizeInBytes())
+    rows = rows.reshape(image.height(), image.bytesPerLine())
+    return rows[:, : image.width() * 4].reshape(image.height(), image.width(), 4)[..., :3].copy()
+
+
+def leaf_green(pixels: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+    p = pixels.astype(int)
+    r, g, b = p[..., 0], p[..., 1], p[..., 2]
+    return (g > r + 12) & (g > b + 12)
+
+
+def frame(win: MainWindow) -> npt.NDArray[np.uint8]:
+    return rgb(win.view3d.grabFramebuffer())
+
+
+def slider(win: MainWindow, suffix: str) -> QSlider:
+    found = win.params_panel.form.findChild(QSlider, f"slider_{suffix}")
+    assert found is not None
+    return found
+
+
+def test_starts_with_the_sample_and_draws_the_leaf(window: MainWindow) -> None:
+    assert window.document.model is not None
+    assert window.document.path == SAMPLE_MODEL
+    assert not window.document.dirty
+    assert window.view3d.renderer_name in ("placeholder", "leafstudio.render")
+    pixels = frame(window)
+    assert set(window.view3d.gl_errors) == {"GL_NO_ERROR"}
+    green = leaf_green(pixels).mean()
+    assert green > 0.01, f"only {green:.2%} leaf-green pixels: the leaf is not drawn"
+    assert pixels.std() > 5  # not a blank frame
+
+
+def test_open_scan_builds_the_leaf_in_the_worker(qtbot: QtBot, window: MainWindow) -> None:
+    before = window.document.model
+    frames_before = window.view3d.frames_drawn
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        assert window.open_scan(SAMPLE_SCAN)  # the menu's Open Scan… calls this
+        assert window.builder.busy
+    assert window.document.model is not before
+    assert window.document.dirty  # built, not saved yet
+    assert window.document.path is None
+    assert not window.progress.isVisible()
+    assert window.scan_panel.table.rowCount() > 0
+    assert window.view3d.frames_drawn > frames_before  # kept animating
+
+
+def test_slider_changes_params_plots_and_frame(qtbot: QtBot, window: MainWindow) -> None:
+    window.clock.pause()
+    window.clock.seek(3.0)
+    qtbot.wait(50)
+    old_params = window.document.params
+    _t, old_x = window.signals_panel.curves["x"].getData()
+    old_frame = frame(window)
+
+    slider(window, "max_angle_x_rad").setValue(700)  # 63 degrees of swing
+
+    new_params = window.document.params
+    assert new_params.max_angle_x_rad != old_params.max_angle_x_rad
+    assert np.degrees(new_params.max_angle_x_rad) == pytest.approx(63.0, abs=0.1)
+    _t, new_x = window.signals_panel.curves["x"].getData()
+    assert not np.allclose(old_x, new_x)
+    assert np.abs(new_x).max() > np.abs(old_x).max()
+    new_frame = frame(window)
+    assert np.abs(new_frame.astype(int) - old_frame.astype(int)).sum() > 1000
+    assert window.document.dirty
+
+
+def test_spin_box_units_and_channels(window: MainWindow) -> None:
+    binding = window.params_panel.bindings["channel_y.hurst"]
+    assert binding.spin is not None and binding.spin.objectName() == "spin_channel_y__hurst"
+    binding.spin.setValue(0.35)
+    assert window.document.params.channel_y.hurst == pytest.approx(0.35)
+    combo = window.params_panel.bindings["channel_roll.method"].combo
+    assert combo is not None
+    combo.setCurrentText("exact")
+    assert window.document.params.channel_roll.method == "exact"
+    seed = window.params_panel.bindings["channel_x.seed"].spin
+    assert seed is not None
+    seed.setValue(42)
+    assert window.document.params.channel_x.seed == 42
+    angle = window.params_panel.bindings["max_roll_rad"].spin
+    assert angle is not None
+    angle.setValue(30.0)
+    assert window.document.params.max_roll_rad == pytest.approx(np.radians(30.0))
+    assert "(13)" in angle.toolTip()
+
+
+def test_undo_redo_merges_edits_of_one_field(window: MainWindow) -> None:
+    doc = window.document
+    original = doc.params
+    spin = window.params_panel.bindings["helix_coupling"].spin
+    assert spin is not None
+    for value in (1.0, 1.5, 2.0):
+        spin.setValue(value)
+    window.params_panel.bindings["max_shift_x_cm"].spin.setValue(1.0)  # type: ignore[union-attr]
+    assert doc.undo_stack.count() == 2
+    assert window.action_undo.shortcut().toString() == "Ctrl+Z"
+    assert "Ctrl+Shift+Z" in [s.toString() for s in window.action_redo.shortcuts()]
+    window.action_undo.trigger()
+    assert doc.params.max_shift_x_cm == original.max_shift_x_cm
+    assert doc.params.helix_coupling == pytest.approx(2.0)
+    window.action_undo.trigger()
+    assert doc.params == original
+    assert spin.value() == pytest.approx(original.helix_coupling)
+    assert not doc.dirty
+    window.action_redo.trigger()
+    assert doc.params.helix_coupling == pytest.approx(2.0)
+    assert spin.value() == pytest.approx(2.0)
+    assert doc.dirty
+
+
+def test_undo_redo_keyboard_shortcuts(qtbot: QtBot, window: MainWindow) -> None:
+    # Xvfb has no window manager to activate windows, and shortcuts need an active one.
+    with warnings_module.catch_warnings():
+        warnings_module.simplefilter("ignore", DeprecationWarning)
+        QApplication.setActiveWindow(window)
+    window.view3d.setFocus()
+    window.document.set_param("helix_coupling", 1.25)
+    qtbot.keyClick(window.view3d, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert window.document.params.helix_coupling == pytest.approx(0.5)
+    qtbot.keyClick(
+        window.view3d,
+        Qt.Key.Key_Z,
+        Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier,
+    )
+    assert window.document.params.helix_coupling == pytest.approx(1.25)
+
+
+def test_undo_shortcut_from_a_focused_spin_box(qtbot: QtBot, window: MainWindow) -> None:
+    with warnings_module.catch_warnings():
+        warnings_module.simplefilter("ignore", DeprecationWarning)
+        QApplication.setActiveWindow(window)
+    spin = window.params_panel.bindings["helix_coupling"].spin
+    assert spin is not None
+    spin.setFocus()
+    spin.setValue(1.75)
+    qtbot.keyClick(spin.lineEdit(), Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert window.document.params.helix_coupling == pytest.approx(0.5)
+    assert spin.value() == pytest.approx(0.5)
+
+
+def test_presets_and_wind_strength(window: MainWindow) -> None:
+    doc = window.document
+    window.params_panel.apply_preset("storm")
+    assert doc.params == BUILTIN_PRESETS["storm"]
+    before = doc.params
+    window.params_panel.spin_wind_strength.setValue(50)
+    assert doc.params.max_angle_y_rad == pytest.approx(before.max_angle_y_rad / 2)
+    assert doc.params.max_shift_y_cm == pytest.approx(before.max_shift_y_cm / 2)
+    window.params_panel.spin_wind_strength.setValue(25)
+    doc.undo_stack.undo()  # both strength changes are one step
+    assert doc.params == before
+    window.params_panel.save_preset("mine")
+    assert "mine" in [
+        window.params_panel.combo_preset.itemText(i)
+        for i in range(window.params_panel.combo_preset.count())
+    ]
+    doc.set_param("helix_coupling", -1.0)
+    window.params_panel.apply_preset("mine")
+    assert doc.params == before
+
+
+def test_save_reopen_compare(tmp_path: Path, window: MainWindow) -> None:
+    window.document.set_param("channel_x.period_s", 7.5)
+    window.document.set_param("max_angle_y_rad", 0.3)
+    target = tmp_path / "saved" / "leaf.json"
+    target.parent.mkdir()
+    assert window.save_to(target)
+    assert not window.document.dirty
+    saved_params = window.document.params
+    saved_vertices = window.document.model.mesh.vertices_cm  # type: ignore[union-attr]
+    assert window.open_model(SAMPLE_MODEL)
+    assert window.document.params != saved_params
+    assert window.open_model(target)
+    assert window.document.params == saved_params
+    np.testing.assert_allclose(window.document.model.mesh.vertices_cm, saved_vertices)  # type: ignore[union-attr]
+    assert load_leaf(target).motion == saved_params
+    assert str(target) in window.recent_files()
+
+
+def test_unsaved_changes_prompt(questions: Recorder, window: MainWindow) -> None:
+    window.document.set_param("helix_coupling", 2.0)
+    questions.answer = QMessageBox.StandardButton.Cancel
+    assert not window.open_model(SAMPLE_MODEL)
+    assert questions.calls and "unsaved" in questions.calls[-1]
+    assert window.document.params.helix_coupling == pytest.approx(2.0)
+    questions.answer = QMessageBox.StandardButton.Discard
+    assert window.open_model(SAMPLE_MODEL)
+    assert window.document.params.helix_coupling == pytest.approx(0.5)
+
+
+def test_bad_model_file_keeps_the_current_leaf(
+    tmp_path: Path, warnings: Recorder, window: MainWindow
+) -> None:
+    window.document.set_param("helix_coupling", 1.5)
+    window.document.mark_saved(SAMPLE_MODEL)  # no prompt: we test the error path
+    model = window.document.model
+    bad = tmp_path / "broken.json"
+    bad.write_text('{"format": "leafstudio-leaf", "version": 1, "outline_cm": [1, 2')
+    assert not window.open_model(bad)
+    assert len(warnings.calls) == 1
+    assert "broken.json" in warnings.calls[0]
+    assert window.document.model is model
+    assert window.document.params.helix_coupling == pytest.approx(1.5)
+
+
+def test_bad_scan_reports_and_keeps_the_leaf(
+    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+) -> None:
+    model = window.document.model
+    bad = tmp_path / "not_a_scan.png"
+    bad.write_bytes(b"this is not an image")
+    with qtbot.waitSignal(window.builder.failed, timeout=30_000):
+        window.open_scan(bad)
+    assert warnings.calls and "not_a_scan.png" in warnings.calls[-1]
+    assert window.document.model is model
+
+
+def drop(window: MainWindow, path: Path) -> QDropEvent:
+    """Drag `path` over the window and drop it, as a file manager would."""
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    with warnings_module.catch_warnings():
+        warnings_module.simplefilter("ignore", DeprecationWarning)  # QPoint constructor
+        enter = QDragEnterEvent(
+            QPoint(20, 20),
+            Qt.DropAction.CopyAction,
+            mime,
+            Qt.MouseButton.LeftButton,
+            Qt.KeyboardModifier.NoModifier,
+        )
+    QApplication.sendEvent(window, enter)
+    assert enter.isAccepted()
+    event = QDropEvent(
+        QPointF(20, 20),
+        Qt.DropAction.CopyAction,
+        mime,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    QApplication.sendEvent(window, event)
+    return event
+
+
+def test_drag_and_drop_a_model(
+    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+) -> None:
+    copy = tmp_path / "dropped.json"
+    save_leaf(load_leaf(SAMPLE_MODEL), copy)
+    event = drop(window, copy)
+    assert event.isAccepted()
+    assert warnings.calls == []
+    assert window.document.path == copy
+
+
+def test_drag_and_drop_a_scan(qtbot: QtBot, window: MainWindow) -> None:
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        drop(window, SAMPLE_SCAN)
+    assert window.document.path is None and window.document.dirty
+
+
+def test_split_view_shows_two_leaves(window: MainWindow) -> None:
+    window.clock.pause()
+    window.clock.seek(2.0)
+    window.view3d.set_split(True)
+    pixels = frame(window)
+    green = leaf_green(pixels)
+    half = green.shape[1] // 2
+    assert green[:, :half].mean() > 0.005
+    assert green[:, half:].mean() > 0.005
+
+
+def test_signals_follow_the_clock_and_fit_slopes(qtbot: QtBot, window: MainWindow) -> None:
+    window.clock.pause()
+    window.clock.seek(30.0)
+    times, _ = window.signals_panel.curves["Nx"].getData()
+    assert times[-1] == pytest.approx(30.0, abs=0.05)
+    assert times[-1] - times[0] == pytest.approx(10.0, abs=0.05)
+    window.signals_panel.update_spectra()
+    slopes = window.signals_panel.fitted_slopes
+    assert all(np.isfinite(slopes))
+    expected = [2 * window.document.params.channel_x.hurst + 1]
+    assert abs(slopes[0] - expected[0]) < 1.2
+    window.clock.step()
+    times, _ = window.signals_panel.curves["Nx"].getData()
+    assert times[-1] == pytest.approx(30.0 + 1 / 30, abs=0.03)
+
+
+def test_measurements_copy(window: MainWindow) -> None:
+    text = window.scan_panel.copy_measurements()
+    assert "Blade length\t" in text
+    assert QApplication.clipboard().text() == text
+
+
+def test_export_gltf(tmp_path: Path, window: MainWindow) -> None:
+    target = tmp_path / "leaf.glb"
+    assert window.export_to(target, seconds=1.0, fps=10.0)
+    assert target.read_bytes()[:4] == b"glTF"
+
+
+def test_layout_is_remembered(qtbot: QtBot, window: MainWindow) -> None:
+    window.docks["dock_signals"].hide()
+    window.save_layout()
+    second = MainWindow()
+    qtbot.addWidget(second)
+    second.show()
+    qtbot.waitExposed(second)
+    assert not second.docks["dock_signals"].isVisible()
+    second.clock.pause()
+
+
+def test_document_signals(qtbot: QtBot) -> None:
+    doc = LeafDocument()
+    doc.set_model(load_leaf(SAMPLE_MODEL), SAMPLE_MODEL)
+    with qtbot.waitSignal(doc.params_changed) as blocker:
+        doc.set_param("channel_roll.phase_s", 4.0)
+    assert blocker.args == ["channel_roll.phase_s"]
+    with pytest.raises(ValueError, match="hurst"):
+        doc.set_param("channel_x.hurst", 1.5)
+    assert doc.model is not None and doc.model.motion.channel_roll.phase_s == 4.0
+
+
+def test_open_scan_menu_action(
+    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, window: MainWindow
+) -> None:
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *_a, **_k: (str(SAMPLE_SCAN), ""))
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        window.action_open_scan.trigger()
+    assert window.document.model is not None
+    assert window.document.model.source.path is not None
+    assert Path(window.document.model.source.path).name == SAMPLE_SCAN.name
+    assert window.scan_panel.contour.getData()[0] is not None
+
+
+def test_rebuild_with_settings(qtbot: QtBot, window: MainWindow) -> None:
+    vertices_before = len(window.document.model.landmarks.polygon_px)  # type: ignore[union-attr]
+    window.scan_panel.spin_tolerance.setValue(2.0)  # coarse outline: fewer vertices
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        assert window.scan_panel.rebuild()
+    assert len(window.document.model.landmarks.polygon_px) < vertices_before  # type: ignore[union-attr]
+
+
+def test_placeholder_renderer_draws_the_leaf(
+    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, warnings: Recorder, questions: Recorder
+) -> None:
+    monkeypatch.setattr(view3d, "_real_renderer", lambda: None)
+    win = MainWindow()
+    qtbot.addWidget(win)
+    win.open_path(SAMPLE_MODEL)
+    win.show()
+    qtbot.waitExposed(win)
+    win.clock.pause()
+    pixels = frame(win)
+    assert win.view3d.renderer_name == "placeholder"
+    assert set(win.view3d.gl_errors) == {"GL_NO_ERROR"}
+    assert leaf_green(pixels).mean() > 0.01
+
+
+def test_main_opens_the_sample(qtbot: QtBot, questions: Recorder) -> None:
+    seen: list[MainWindow] = []
+
+    def finish() -> None:
+        for widget in QApplication.topLevelWidgets():
+            if isinstance(widget, MainWindow) and widget.isVisible():
+                seen.append(widget)
+                widget.clock.pause()
+        QApplication.quit()
+
+    QTimer.singleShot(1500, finish)
+    assert main([]) == 0
+    assert seen and seen[-1].document.path == SAMPLE_MODEL
+    for win in seen:
+        win.close()
+        win.deleteLater()
+    assert main(["a", "b"]) == 2
