@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import cv2
@@ -98,9 +99,19 @@ def build_leaf(
         raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
     region = _pick_region(regions, pick)
     report(0.45, "segmented")
-    scale = find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
-    report(0.55, "scale")
-    model = model_from_region(scan, region, scale, tolerance_mm=tolerance_mm, motion=motion)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # The scale is only needed once the petiole is found: decide it on a second core
+        # (where the texture is made next, see _model_from_region).
+        job = pool.submit(find_scale, scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
+
+        def scale_now() -> ScaleEstimate:
+            scale = job.result()
+            report(0.55, "scale")
+            return scale
+
+        model = _model_from_region(
+            scan, region, scale_now, pool, tolerance_mm=tolerance_mm, motion=motion
+        )
     report(1.0, "built")
     return model
 
@@ -121,9 +132,14 @@ def build_leaves(
         raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
     scale = find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
     models = []
-    for i, region in enumerate(regions):
-        models.append(model_from_region(scan, region, scale, tolerance_mm=tolerance_mm))
-        report((i + 1) / len(regions), f"leaf {i + 1} of {len(regions)}")
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        for i, region in enumerate(regions):
+            models.append(
+                _model_from_region(
+                    scan, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=None
+                )
+            )
+            report((i + 1) / len(regions), f"leaf {i + 1} of {len(regions)}")
     return models
 
 
@@ -171,6 +187,26 @@ def model_from_region(
     motion: MotionParams | None = None,
 ) -> LeafModel:
     """The leaf model of one segmented leaf (the stages after segmentation and scale)."""
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        return _model_from_region(
+            scan, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=motion
+        )
+
+
+def _model_from_region(
+    scan: Scan,
+    region: LeafRegion,
+    scale_of: Callable[[], ScaleEstimate],
+    pool: ThreadPoolExecutor,
+    *,
+    tolerance_mm: float | None,
+    motion: MotionParams | None,
+) -> LeafModel:
+    """:func:`model_from_region`, with the scale asked for (``scale_of()``) only when needed.
+
+    The texture is made in ``pool`` meanwhile when the region is one piece (it needs only
+    the leaf's tissue, which is then all of the region).
+    """
     # Work on the leaf's neighbourhood, not the whole page.
     pad = 8
     rows, cols = region.image_shape
@@ -182,11 +218,15 @@ def model_from_region(
     tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
     rgb = scan.rgb[r0:r1, c0:c1]
 
-    split = split_petiole(tissue, px_per_cm=scale.px_per_cm)
+    # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
+    # the region's largest component): when the region is one piece that is all of it.
+    one_piece = cv2.connectedComponents(tissue.view(np.uint8), connectivity=8)[0] == 2
+    texture = pool.submit(leaf_texture, rgb, tissue) if one_piece else None
+    split = split_petiole(tissue)  # (its _cm properties are not used here)
     leaf = split.blade_mask | split.petiole_mask
+    scale = scale_of()
     geometric_px_per_cm = scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px, 1.0))
     frame = LeafFrame(_shift(split.base_px, offset), split.axis_px, geometric_px_per_cm)
-
     outline = simplify_outline(
         _outer_contour(split.blade_mask),
         split.blade_mask,
@@ -194,19 +234,19 @@ def model_from_region(
         px_per_cm=None if tolerance_mm is None else geometric_px_per_cm,
     )
     vertices_local, triangles = triangulate_lamina(outline.polygon)
-    rgba, origin_local = leaf_texture(rgb, leaf)
+    rgba, origin_local = leaf_texture(rgb, leaf) if texture is None else texture.result()
     mesh = LaminaMesh(
         frame.to_leaf_cm(vertices_local + offset),
         texture_coordinates(vertices_local, origin_local, rgba.shape),
         triangles,
     )
     petiole = _petiole(split, frame, offset)
-    leaf_contour = _outer_contour(leaf)
+    leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
     measurements = Measurements.from_px(
         blade_length_px=split.blade_length_px,
         blade_width_px=split.blade_width_px,
-        tissue_area_px=float(leaf.sum()),
-        filled_area_px=float(_filled(leaf).sum()),
+        tissue_area_px=float(np.count_nonzero(leaf)),
+        filled_area_px=filled_area_px,
         perimeter_px=_perimeter_px(leaf_contour),
         petiole_length_px=split.length_px,
         px_per_cm=scale.px_per_cm,
@@ -266,11 +306,19 @@ def _outer_contour(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
     return longest[:, 0, ::-1].astype(np.float64)
 
 
-def _filled(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+def _outline_and_filled_area(mask: NDArray[np.bool_]) -> tuple[NDArray[np.float64], float]:
+    """The longest outer contour and the pixel count of the outline's interior.
+
+    As :func:`_outer_contour`, and the pixels inside all outer contours (holes filled), from
+    one tracing.
+    """
     contours, _ = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        raise NoLeafFoundError("the leaf mask is empty")
     filled = np.zeros(mask.shape, dtype=np.uint8)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
-    return filled.astype(bool)
+    longest = max(contours, key=len)
+    return longest[:, 0, ::-1].astype(np.float64), float(cv2.countNonZero(filled))
 
 
 def _perimeter_px(contour_px: NDArray[np.float64]) -> float:

@@ -352,6 +352,10 @@ def _leaf_crop(tissue: NDArray[np.uint8], pad: int) -> tuple[NDArray[np.uint8], 
 
     Returns the crop (0/1) and the image position ``(row, col)`` of its first pixel.
     """
+    tissue = np.ascontiguousarray(tissue)
+    if cv2.connectedComponents(tissue, connectivity=8)[0] == 2:  # one component: no stats
+        x, y, bw, bh = cv2.boundingRect(tissue)
+        return np.pad(tissue[y : y + bh, x : x + bw] > 0, pad).view(np.uint8), (y - pad, x - pad)
     h, w = tissue.shape
     r0, r1, c0, c1 = 0, h, 0, w
     if max(h, w) > 2 * WORK_MAX_PX:
@@ -625,11 +629,12 @@ def _no_petiole(
     px_per_cm: float | None,
 ) -> PetioleSplit:
     r0, c0 = origin
-    rr, cc = np.nonzero(crop)
-    step = max(1, rr.size // 200_000)  # the principal axis needs no more points than that
-    pts = np.stack([rr[::step], cc[::step]], axis=1).astype(np.float64)
-    centroid = pts.mean(axis=0)
-    cov = np.cov((pts - centroid).T) if pts.shape[0] > 2 else np.eye(2)
+    # The principal axis, from the central second moments (rows first, as (row, col)).
+    m = cv2.moments(crop, binaryImage=True)
+    centroid = np.array([m["m01"] / m["m00"], m["m10"] / m["m00"]])
+    cov = np.array([[m["mu02"], m["mu11"]], [m["mu11"], m["mu20"]]]) / m["m00"]
+    if m["m00"] <= 2:
+        cov = np.eye(2)
     evals, evecs = np.linalg.eigh(cov)
     major = evecs[:, int(np.argmax(evals))]
     if major[0] < 0 or (abs(major[0]) < 1e-12 and major[1] > 0):
@@ -667,9 +672,14 @@ def _boundary_points(blade: BoolArray) -> FloatArray:
     return pts
 
 
+def _centroid(mask: BoolArray) -> FloatArray:
+    """``(row, col)`` mean of a non-empty mask's pixels (from its image moments)."""
+    m = cv2.moments(mask.view(np.uint8), binaryImage=True)
+    return np.array([m["m01"] / m["m00"], m["m10"] / m["m00"]])
+
+
 def _blade_axis(blade: BoolArray, junction: FloatArray, tangent: FloatArray) -> FloatArray:
-    rr, cc = np.nonzero(blade)
-    centroid = np.array([rr.mean(), cc.mean()])
+    centroid = _centroid(blade)
     to_centroid = centroid - junction
     n = float(np.hypot(*to_centroid))
     # The centroid's direction counts twice: a curved petiole can arrive at the blade at a

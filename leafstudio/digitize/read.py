@@ -199,6 +199,9 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
             f"the limit is {MAX_PIXELS / 1e6:.0f} Mpx)"
         )
     depth = _bit_depth(image)  # before load(), which drops the tile list it reads
+    fast = _decode_jpeg_fast(image, data, depth)
+    if fast is not None:
+        return _scan(fast, image, data, path, depth)
     try:
         image.load()  # inside try: truncated or corrupt data must fail here, not later
     except Image.DecompressionBombError as exc:
@@ -207,7 +210,6 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
         problem = "truncated" if "truncat" in str(exc).lower() else "corrupt"
         raise ScanError(f"{path}: {problem} {fmt or 'image'} data ({_one_line(exc)})") from exc
 
-    exif_tags, orientation = _exif(image)
     if depth == 16 and image.mode not in ("I;16", "I;16B", "I;16L", "I;16N", "I"):
         # Pillow keeps only the high byte of 16-bit colour; decode those with OpenCV instead.
         rgb = _decode_16bit_colour(data, path)
@@ -218,6 +220,12 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
             raise
         except (OSError, ValueError) as exc:
             raise ScanError(f"{path}: cannot convert {image.mode} image to RGB ({exc})") from exc
+    return _scan(rgb, image, data, path, depth)
+
+
+def _scan(rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path, depth: int) -> Scan:
+    """The Scan of decoded pixels ``rgb`` (not yet oriented) of the opened file ``image``."""
+    exif_tags, orientation = _exif(image)
     rgb = _orient(rgb, orientation)
     dpi = _dpi(image)
     if dpi is not None and orientation in (5, 6, 7, 8):
@@ -229,10 +237,36 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
         dpi=dpi,
         size_px=(rgb.shape[1], rgb.shape[0]),
         sha256=hashlib.sha256(data).hexdigest(),
-        format=fmt,
+        format=image.format,
         exif=MappingProxyType(exif_tags),
         bit_depth=depth,
     )
+
+
+def _decode_jpeg_fast(image: Image.Image, data: bytes, depth: int) -> NDArray[np.uint8] | None:
+    """A complete 8-bit RGB or grey baseline/progressive JPEG decoded by OpenCV, else None.
+
+    Pillow's decoder is as fast, but handing its pixels to numpy costs as much again as the
+    decoding (``tobytes``); OpenCV decodes straight into an array. Both wrap libjpeg(-turbo)
+    with the same settings (islow IDCT, fancy upsampling), so the pixels are identical. Only
+    a stream that ends with its End-Of-Image marker takes this path: OpenCV fills a truncated
+    one with grey instead of failing, so those (and anything OpenCV cannot decode) are left
+    to Pillow, which reports them.
+    """
+    if image.format != "JPEG" or image.mode not in ("RGB", "L") or depth != 8:
+        return None
+    if not data[-64:].rstrip(b"\x00\r\n ").endswith(b"\xff\xd9"):
+        return None
+    flags = cv2.IMREAD_IGNORE_ORIENTATION | (
+        cv2.IMREAD_COLOR_RGB if image.mode == "RGB" else cv2.IMREAD_GRAYSCALE
+    )
+    decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+    if decoded is None or decoded.shape[:2] != (image.height, image.width):
+        return None
+    array = np.asarray(decoded, dtype=np.uint8)
+    if array.ndim == 2:
+        array = np.asarray(cv2.cvtColor(array, cv2.COLOR_GRAY2RGB), dtype=np.uint8)
+    return array
 
 
 _SIGNATURES: Final[tuple[tuple[bytes, str], ...]] = (
@@ -309,7 +343,9 @@ def _pil_to_rgb(image: Image.Image, path: Path) -> NDArray[np.uint8]:
     mode = image.mode
     if mode in ("I;16", "I;16B", "I;16L", "I;16N", "I", "F"):
         return _array_to_rgb(np.asarray(image), path)
-    if mode == "P" or mode == "PA" or mode == "LA" or mode == "La" or mode == "RGBa":
+    if mode == "P" and "transparency" not in image.info:
+        image = image.convert("RGB")  # an opaque palette: nothing to composite
+    elif mode == "P" or mode == "PA" or mode == "LA" or mode == "La" or mode == "RGBa":
         image = image.convert("RGBA")
     elif mode not in ("RGB", "RGBA", "L", "1"):
         image = image.convert("RGB")  # CMYK, YCbCr, LAB, HSV, ...
@@ -324,6 +360,8 @@ def _array_to_rgb(array: NDArray[Any], source: Path | str) -> NDArray[np.uint8]:
         raise ScanError(f"{source}: unusable image array of shape {array.shape}")
     if array.shape[0] == 0 or array.shape[1] == 0:
         raise ScanError(f"{source}: zero-size image ({array.shape[1]} x {array.shape[0]} px)")
+    if array.dtype == np.uint8 and array.shape[2] in (2, 4) and bool(array[:, :, -1].min() == 255):
+        array = array[:, :, :-1]  # opaque everywhere: compositing would change nothing
     if array.dtype == np.uint8 and array.shape[2] in (1, 3):  # the common case, no arithmetic
         plain = np.repeat(array, 3, axis=2) if array.shape[2] == 1 else array
         return np.ascontiguousarray(plain, dtype=np.uint8).copy()

@@ -81,6 +81,8 @@ _MINOR_SIZES_MM: Final[tuple[tuple[float, str], ...]] = (
 _MAX_LINES: Final[int] = 300  # rows (and columns) whose spectra are averaged
 _MIN_SNR: Final[float] = 12.0  # a spectral peak this far above its neighbourhood is real
 _MIN_PERIOD_PX: Final[float] = 2.5
+_PRECHECK_LINES: Final[int] = 32  # rows (and columns) of the first look for a grid
+_PRECHECK_SNR: Final[float] = 6.0  # a peak this strong in them is worth a proper look
 
 ScaleSource = Literal["user", "grid", "dpi-tag", "unknown"]
 
@@ -192,7 +194,7 @@ def find_scale(
     tag_ok, tag_why = _dpi_tag_believable(scan, leaf)
     tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
 
-    grid = detect_grid(scan.rgb, None if leaf is None else ~leaf)
+    grid = _detect_grid(scan.rgb, leaf)
     grid_why = "no graph-paper grid in the background"
     if grid is not None and grid.major_multiple is not None:
         minor_mm, how = 1.0, "assumed 1 mm squares"
@@ -265,6 +267,10 @@ def detect_grid(
     4-, 3.2-, 2.67- and 2.29-pixel periods of JPEG's 8x8 / 16x16 blocks are ignored (so a
     grid of exactly such a period is missed).
 
+    All this runs only after a first look at 32 rows and 32 columns finds some spectral
+    peak 6x above the median (a grid's peaks stand as high in a few lines as in many, only
+    the noise floor is rougher): a plain background, the common case, costs only that look.
+
     Parameters
     ----------
     rgb : ndarray, shape (H, W, 3) or (H, W)
@@ -276,19 +282,32 @@ def detect_grid(
     -------
     GridDetection or None
     """
-    grey = _darkest_channel(rgb)
-    height, width = grey.shape
     if background_mask is None:
-        usable = np.ones((height, width), bool)
-    else:
-        usable = np.asarray(background_mask, dtype=bool)
-        if usable.shape != (height, width):
-            raise ValueError(f"background_mask shape {usable.shape} != image {(height, width)}")
-        if not usable.all():  # keep clear of the leaf's blurred rim (and its shadow)
-            usable = _background_of(~usable, (height, width))
+        return _detect_grid(rgb, None)
+    usable = np.asarray(background_mask, dtype=bool)
+    shape = np.shape(rgb)[:2]
+    if usable.shape != shape:
+        raise ValueError(f"background_mask shape {usable.shape} != image {shape}")
+    return _detect_grid(rgb, ~usable)
+
+
+def _detect_grid(rgb: NDArray[Any], leaf: NDArray[np.bool_] | None) -> GridDetection | None:
+    """:func:`detect_grid` with the leaf (True) given instead of the background."""
+    array = np.asarray(rgb)
+    if array.ndim not in (2, 3):
+        raise ValueError(f"expected an (H, W, 3) or (H, W) image, got shape {array.shape}")
+    height, width = array.shape[:2]
+    if leaf is not None and leaf.shape != (height, width):
+        raise ValueError(f"leaf mask shape {leaf.shape} != image {(height, width)}")
+    # A plain background (the common case) shows no strong spectral peak even in a few lines:
+    # look at those first, and measure the spectrum properly only when something is there.
+    rough = _LeafRim.of(leaf, (height, width), exact=False)
+    if not any(_has_peak(_Lines(array, rough, axis), _PRECHECK_LINES) for axis in ("rows", "cols")):
+        return None
+    rim = _LeafRim.of(leaf, (height, width))
     found: list[tuple[GridDetection, str]] = []
-    for lines, weights, name in ((grey, usable, "rows"), (grey.T, usable.T, "cols")):
-        detection = _detect_axis(lines, weights, name)
+    for name in ("rows", "cols"):
+        detection = _detect_axis(_Lines(array, rim, name), name)
         if detection is not None:
             found.append((detection, name))
     if not found:
@@ -317,25 +336,134 @@ def detect_grid(
 # Grid detection along one axis
 
 
-def _darkest_channel(rgb: NDArray[Any]) -> NDArray[np.float32]:
-    array = np.asarray(rgb)
-    if array.ndim == 3:
-        array = array[..., :3].min(axis=2)
-    if array.ndim != 2:
-        raise ValueError(f"expected an (H, W, 3) or (H, W) image, got shape {np.shape(rgb)}")
-    grey: NDArray[np.float32] = array.astype(np.float32)
-    return grey
+@dataclass(frozen=True)
+class _LeafRim:
+    """Where the leaf and its rim (blurred edge, shadow) keep the grid search off the paper.
+
+    Only the leaf's bounding box (grown by the rim) is dilated; every line outside it is
+    all paper.
+    """
+
+    near: NDArray[np.bool_]  # leaf dilated by the rim, inside `box`
+    box: tuple[int, int, int, int]  # (r0, r1, c0, c1) of `near` in the image
+    shape: tuple[int, int]
+
+    @classmethod
+    def of(
+        cls, leaf: NDArray[np.bool_] | None, shape: tuple[int, int], *, exact: bool = True
+    ) -> _LeafRim:
+        """The rim of ``leaf``: a disc of ~0.25 % of the image round it.
+
+        Not ``exact``: the square around that disc, several times quicker to grow, which
+        keeps a little more off the paper (good enough for a first look).
+        """
+        empty = cls(np.zeros((0, 0), bool), (0, 0, 0, 0), shape)
+        if leaf is None:
+            return empty
+        x, y, w, h = cv2.boundingRect(np.ascontiguousarray(leaf).view(np.uint8))
+        if w == 0 or h == 0:
+            return empty
+        height, width = shape
+        reach = max(2, round(max(shape) / 400.0))
+        r0, r1 = max(0, y - reach), min(height, y + h + reach)
+        c0, c1 = max(0, x - reach), min(width, x + w + reach)
+        shape_of = cv2.MORPH_ELLIPSE if exact else cv2.MORPH_RECT
+        kernel = cv2.getStructuringElement(shape_of, (2 * reach + 1, 2 * reach + 1))
+        crop = np.ascontiguousarray(leaf[r0:r1, c0:c1]).view(np.uint8)
+        near = np.asarray(cv2.dilate(crop, kernel), dtype=np.uint8).view(bool)
+        return cls(near, (r0, r1, c0, c1), shape)
+
+    def usable_fraction(self, axis: str) -> NDArray[np.float64]:
+        """Fraction of paper (not leaf or rim) along each row (``"rows"``) or column."""
+        height, width = self.shape
+        r0, r1, c0, c1 = self.box
+        rows = axis == "rows"
+        fraction = np.ones(height if rows else width)
+        if self.near.size:
+            near = self.near.view(np.uint8)
+            counts = cv2.reduce(near, 1 if rows else 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+            if rows:
+                fraction[r0:r1] -= counts.ravel() / width
+            else:
+                fraction[c0:c1] -= counts.ravel() / height
+        return fraction
+
+    def usable(self, index: NDArray[np.intp], axis: str) -> NDArray[np.bool_]:
+        """Paper pixels of the rows (or columns) ``index``, shape ``(len(index), length)``."""
+        height, width = self.shape
+        r0, r1, c0, c1 = self.box
+        length = width if axis == "rows" else height
+        keep = np.ones((index.size, length), bool)
+        lo, hi, a, b = (r0, r1, c0, c1) if axis == "rows" else (c0, c1, r0, r1)
+        inside = (index >= lo) & (index < hi)
+        if inside.any():
+            near = self.near if axis == "rows" else self.near.T
+            keep[inside, a:b] = ~near[index[inside] - lo]
+        return keep
 
 
-def _detect_axis(
-    lines: NDArray[np.float32], usable: NDArray[np.bool_], axis: str
-) -> GridDetection | None:
-    count, length = lines.shape
-    if length < 32 or count < 4:
+@dataclass(frozen=True)
+class _Lines:
+    """The rows (or columns) of a scan the grid is searched along, read only when picked."""
+
+    image: NDArray[Any]
+    rim: _LeafRim
+    axis: str
+
+    @property
+    def count(self) -> int:
+        return int(self.image.shape[0 if self.axis == "rows" else 1])
+
+    @property
+    def length(self) -> int:
+        return int(self.image.shape[1 if self.axis == "rows" else 0])
+
+    def read(self, index: NDArray[np.intp]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """The darkest channel of lines ``index``, and where they show paper.
+
+        A coloured line on white paper darkens at least one channel strongly.
+        """
+        lines = self.image[index] if self.axis == "rows" else self.image[:, index].swapaxes(0, 1)
+        if lines.ndim == 3:
+            lines = lines[..., :3].min(axis=2)
+        return lines.astype(np.float64), self.rim.usable(index, self.axis)
+
+
+def _picked_lines(lines: _Lines, most: int) -> NDArray[np.intp] | None:
+    """Up to ``most`` lines, evenly spread over those that are at least 30 % paper."""
+    candidates = np.flatnonzero(lines.rim.usable_fraction(lines.axis) >= 0.3)
+    if candidates.size < 4:
         return None
-    spectrum = _mean_power_spectrum(lines, usable)
-    if spectrum is None:
+    spread = np.linspace(0, candidates.size - 1, min(most, candidates.size)).astype(int)
+    picked: NDArray[np.intp] = candidates[spread]
+    return picked
+
+
+def _has_peak(lines: _Lines, most: int) -> bool:
+    """Whether a few lines show any spectral peak a grid could make (a cheap first look).
+
+    A grid's harmonics stand as far above the spectrum's median in a few lines as in
+    :data:`_MAX_LINES` (only the noise floor is rougher), so a peak of :data:`_PRECHECK_SNR`,
+    well under the :data:`_MIN_SNR` a detection needs, is enough to look properly.
+    """
+    if lines.length < 32 or lines.count < 4:
+        return False
+    pick = _picked_lines(lines, most)
+    if pick is None:
+        return False
+    spectrum = _mean_power_spectrum(*lines.read(pick))
+    nfft = 2 * (len(spectrum) - 1)
+    return bool(_spectral_peaks(spectrum, nfft, lines.length, min_snr=_PRECHECK_SNR))
+
+
+def _detect_axis(lines: _Lines, axis: str) -> GridDetection | None:
+    length = lines.length
+    if length < 32 or lines.count < 4:
         return None
+    pick = _picked_lines(lines, _MAX_LINES)
+    if pick is None:
+        return None
+    spectrum = _mean_power_spectrum(*lines.read(pick))
     nfft = 2 * (len(spectrum) - 1)
     peaks = _spectral_peaks(spectrum, nfft, length)
     if not peaks:
@@ -364,22 +492,14 @@ def _detect_axis(
     )
 
 
-def _mean_power_spectrum(
-    lines: NDArray[np.float32], usable: NDArray[np.bool_]
-) -> NDArray[np.float64] | None:
-    """Average power spectrum of up to :data:`_MAX_LINES` lines, the leaf filled in."""
-    length = lines.shape[1]
-    fraction = usable.mean(axis=1)
-    candidates = np.flatnonzero(fraction >= 0.3)
-    if candidates.size < 4:
-        return None
-    pick = candidates[
-        np.linspace(0, candidates.size - 1, min(_MAX_LINES, candidates.size)).astype(int)
-    ]
-    rows = lines[pick].astype(np.float64)
-    keep = usable[pick]
-    fill = np.array([np.median(r[k]) for r, k in zip(rows, keep, strict=True)])
-    rows = np.where(keep, rows, fill[:, np.newaxis])
+def _mean_power_spectrum(rows: NDArray[np.float64], keep: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Average power spectrum of ``rows``, the leaf (``~keep``) filled with each row's median."""
+    length = rows.shape[1]
+    fill = np.median(rows, axis=1)
+    partial = np.flatnonzero(~keep.all(axis=1))
+    for i in partial.tolist():
+        fill[i] = np.median(rows[i, keep[i]])
+        rows[i, ~keep[i]] = fill[i]
     rows -= rows.mean(axis=1, keepdims=True)
     rows *= np.hanning(length)[np.newaxis, :]
     nfft = scipy.fft.next_fast_len(length, real=True)
@@ -393,7 +513,7 @@ def _jpeg_bins(nfft: int) -> list[float]:
 
 
 def _spectral_peaks(
-    spectrum: NDArray[np.float64], nfft: int, length: int
+    spectrum: NDArray[np.float64], nfft: int, length: int, *, min_snr: float = _MIN_SNR
 ) -> list[tuple[float, float, float]]:
     """``(frequency_bin, power, snr)`` of the strong local maxima, strongest first."""
     width = max(15, 2 * (nfft // 400) + 1)
@@ -408,7 +528,7 @@ def _spectral_peaks(
         snr[max(lo, 0) : hi + 1] = 0.0
     peaks: list[tuple[float, float, float]] = []
     for k in range(low, high + 1):
-        if snr[k] < _MIN_SNR or spectrum[k] < spectrum[k - 1] or spectrum[k] < spectrum[k + 1]:
+        if snr[k] < min_snr or spectrum[k] < spectrum[k - 1] or spectrum[k] < spectrum[k + 1]:
             continue
         peaks.append((_refine(spectrum, k), float(spectrum[k]), float(snr[k])))
     peaks.sort(key=lambda p: -p[1])
@@ -544,7 +664,12 @@ def _dpi_tag_believable(scan: Scan, leaf: NDArray[np.bool_] | None) -> tuple[boo
 
 
 def _largest_leaf_length_px(leaf: NDArray[np.bool_]) -> float:
-    count, _, stats, _ = cv2.connectedComponentsWithStats(leaf.view(np.uint8), connectivity=8)
+    """Longer bounding-box side of the largest 8-connected component of ``leaf``."""
+    x, y, w, h = cv2.boundingRect(np.ascontiguousarray(leaf).view(np.uint8))
+    crop = np.ascontiguousarray(leaf[y : y + h, x : x + w]).view(np.uint8)
+    if cv2.connectedComponents(crop, connectivity=8)[0] == 2:  # one leaf: its box is the crop
+        return float(max(w, h))
+    count, _, stats, _ = cv2.connectedComponentsWithStats(crop, connectivity=8)
     if count <= 1:
         return 0.0
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -560,17 +685,6 @@ def _dpi_text(dpi: tuple[float, float]) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Helpers
-
-
-def _background_of(leaf: NDArray[np.bool_] | None, shape: tuple[int, int]) -> NDArray[np.bool_]:
-    """Paper pixels: not the leaf, nor its rim (a blurred edge or a shadow)."""
-    if leaf is None:
-        return np.ones(shape, bool)
-    reach = max(2, round(max(shape) / 400.0))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
-    near_leaf = cv2.dilate(leaf.astype(np.uint8), kernel).astype(bool)
-    background: NDArray[np.bool_] = ~near_leaf
-    return background
 
 
 def _positive(value: float, name: str) -> float:

@@ -6,8 +6,9 @@ The model, in the order the code applies it:
    image's border band, plus any light neutral mode of the whole image (a sheet of paper or a
    board that does not reach the border); the bed is the candidate that covers most of the
    image. Modes come from a coarse 3-D histogram in CIE Lab on a copy reduced to
-   :data:`WORK_SIDE` pixels, refined by the median of every pixel near the peak. One colour,
-   ``(L_bg, a_bg, b_bg)``, and its noise.
+   :data:`WORK_SIDE` pixels (made from the coarse copy of step 3 on a large scan), refined
+   by the median of every pixel near the peak. One colour, ``(L_bg, a_bg, b_bg)``, and its
+   noise.
 2. **Two distances per pixel** from that colour, built so that what a scanner or a lamp adds
    to a bed does not count as leaf:
 
@@ -29,6 +30,12 @@ The model, in the order the code applies it:
    a few times the bed's chroma noise, at least :data:`MIN_CHROMA_THRESHOLD`, raised towards
    half the leaves' chroma distance when leaf and bed differ strongly in colour (a green leaf
    on a blue card: the outline then sits mid-edge rather than in the JPEG colour bleed).
+
+   A large scan (longer than ``_COARSE_SIDE`` = 1000 px) is first classified on a copy
+   box-averaged by an integer factor; only where that copy is in doubt — outlines, holes,
+   spots, veins, dust — is the rule applied at full resolution. The leaves come out as if
+   it were applied everywhere; at most a speck of a few pixels alone on the bed (dust, far
+   below ``min_area_frac``) can be missed (see ``_Field``).
 4. **Clean-up** at full resolution: runs of border rows/columns that are nearly all "leaf"
    (scanner-lid edges, tape, a black surround) are cleared; components smaller than
    ``min_area_frac`` of the image (dust) are dropped; a component's enclosed holes are
@@ -56,12 +63,18 @@ rules are shape heuristics); a deep cast shadow in a photograph is only partly r
 one of a *dark neutral* leaf not at all; field photographs with vegetation round the board
 keep that vegetation.
 
+**Silhouettes.** An image of exactly two colours (a binary or palette mask, such as the
+PetioleBorder silhouettes) has no bed colour to model: the level that does not hold most of
+the image's border is leaf, and only the geometric steps apply (edge strips, dust, pin-holes
+filled, the shape rules of step 6).
+
 Pixels are classified on OpenCV's 8-bit Lab through lookup tables (one for L, one for the
-a-b plane): a 15-megapixel scan segments in under a second on two cores.
+a-b plane): a 15-megapixel scan segments in about 0.2 s on two cores.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Final
 
@@ -102,6 +115,12 @@ _BAND_FRACTION: Final[float] = 0.04  # width of the border band the bed colour c
 _EDGE_BAND_FRACTION: Final[float] = 0.15  # how far in edge strips are looked for
 _EDGE_ROW_FILL: Final[float] = 0.6  # a border row this full of "leaf" is an edge strip
 _CHROMATIC_LEAF: Final[float] = 0.8  # a leaf this chromatic can have its shadow cut off
+#: A scan longer than this (px) is first classified on a copy reduced by an integer factor
+#: to at most about this size (see :class:`_Field`).
+_COARSE_SIDE: Final[int] = 1000
+_TILE_BLOCKS: Final[int] = 8  # side of a tile classified at full resolution, coarse px
+_SURE_MARGIN: Final[float] = 1.25  # coarse leaf this far beyond a cut (x the cut) is sure
+_SURE_RANGE: Final[int] = 40  # ... if no channel varies more than this in its neighbourhood
 
 
 class NoLeafFoundError(ValueError):
@@ -259,6 +278,7 @@ def segment_leaves(
         Cut broad dark-neutral patches (cast shadows) off the outline of chromatic leaves.
     background : BackgroundModel, optional
         The bed colour, if already known; estimated with :func:`estimate_background` if not.
+        Not used for a two-level image (a silhouette; see Notes).
 
     Returns
     -------
@@ -272,7 +292,10 @@ def segment_leaves(
     Notes
     -----
     The method and its known limits are described in the module docstring
-    (:mod:`leafstudio.digitize.segment`).
+    (:mod:`leafstudio.digitize.segment`). An image of exactly two colours (a binary
+    silhouette) is segmented by level: leaf is the level that does not hold most of the
+    image's border, whatever the colours; shadows and the colour-based distractor rules do
+    not apply to it.
 
     Examples
     --------
@@ -288,38 +311,56 @@ def segment_leaves(
     if not 0.0 <= min_area_frac < 1.0:
         raise ValueError(f"min_area_frac must be in [0, 1), got {min_area_frac}")
     image = _as_rgb_uint8(rgb)
-    small = _reduced(image)
-    bg = _estimate_background(small) if background is None else background
-    planes = _Planes.of(image, bg)
-    cuts = _thresholds(_Planes.of(small, bg, blur=False), bg)
-    fg = _foreground_mask(planes, bg, cuts)
-    height, width = fg.shape
+    height, width = image.shape[:2]
     min_area = max(4, round(min_area_frac * height * width))
     pinhole = max(2, round(PINHOLE_FRACTION * height * width))
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
+    levels = _two_levels(image)
+    field: _Field | None = None
+    cuts: _Thresholds | None = None
+    if levels is not None:  # a silhouette: the level that does not hold the border is leaf
+        fg = np.asarray(cv2.inRange(image, levels[0], levels[0]), dtype=np.uint8) > 0
+        factor = max(1, max(height, width) // _COARSE_SIDE)
+    else:
+        coarse = _coarse(image)
+        small = _reduced(image, coarse)
+        bg = _estimate_background(small) if background is None else background
+        cuts = _thresholds(_Planes.of(small, bg, blur=False), bg)
+        field = _classify(image, bg, cuts, coarse)
+        fg, factor = field.fg, field.factor
+    _clear_edge_strips(fg)
+    components = _components(fg, factor, min_area)
     del fg
     found: list[tuple[NDArray[np.bool_], NDArray[np.bool_], tuple[int, int, int, int]]] = []
     charts: list[tuple[int, int, int, int]] = []
-    for index in range(1, count):
-        x, y, w, h, area = (int(v) for v in stats[index])
-        if area < min_area:
-            continue
-        window = (slice(y, y + h), slice(x, x + w))
-        crop = labels[window] == index
-        crop = _fill_false_holes(crop, planes.chroma[window], planes.dark[window], cuts, pinhole)
-        if drop_shadows:
-            crop = _drop_shadow_fringe(
-                crop, planes.chroma[window], planes.dark[window], cuts, min_area
-            )
-            if not crop.any():
-                continue
-            crop, (r0, c0) = _tight(crop)
-            y, x = y + r0, x + c0
-            window = (slice(y, y + crop.shape[0]), slice(x, x + crop.shape[1]))
-        filled = _fill_holes(crop)
+    for crop, y, x in components:
+        if field is None or cuts is None:  # no colours: only pin-holes are filled
+            planes = None
+            crop, filled = _fill_pinholes(crop, pinhole)
+        else:
+            planes = field.window(slice(y, y + crop.shape[0]), slice(x, x + crop.shape[1]))
+            crop, filled = _fill_false_holes(crop, planes.chroma, planes.dark, cuts, pinhole)
+        one_piece = True  # a component, holes filled
+        if drop_shadows and planes is not None and cuts is not None:
+            cut = _drop_shadow_fringe(crop, planes.chroma, planes.dark, cuts, min_area)
+            if cut is not crop:
+                if not cut.any():
+                    continue
+                crop, (r0, c0) = _tight(cut)
+                y, x = y + r0, x + c0
+                rows, cols = slice(r0, r0 + crop.shape[0]), slice(c0, c0 + crop.shape[1])
+                planes = planes.window(rows, cols)
+                filled = _fill_holes(crop)
+                one_piece = False
         box = (y, x, y + crop.shape[0], x + crop.shape[1])
         if drop_distractors:
-            reason = _distractor_reason(crop, filled, box, planes.lab[window], (height, width))
+            reason = _distractor_reason(
+                crop,
+                filled,
+                box,
+                None if planes is None else planes.lab,
+                (height, width),
+                one_piece=one_piece,
+            )
             if reason == "colour chart":
                 charts.append(box)
             if reason is not None:
@@ -481,20 +522,22 @@ def _estimate_background(small: NDArray[np.uint8]) -> BackgroundModel:
     ring[:band] = ring[-band:] = True
     ring[:, :band] = ring[:, -band:] = True
     flat = lab.reshape(-1, 3)
-    candidates = _histogram_peaks(lab[ring], 0.15)
+    columns = _LabColumns.of(flat)
+    bins = _histogram_bins(columns)
+    candidates = _histogram_peaks(bins[ring.ravel()], 0.15)
     candidates += [
-        c for c in _histogram_peaks(flat, 0.15) if c[0] > 50.0 and np.hypot(c[1], c[2]) < 12.0
+        c for c in _histogram_peaks(bins, 0.15) if c[0] > 50.0 and np.hypot(c[1], c[2]) < 12.0
     ]
-    centre = max(candidates, key=lambda c: _support(flat, c))
+    centre: NDArray[np.floating[Any]] = _best_supported(columns, candidates)
     for radius_l, radius_c in ((10.0, 8.0), (6.0, 5.0)):
-        near = _near(flat, centre, radius_l, radius_c)
-        if np.count_nonzero(near) < 16:
+        near = columns.near(centre, radius_l, radius_c)
+        if near.size < 16:
             break
-        centre = np.median(flat[near], axis=0)
-    near = _near(flat, centre, 12.0, 10.0)
-    bed = flat[near] if np.count_nonzero(near) >= 16 else flat
-    chroma = np.hypot(bed[:, 1] - centre[1], bed[:, 2] - centre[2])
-    l_noise = 1.4826 * float(np.median(np.abs(bed[:, 0] - centre[0])))
+        centre = columns.median(near)
+    near = columns.near(centre, 12.0, 10.0)
+    bed = columns.take(near) if near.size >= 16 else columns
+    chroma = np.hypot(bed.a - centre[1], bed.b - centre[2])
+    l_noise = 1.4826 * float(np.median(np.abs(bed.lightness - centre[0])))
     c_noise = float(np.median(chroma)) / 1.1774  # median of a Rayleigh -> its sigma
     return BackgroundModel(
         lab=(float(centre[0]), float(centre[1]), float(centre[2])),
@@ -503,26 +546,77 @@ def _estimate_background(small: NDArray[np.uint8]) -> BackgroundModel:
     )
 
 
-def _near(
-    flat: NDArray[np.float32], centre: NDArray[np.float64], radius_l: float, radius_c: float
-) -> NDArray[np.bool_]:
-    near: NDArray[np.bool_] = (np.abs(flat[:, 0] - centre[0]) < radius_l) & (
-        np.hypot(flat[:, 1] - centre[1], flat[:, 2] - centre[2]) < radius_c
+@dataclass(frozen=True)
+class _LabColumns:
+    """Float Lab samples as three contiguous columns (fast to scan, same values and types)."""
+
+    lightness: NDArray[np.float32]
+    a: NDArray[np.float32]
+    b: NDArray[np.float32]
+    _bands: dict[tuple[float, str, float], NDArray[np.intp]] = field(
+        default_factory=dict, compare=False
     )
-    return near
+
+    @classmethod
+    def of(cls, flat: NDArray[np.float32]) -> _LabColumns:
+        lightness, a, b = (np.ascontiguousarray(flat[:, i]) for i in range(3))
+        return cls(lightness, a, b)
+
+    def near(
+        self, centre: NDArray[np.floating[Any]], radius_l: float, radius_c: float
+    ) -> NDArray[np.intp]:
+        """Indices of the samples within ``radius_l`` in L and ``radius_c`` in (a, b).
+
+        Computed in the centre's precision (float64 for a histogram peak, float32 for a
+        median), as ``|L - L0| < radius_l`` and ``hypot(a - a0, b - b0) < radius_c``.
+        """
+        key = (float(centre[0]), centre.dtype.str, radius_l)
+        close = self._bands.get(key)
+        if close is None:  # the L band is shared by candidates of one lightness
+            close = np.flatnonzero(np.abs(self.lightness - centre[0]) < radius_l)
+            self._bands[key] = close
+        da = self.a[close] - centre[1]
+        db = self.b[close] - centre[2]
+        # hypot(da, db) < radius_c, by the squares (3x faster); hypot decides the few
+        # samples whose squared distance is within rounding of the radius's square.
+        squared = da * da + db * db
+        limit = radius_c * radius_c
+        inside = squared < limit
+        tolerance = 64.0 * float(np.finfo(squared.dtype).eps) * limit
+        doubt = np.flatnonzero(np.abs(squared - limit) <= tolerance)
+        if doubt.size:
+            inside[doubt] = np.hypot(da[doubt], db[doubt]) < radius_c
+        index: NDArray[np.intp] = close[inside]
+        return index
+
+    def take(self, index: NDArray[np.intp]) -> _LabColumns:
+        return _LabColumns(self.lightness[index], self.a[index], self.b[index])
+
+    def median(self, index: NDArray[np.intp]) -> NDArray[np.float32]:
+        """Per-channel median of the samples ``index`` (float32, as ``np.median`` gives)."""
+        return np.array(
+            [np.median(column[index]) for column in (self.lightness, self.a, self.b)],
+            dtype=np.float32,
+        )
 
 
-def _histogram_peaks(samples: NDArray[np.float32], min_ratio: float) -> list[NDArray[np.float64]]:
-    """Lab modes of ``samples``: local maxima of a coarse, smoothed 3-D histogram.
+def _histogram_bins(samples: _LabColumns) -> NDArray[np.intp]:
+    """Bin of each Lab sample in the coarse histogram of :func:`_histogram_peaks`."""
+    idx_l = np.clip(np.rint(samples.lightness / 4.0).astype(np.intp), 0, 25)
+    idx_a = np.clip(np.rint(samples.a / 4.0).astype(np.intp) + 32, 0, 64)
+    idx_b = np.clip(np.rint(samples.b / 4.0).astype(np.intp) + 32, 0, 64)
+    bins: NDArray[np.intp] = (idx_l * 65 + idx_a) * 65 + idx_b
+    return bins
 
+
+def _histogram_peaks(bins: NDArray[np.intp], min_ratio: float) -> list[NDArray[np.float64]]:
+    """Lab modes of samples: local maxima of a coarse, smoothed 3-D histogram.
+
+    ``bins`` are the samples' :func:`_histogram_bins`.
     Bins are 4 Lab units wide and centred on a = b = 0, so a neutral bed is one bin. Peaks
     below ``min_ratio`` of the highest are ignored; at most six are returned, highest first.
     """
-    idx_l = np.clip(np.rint(samples[:, 0] / 4.0).astype(np.intp), 0, 25)
-    idx_a = np.clip(np.rint(samples[:, 1] / 4.0).astype(np.intp) + 32, 0, 64)
-    idx_b = np.clip(np.rint(samples[:, 2] / 4.0).astype(np.intp) + 32, 0, 64)
-    hist = np.zeros((26, 65, 65), np.float64)
-    np.add.at(hist, (idx_l, idx_a, idx_b), 1.0)
+    hist = np.bincount(bins, minlength=26 * 65 * 65).astype(np.float64).reshape(26, 65, 65)
     hist = ndimage.uniform_filter(hist, size=3, mode="constant")
     top = ndimage.maximum_filter(hist, size=5, mode="constant")
     peaks = np.argwhere((hist == top) & (hist >= min_ratio * hist.max()) & (hist > 0))
@@ -530,9 +624,27 @@ def _histogram_peaks(samples: NDArray[np.float32], min_ratio: float) -> list[NDA
     return [np.array([p[0] * 4.0, (p[1] - 32) * 4.0, (p[2] - 32) * 4.0]) for p in peaks[order][:6]]
 
 
-def _support(flat: NDArray[np.float32], centre: NDArray[np.float64]) -> float:
+def _support(columns: _LabColumns, centre: NDArray[np.float64]) -> float:
     """Fraction of pixels within (10 L, 6 chroma) units of ``centre``."""
-    return float(np.count_nonzero(_near(flat, centre, 10.0, 6.0))) / max(len(flat), 1)
+    return float(columns.near(centre, 10.0, 6.0).size) / max(columns.lightness.size, 1)
+
+
+def _best_supported(
+    columns: _LabColumns, candidates: list[NDArray[np.float64]]
+) -> NDArray[np.float64]:
+    """The candidate of greatest :func:`_support` (the first of equals).
+
+    Counted on every 4th sample first; only candidates within 10 % of the best there are
+    counted on all of them.
+    """
+    if len(candidates) == 1:
+        return candidates[0]
+    sparse = _LabColumns(columns.lightness[::4], columns.a[::4], columns.b[::4])
+    rough = [_support(sparse, c) for c in candidates]
+    close = [i for i, r in enumerate(rough) if r >= 0.9 * max(rough)]
+    if len(close) == 1:
+        return candidates[close[0]]
+    return max((candidates[i] for i in close), key=lambda c: _support(columns, c))
 
 
 # --------------------------------------------------------------------------------------------
@@ -548,11 +660,19 @@ class _Planes:
     dark: NDArray[np.uint8]  # darkening below the bed, max(L_bg - L, 0)
 
     @classmethod
-    def of(cls, image: NDArray[np.uint8], bg: BackgroundModel, *, blur: bool = True) -> _Planes:
+    def of(
+        cls,
+        image: NDArray[np.uint8],
+        bg: BackgroundModel,
+        *,
+        blur: bool = True,
+        sigma: float | None = None,
+    ) -> _Planes:
+        """The planes of ``image``, blurred by ``sigma`` (default: :func:`_blur_sigma`)."""
         lab = np.asarray(cv2.cvtColor(image, cv2.COLOR_RGB2LAB), dtype=np.uint8)
         if blur:
             # A light blur, scaled to the image, keeps JPEG speckle from fraying the outline.
-            sigma = max(0.6, min(image.shape[:2]) / 2500.0)
+            sigma = _blur_sigma(image.shape) if sigma is None else sigma
             lab = np.asarray(cv2.GaussianBlur(lab, (0, 0), sigma), dtype=np.uint8)
         lightness, a8, b8 = (np.asarray(plane, dtype=np.uint8) for plane in cv2.split(lab))
         dark: NDArray[np.uint8] = np.asarray(cv2.LUT(lightness, _dark_table(bg)), dtype=np.uint8)
@@ -561,6 +681,15 @@ class _Planes:
         index |= b8
         chroma: NDArray[np.uint8] = np.take(_chroma_table(bg), index)
         return cls(lab=lab, chroma=chroma, dark=dark)
+
+    def window(self, rows: slice, cols: slice) -> _Planes:
+        """The planes of a sub-window (views)."""
+        return _Planes(self.lab[rows, cols], self.chroma[rows, cols], self.dark[rows, cols])
+
+
+def _blur_sigma(shape: tuple[int, ...]) -> float:
+    """Sigma (px) of the blur the leaf rule sees the scan through."""
+    return max(0.6, min(shape[:2]) / 2500.0)
 
 
 def _dark_table(bg: BackgroundModel) -> NDArray[np.uint8]:
@@ -643,20 +772,267 @@ def _above(plane: NDArray[np.uint8], cut: float) -> NDArray[np.bool_]:
 
 def _foreground_mask(planes: _Planes, bg: BackgroundModel, cuts: _Thresholds) -> NDArray[np.bool_]:
     """Full-resolution leaf mask before components are taken apart and cleaned."""
+    del bg  # the planes already hold the distances from it
+    fg = _leaf_rule(planes, cuts, _edge_reach(planes.chroma.shape))
+    _clear_edge_strips(fg)
+    return fg
+
+
+def _edge_reach(shape: tuple[int, ...]) -> int:
+    """How far (px) from leaf the weak darkness cut applies (~0.07 % of the image)."""
+    return max(1, round(max(shape[:2]) / 1500.0))
+
+
+def _leaf_rule(planes: _Planes, cuts: _Thresholds, reach: int) -> NDArray[np.bool_]:
+    """The leaf rule (module notes, step 3) on the planes, with the weak cut ``reach`` px."""
     fg = _above(planes.chroma, cuts.chroma)
     fg |= _above(planes.dark, cuts.dark_strong)
-    height, width = fg.shape
     if cuts.dark_weak < cuts.dark_strong:
         # The outer part of a leaf's edge: darker than the weak cut and right next to leaf.
         # A shadow is wider than this band, so only its innermost pixel or two can join.
-        reach = max(1, round(max(height, width) / 1500.0))
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
         near = np.asarray(cv2.dilate(fg.view(np.uint8), kernel), dtype=np.uint8).view(bool)
         near &= _above(planes.dark, cuts.dark_weak)
         fg |= near
-        del near
-    _clear_edge_strips(fg)
     return fg
+
+
+# --------------------------------------------------------------------------------------------
+# Large scans: a coarse look first, full resolution where the leaf rule is in doubt
+
+
+@dataclass(frozen=True)
+class _Field:
+    """The leaf rule over a whole scan, and the planes a component's clean-up reads.
+
+    Built by :func:`_classify`. On a small scan the planes are computed everywhere. On a
+    large one (longer than :data:`_COARSE_SIDE` px) the rule is first applied to a copy
+    reduced by an integer factor ``f`` (box average). A coarse pixel is *sure* when it and
+    its neighbours two deep are: leaf — at least :data:`_SURE_MARGIN` times as dark or as
+    coloured as the cuts, and uniform (no channel varies by more than :data:`_SURE_RANGE`
+    over the 3 x 3 neighbourhood); or bed — within half the cuts of the bed colour. Its
+    pixels are then all taken to be so; every other pixel (the leaves' outlines, holes,
+    spots, veins, dust, the scan's last rows and columns past the coarse grid) is classified
+    at full resolution, exactly as on a small scan, in runs of tiles of :data:`_TILE_BLOCKS`
+    coarse pixels with margins for the blur and the weak cut. What a box average can hide
+    is small: a hole large enough to count (:data:`PINHOLE_FRACTION` is about 1.4 coarse
+    pixels) shifts some coarse pixel's colour far out of uniformity, so the leaf around it
+    is in doubt; a dark speck of a few pixels alone on the bed can pass for bed, but it
+    would be dust (its sure surroundings keep it apart from everything else). On the
+    project's real scans the mask equals the full-resolution rule's, on most to the pixel
+    (at worst a 2- or 3-pixel speck differs).
+
+    The planes of a window (:meth:`window`) are exact in the classified tiles and the coarse
+    pixel's values elsewhere (the inside of a leaf and of the bed): what the clean-up steps
+    read there (mean colour of a large hole, the share of chromatic tissue, median colours)
+    are averages, which the coarse values keep.
+    """
+
+    fg: NDArray[np.bool_]  # the leaf rule, full resolution (edge strips not yet cleared)
+    factor: int  # f: full-resolution pixels per coarse pixel (1: everything exact)
+    planes: _Planes | None  # factor 1: the full planes
+    coarse: _Planes | None  # factor > 1: the coarse planes
+    runs: NDArray[np.intp]  # (n, 5): y0, y1, x0, x1 of each classified run, and where
+    run_planes: _Planes | None  # ... in these planes (one strip, the runs side by side) its
+    run_row: int  # first pixel is: column runs[:, 4], row run_row
+
+    def window(self, rows: slice, cols: slice) -> _Planes:
+        """The planes (exact or coarse, see the class notes) of ``image[rows, cols]``."""
+        if self.planes is not None:
+            return self.planes.window(rows, cols)
+        assert self.coarse is not None and self.run_planes is not None
+        f = self.factor
+        y0, y1, x0, x1 = int(rows.start), int(rows.stop), int(cols.start), int(cols.stop)
+        # Coarse values, nearest-upsampled (rows past the coarse grid repeat its last row;
+        # they are all classified at full resolution).
+        hc, wc = self.coarse.chroma.shape
+        cy0, cx0 = min(y0 // f, hc - 1), min(x0 // f, wc - 1)
+        need_h, need_w = -(-y1 // f) - cy0, -(-x1 // f) - cx0
+        parts = []
+        for plane in (self.coarse.lab, self.coarse.chroma, self.coarse.dark):
+            crop: NDArray[np.uint8] = plane[cy0 : cy0 + need_h, cx0 : cx0 + need_w]
+            if crop.shape[0] < need_h or crop.shape[1] < need_w:
+                crop = _border(
+                    crop,
+                    0,
+                    need_h - crop.shape[0],
+                    0,
+                    need_w - crop.shape[1],
+                    cv2.BORDER_REPLICATE,
+                )
+            up = np.asarray(
+                cv2.resize(crop, None, fx=f, fy=f, interpolation=cv2.INTER_NEAREST), np.uint8
+            )
+            dy, dx = y0 - cy0 * f, x0 - cx0 * f
+            parts.append(np.ascontiguousarray(up[dy : dy + y1 - y0, dx : dx + x1 - x0]))
+        lab, chroma, dark = parts
+        # The classified runs, exact.
+        runs = self.runs
+        hit = (runs[:, 0] < y1) & (runs[:, 1] > y0) & (runs[:, 2] < x1) & (runs[:, 3] > x0)
+        top = self.run_row
+        for r0, r1, c0, c1, at in runs[hit].tolist():
+            a0, a1, b0, b1 = max(r0, y0), min(r1, y1), max(c0, x0), min(c1, x1)
+            src = (slice(top + a0 - r0, top + a1 - r0), slice(at + b0 - c0, at + b1 - c0))
+            dst = (slice(a0 - y0, a1 - y0), slice(b0 - x0, b1 - x0))
+            lab[dst] = self.run_planes.lab[src]
+            chroma[dst] = self.run_planes.chroma[src]
+            dark[dst] = self.run_planes.dark[src]
+        return _Planes(lab=lab, chroma=chroma, dark=dark)
+
+
+def _classify(
+    image: NDArray[np.uint8],
+    bg: BackgroundModel,
+    cuts: _Thresholds,
+    coarse_copy: tuple[NDArray[np.uint8], int],
+) -> _Field:
+    """The leaf rule over ``image`` (see :class:`_Field`), edge strips not yet cleared.
+
+    ``coarse_copy`` is :func:`_coarse` of ``image``.
+    """
+    height, width = image.shape[:2]
+    reach = _edge_reach(image.shape)
+    small, factor = coarse_copy
+    if factor == 1:
+        planes = _Planes.of(image, bg)
+        rule = _leaf_rule(planes, cuts, reach)
+        return _Field(rule, 1, planes, None, np.zeros((0, 5), np.intp), None, 0)
+    f = factor
+    hc, wc = small.shape[:2]
+    coarse = _Planes.of(small, bg, blur=False)
+    spread = cv2.morphologyEx(small, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+    uniform = cv2.reduce(spread.reshape(-1, 3), 1, cv2.REDUCE_MAX).reshape(hc, wc) <= _SURE_RANGE
+    sure_leaf = uniform & (
+        _above(coarse.dark, _SURE_MARGIN * cuts.dark_strong)
+        | _above(coarse.chroma, _SURE_MARGIN * cuts.chroma)
+    )
+    dark_cut = min(cuts.dark_weak, cuts.dark_strong)
+    sure_bed = ~(_above(coarse.chroma, 0.5 * cuts.chroma) | _above(coarse.dark, 0.5 * dark_cut))
+    # Sure only with sure neighbours two coarse pixels deep: then nothing in doubt (an
+    # outline, a speck) lies within the blur and the weak cut's reach of a sure pixel.
+    margin = np.ones((5, 5), np.uint8)
+    sure_leaf = cv2.erode(sure_leaf.view(np.uint8), margin, borderValue=1).view(bool)
+    sure_bed = cv2.erode(sure_bed.view(np.uint8), margin, borderValue=1).view(bool)
+
+    # Bands of _TILE_BLOCKS coarse rows; in each, the runs of coarse columns with any
+    # doubt. The rows and columns past the coarse grid (fewer than f) are always in doubt.
+    n = _TILE_BLOCKS
+    bands = -(-height // (n * f))
+    grid = np.zeros((bands * n, wc + 1), bool)
+    grid[:hc, :wc] = ~(sure_leaf | sure_bed)
+    grid[hc:, :] = height > hc * f
+    grid[:, wc:] = width > wc * f
+    doubt: NDArray[np.bool_] = np.asarray(grid.reshape(bands, n, wc + 1).any(axis=1))
+    fg = np.zeros((height, width), bool)
+    fg[: hc * f, : wc * f] = cv2.resize(
+        sure_leaf.view(np.uint8), None, fx=f, fy=f, interpolation=cv2.INTER_NEAREST
+    ).view(bool)
+    sigma = _blur_sigma(image.shape)
+    halo = (round(sigma * 6 + 1) | 1) // 2 + reach + 1  # OpenCV's 8-bit Gaussian support
+    runs = _doubt_runs(doubt, n * f, f, halo, height, width)
+    run_planes = _classify_runs(image, bg, cuts, runs, reach, halo, fg)
+    return _Field(fg, f, None, coarse, runs, run_planes, halo)
+
+
+def _doubt_runs(
+    doubt: NDArray[np.bool_], band: int, f: int, halo: int, height: int, width: int
+) -> NDArray[np.intp]:
+    """Runs of doubtful coarse columns in each band, in pixels: ``(y0, y1, x0, x1, 0)``.
+
+    Runs closer than their two margins are merged (classifying the gap costs less).
+    """
+    padded = np.zeros((doubt.shape[0], doubt.shape[1] + 2), np.int8)
+    padded[:, 1:-1] = doubt
+    step = np.diff(padded, axis=1)
+    starts, ends = np.argwhere(step == 1), np.argwhere(step == -1)
+    gap = -(-2 * halo // f)
+    join = (starts[1:, 0] == ends[:-1, 0]) & (starts[1:, 1] - ends[:-1, 1] <= gap)
+    first = np.concatenate([[True], ~join]) if len(starts) else np.zeros(0, bool)
+    last = np.concatenate([~join, [True]]) if len(starts) else np.zeros(0, bool)
+    starts, ends = starts[first], ends[last]
+    runs = np.zeros((len(starts), 5), np.intp)
+    runs[:, 0] = starts[:, 0] * band
+    runs[:, 1] = np.minimum((starts[:, 0] + 1) * band, height)
+    runs[:, 2] = starts[:, 1] * f
+    runs[:, 3] = np.minimum(ends[:, 1] * f, width)
+    keep = (runs[:, 0] < runs[:, 1]) & (runs[:, 2] < runs[:, 3])
+    return runs[keep]
+
+
+def _classify_runs(
+    image: NDArray[np.uint8],
+    bg: BackgroundModel,
+    cuts: _Thresholds,
+    runs: NDArray[np.intp],
+    reach: int,
+    halo: int,
+    fg: NDArray[np.bool_],
+) -> _Planes:
+    """Apply the leaf rule at full resolution to ``runs`` (written into ``fg``).
+
+    The runs, each with a ``halo`` for the blur and the weak cut (reflected at the image's
+    edges, as the whole-image blur does), are laid side by side in one strip, so that each
+    step runs once; the margins keep them from influencing each other. Returns the strip's
+    planes, and sets the column of each run's first pixel in them (``runs[:, 4]``; its row
+    is ``halo``).
+    """
+    height, width = image.shape[:2]
+    tall = int((runs[:, 1] - runs[:, 0]).max(initial=1)) + 2 * halo
+    widths = runs[:, 3] - runs[:, 2] + 2 * halo
+    runs[:, 4] = np.cumsum(widths) - widths + halo
+    strip = np.empty((tall, int(widths.sum()), 3), np.uint8)
+    for r0, _, c0, c1, at in runs.tolist():
+        y0, y1, x0, x1 = r0 - halo, r0 - halo + tall, c0 - halo, c1 + halo
+        a0, a1, b0, b1 = max(y0, 0), min(y1, height), max(x0, 0), min(x1, width)
+        cell = image[a0:a1, b0:b1]
+        if a0 > y0 or a1 < y1 or b0 > x0 or b1 < x1:
+            cell = _border(cell, a0 - y0, y1 - a1, b0 - x0, x1 - b1, cv2.BORDER_REFLECT_101)
+        strip[:, at - halo : at + c1 - c0 + halo] = cell
+    planes = _Planes.of(strip, bg, sigma=_blur_sigma(image.shape))
+    rule = _leaf_rule(planes, cuts, reach)
+    for r0, r1, c0, c1, at in runs.tolist():
+        fg[r0:r1, c0:c1] = rule[halo : halo + r1 - r0, at : at + c1 - c0]
+    return planes
+
+
+def _components(
+    fg: NDArray[np.bool_], factor: int, min_area: int
+) -> list[tuple[NDArray[np.bool_], int, int]]:
+    """The 8-connected components of ``fg`` of at least ``min_area`` pixels.
+
+    Each as ``(crop, row, col)``: its pixels in its bounding box, and the box's corner; in
+    the order of their first pixel in raster order. On a large scan (``factor`` > 1) the
+    components are first found on a copy reduced by ``factor`` ("any pixel set"), whose
+    components each hold whole full-resolution ones: the many too small to keep (dust) are
+    dropped there, and only the rest is labelled at full resolution.
+    """
+    height, width = fg.shape
+    found: list[tuple[NDArray[np.bool_], int, int]] = []
+    if factor == 1:
+        return _labelled(fg.view(np.uint8), min_area)
+    f = factor
+    # Block maxima: a dilation by the block anchored at its corner, every f-th pixel.
+    block = np.ones((f, f), np.uint8)
+    pooled = np.ascontiguousarray(cv2.dilate(fg.view(np.uint8), block, anchor=(0, 0))[::f, ::f])
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(pooled, connectivity=8)
+    for index in range(1, count):
+        x, y, w, h, area = (int(v) for v in stats[index])
+        if area * f * f < min_area:
+            continue  # fewer pixels than min_area even if every one were set
+        y0, y1, x0, x1 = y * f, min((y + h) * f, height), x * f, min((x + w) * f, width)
+        footprint = cv2.resize(
+            (labels[y : y + h, x : x + w] == index).view(np.uint8),
+            None,
+            fx=f,
+            fy=f,
+            interpolation=cv2.INTER_NEAREST,
+        )[: y1 - y0, : x1 - x0]
+        sub = np.asarray(cv2.bitwise_and(fg[y0:y1, x0:x1].view(np.uint8), footprint), np.uint8)
+        for crop, sy, sx in _labelled(sub, min_area):
+            found.append((crop, y0 + sy, x0 + sx))
+    # Raster order of each component's first pixel, as a full-resolution labelling gives.
+    found.sort(key=lambda item: (item[1], item[2] + int(np.argmax(item[0][0]))))
+    return found
 
 
 def _clear_edge_strips(fg: NDArray[np.bool_]) -> None:
@@ -670,11 +1046,18 @@ def _clear_edge_strips(fg: NDArray[np.bool_]) -> None:
     height, width = fg.shape
     depth_r = max(1, round(_EDGE_BAND_FRACTION * height))
     depth_c = max(1, round(_EDGE_BAND_FRACTION * width))
+
+    def count(band: NDArray[np.bool_], axis: int) -> NDArray[np.int32]:
+        """Pixels set along each row (axis 1) or column (axis 0) of ``band``."""
+        view = np.ascontiguousarray(band).view(np.uint8)
+        counts = cv2.reduce(view, axis, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+        return np.asarray(counts, dtype=np.int32).ravel()
+
     sides = (
-        (np.count_nonzero(fg[:depth_r], axis=1) / width, height, "top"),
-        (np.count_nonzero(fg[-depth_r:], axis=1)[::-1] / width, height, "bottom"),
-        (np.count_nonzero(fg[:, :depth_c], axis=0) / height, width, "left"),
-        (np.count_nonzero(fg[:, -depth_c:], axis=0)[::-1] / height, width, "right"),
+        (count(fg[:depth_r], 1) / width, height, "top"),
+        (count(fg[-depth_r:], 1)[::-1] / width, height, "bottom"),
+        (count(fg[:, :depth_c], 0) / height, width, "left"),
+        (count(fg[:, -depth_c:], 0)[::-1] / height, width, "right"),
     )
     for fill, extent, side in sides:
         window = max(3, round(0.005 * extent))
@@ -696,34 +1079,118 @@ def _clear_edge_strips(fg: NDArray[np.bool_]) -> None:
             fg[:, width - last :] = False
 
 
+def _labelled(mask: NDArray[np.uint8], min_area: int) -> list[tuple[NDArray[np.bool_], int, int]]:
+    """The 8-connected components of at least ``min_area`` pixels: ``(crop, row, col)``.
+
+    Labelling with statistics costs several times labelling alone; with few components
+    (a leaf and a speck or two next to it), each is measured on its own instead.
+    """
+    n, labels = cv2.connectedComponents(mask, connectivity=8)
+    out: list[tuple[NDArray[np.bool_], int, int]] = []
+    if n > 8:
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        for k in range(1, n):
+            x, y, w, h, area = (int(v) for v in stats[k])
+            if area >= min_area:
+                out.append((labels[y : y + h, x : x + w] == k, y, x))
+        return out
+    for k in range(1, n):
+        one = (labels == k).view(np.uint8) if n > 2 else mask
+        if cv2.countNonZero(one) >= min_area:
+            x, y, w, h = cv2.boundingRect(one)
+            out.append((one[y : y + h, x : x + w] > 0, y, x))
+    return out
+
+
 def _fill_false_holes(
     crop: NDArray[np.bool_],
     chroma: NDArray[np.uint8],
     dark: NDArray[np.uint8],
     cuts: _Thresholds,
     max_pinhole: int,
-) -> NDArray[np.bool_]:
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Fill a component's enclosed "holes" that are not bed-coloured, and its pin-holes.
 
     A real hole in a blade shows the bed through it. An enclosed patch that is clearly not
     bed colour on average — a lesion, a pale spot, a vein just under the chroma cut — is leaf.
+    Returns the component and its outline's interior (every hole filled).
     """
-    holes = _fill_holes(crop) & ~crop
-    if not holes.any():
-        return crop
-    labels, count = ndimage.label(holes)  # 4-connected, as background should be
-    flat = labels.ravel()
-    sizes = np.bincount(flat, minlength=count + 1).astype(np.float64)
-    mean_chroma = np.bincount(flat, weights=chroma.ravel(), minlength=count + 1) / sizes
-    mean_dark = np.bincount(flat, weights=dark.ravel(), minlength=count + 1) / sizes
+    filled = _fill_holes(crop)
+    holes = filled ^ crop  # crop lies in filled
+    pixels = np.flatnonzero(holes)
+    if pixels.size == 0:
+        return crop, filled
+    count, labels = cv2.connectedComponents(holes.view(np.uint8), connectivity=4)  # bed: 4-conn.
+    which = labels.ravel()[pixels]
+    sizes = np.bincount(which, minlength=count).astype(np.float64)
+    sizes[0] = 1.0
+    mean_chroma = np.bincount(which, weights=chroma.ravel()[pixels], minlength=count) / sizes
+    mean_dark = np.bincount(which, weights=dark.ravel()[pixels], minlength=count) / sizes
     fill = (mean_chroma > cuts.chroma_base) | (mean_dark > cuts.dark_weak) | (sizes <= max_pinhole)
     fill[0] = False
-    out: NDArray[np.bool_] = crop | fill[labels]
-    return out
+    out = crop.copy()
+    out.ravel()[pixels[fill[which]]] = True
+    return out, filled
+
+
+def _fill_pinholes(
+    crop: NDArray[np.bool_], max_pinhole: int
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """:func:`_fill_false_holes` without colours: only the pin-holes are filled.
+
+    Holes of ``max_pinhole`` pixels or fewer; a silhouette's other holes are real.
+    """
+    filled = _fill_holes(crop)
+    holes = filled ^ crop
+    pixels = np.flatnonzero(holes)
+    if pixels.size == 0:
+        return crop, filled
+    count, labels = cv2.connectedComponents(holes.view(np.uint8), connectivity=4)
+    which = labels.ravel()[pixels]
+    small = np.bincount(which, minlength=count) <= max_pinhole
+    small[0] = False
+    out = crop.copy()
+    out.ravel()[pixels[small[which]]] = True
+    return out, filled
+
+
+def _two_levels(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], NDArray[np.uint8]] | None:
+    """``(leaf, bed)`` colours of a two-level image (a binary silhouette), else None.
+
+    Only images of exactly two colours qualify (a bilevel, palette or thresholded PNG; not a
+    JPEG of one, whose compression noise makes it a photograph). The bed is the level that
+    holds most of the image's border (on a tie, most of the image). A sample of the pixels
+    rules out the common case, a photograph or a scan, at once.
+    """
+    height, width = image.shape[:2]
+    step = max(1, math.isqrt(height * width // 20_000))
+    sample = np.ascontiguousarray(image[::step, ::step]).reshape(-1, 3)
+    packed = (sample[:, 0].astype(np.uint32) << 16) | (sample[:, 1].astype(np.uint32) << 8)
+    values, first = np.unique(packed | sample[:, 2], return_index=True)
+    if values.size > 2:
+        return None
+    colours = [sample[i].copy() for i in first.tolist()]
+    if values.size == 1:  # the sample missed the other level, if there is one
+        other = np.flatnonzero(cv2.inRange(image, colours[0], colours[0]).ravel() == 0)
+        if other.size == 0:
+            return None  # one level: a blank page
+        colours.append(image.reshape(-1, 3)[other[0]].copy())
+    counts = [cv2.countNonZero(cv2.inRange(image, c, c)) for c in colours]
+    if sum(counts) != height * width:
+        return None
+    border = np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])
+    on_border = [int(np.count_nonzero((border == c).all(axis=1))) for c in colours]
+    bed = int(np.argmax(on_border)) if on_border[0] != on_border[1] else int(np.argmax(counts))
+    return colours[1 - bed], colours[bed]
 
 
 def _fill_holes(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    filled: NDArray[np.bool_] = ndimage.binary_fill_holes(mask)
+    """``mask`` with every hole filled (background not 4-connected to the border)."""
+    h, w = mask.shape
+    padded = np.zeros((h + 2, w + 2), np.uint8)
+    padded[1:-1, 1:-1] = mask
+    cv2.floodFill(padded, np.zeros((h + 4, w + 4), np.uint8), (0, 0), 2, flags=4)
+    filled: NDArray[np.bool_] = padded[1:-1, 1:-1] != 2
     return filled
 
 
@@ -801,51 +1268,128 @@ def _distractor_reason(
     crop: NDArray[np.bool_],
     filled: NDArray[np.bool_],
     box: tuple[int, int, int, int],
-    lab: NDArray[np.uint8],
+    lab: NDArray[np.uint8] | None,
     shape: tuple[int, int],
+    *,
+    one_piece: bool = False,
 ) -> str | None:
-    """Why a component looks manufactured rather than grown, or None if it looks a leaf."""
-    contours, _ = cv2.findContours(
-        filled.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
-    )
-    if not contours:
+    """Why a component looks manufactured rather than grown, or None if it looks a leaf.
+
+    ``lab`` None (a silhouette, no colours): only the shape rules apply. ``one_piece``:
+    ``filled`` is known to be one 8-connected component (its outline is then read from its
+    rows' end pixels, which have the same convex hull, instead of traced).
+    """
+    outline = _hull(filled) if one_piece else _largest_outline(filled)
+    if outline is None:
         return "empty"
-    contour = max(contours, key=cv2.contourArea)
-    (_, _), (rect_w, rect_h), _ = cv2.minAreaRect(contour)
+    (_, _), (rect_w, rect_h), _ = cv2.minAreaRect(outline)
     rect_w, rect_h = rect_w + 1.0, rect_h + 1.0  # contour runs through pixel centres
-    filled_area = float(np.count_nonzero(filled))
+    filled_area = float(cv2.countNonZero(filled.view(np.uint8)))
     rect_fill = filled_area / max(rect_w * rect_h, 1.0)
     long_side, short_side = max(rect_w, rect_h), max(min(rect_w, rect_h), 1.0)
     aspect = long_side / short_side
     height, width = shape
-    a = lab[..., 1][crop].astype(np.float32) - 128.0
-    b = lab[..., 2][crop].astype(np.float32) - 128.0
-    chroma = np.hypot(a, b)
-    median_chroma = float(np.median(chroma))
+    colours = None if lab is None else _ColourStats.of(lab, crop)
+    # Without colours nothing is known to be neutral: the colour rules below do not apply.
+    median_chroma = np.inf if colours is None else colours.median_chroma
     if rect_fill > 0.87:
         return "rectangle"  # colour-card patches, reference squares, labels, paint chips
     if rect_fill > 0.80 and aspect > 3.0:
         return "straight strip"  # tape, rulers, paint-chip strips, scanner-lid edges
     if short_side < 0.008 * max(height, width) and aspect > 8.0:
         return "hair-thin"  # a scratch, a fibre, a lid edge
-    thin = _half_width(filled) < 0.01 * min(height, width)
+    thin = _thinner_than(filled, 0.01 * min(height, width))
     if median_chroma < 8.0 or thin:
         along_border = _border_fraction(crop, box, shape)
         if median_chroma < 8.0 and along_border > 0.6:
             return "neutral, along the border"  # a black surround, a frame, a lid shadow
         if thin and along_border > 0.5:
             return "thin, along the border"  # what is left of tape or a frame after clearing
-    (_, _), radius = cv2.minEnclosingCircle(contour)
+    (_, _), radius = cv2.minEnclosingCircle(outline)
     radius += 0.5
     if median_chroma < 12.0 and filled_area / max(np.pi * radius * radius, 1.0) > 0.75:
         return "neutral disc"  # coins, washers
-    rich = chroma > 15.0
-    if np.count_nonzero(rich) > 50:
-        hue = np.degrees(np.arctan2(b[rich], a[rich])) % 360.0
-        sextants = np.bincount((hue // 60.0).astype(np.intp), minlength=6)[:6]
-        if np.count_nonzero(sextants >= 0.03 * sextants.sum()) >= 5:
-            return "colour chart"  # saturated patches of (nearly) every hue
+    if colours is None:
+        return None
+    sextants = colours.sextants
+    if colours.rich > 50 and np.count_nonzero(sextants >= 0.03 * sextants.sum()) >= 5:
+        return "colour chart"  # saturated patches of (nearly) every hue
     return None
+
+
+def _largest_outline(filled: NDArray[np.bool_]) -> NDArray[np.int32] | None:
+    """The outer contour of largest area of ``filled``, or None if it is empty."""
+    contours, _ = cv2.findContours(
+        filled.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
+    )
+    if not contours:
+        return None
+    outline = max(contours, key=cv2.contourArea)
+    return np.asarray(outline, dtype=np.int32)
+
+
+def _hull(mask: NDArray[np.bool_]) -> NDArray[np.int32] | None:
+    """Convex hull of a mask with a pixel in every row (its rows' first and last pixels)."""
+    if mask.size == 0:
+        return None
+    rows = np.arange(mask.shape[0], dtype=np.int32)
+    first = np.argmax(mask, axis=1).astype(np.int32)
+    last = (mask.shape[1] - 1 - np.argmax(mask[:, ::-1], axis=1)).astype(np.int32)
+    points = np.concatenate([np.stack([first, rows], 1), np.stack([last, rows], 1)])
+    return np.asarray(cv2.convexHull(points), dtype=np.int32)
+
+
+@dataclass(frozen=True)
+class _ColourStats:
+    """Colour statistics of a component's pixels, from their 2-D (a, b) histogram.
+
+    The same numbers as computed pixel by pixel (every pixel with the same 8-bit (a, b) has
+    the same chroma and hue), at the cost of one masked histogram.
+    """
+
+    median_chroma: float
+    rich: int  # pixels with chroma > 15
+    sextants: NDArray[np.int64]  # their count per 60-degree hue sextant
+
+    @classmethod
+    def of(cls, lab: NDArray[np.uint8], mask: NDArray[np.bool_]) -> _ColourStats:
+        hist = cv2.calcHist(
+            [np.ascontiguousarray(lab)],
+            [1, 2],
+            np.ascontiguousarray(mask).view(np.uint8),
+            [256, 256],
+            [0, 256, 0, 256],
+        )
+        counts = np.rint(hist).astype(np.int64).ravel()  # index a8 * 256 + b8
+        a_b = _AB_CHROMA
+        order = _AB_ORDER
+        total = int(counts.sum())
+        if total == 0:
+            return cls(0.0, 0, np.zeros(6, np.int64))
+        cumulative = np.cumsum(counts[order])
+        # np.median: the middle value, or the mean of the two middle ones (in float32).
+        lo = a_b[order[np.searchsorted(cumulative, (total - 1) // 2 + 1)]]
+        hi = a_b[order[np.searchsorted(cumulative, total // 2 + 1)]]
+        median = float((lo + hi) / np.float32(2.0))
+        rich = a_b > 15.0
+        sextants = np.bincount(_AB_SEXTANT[rich], weights=counts[rich], minlength=6)[:6]
+        return cls(median, int(counts[rich].sum()), np.rint(sextants).astype(np.int64))
+
+
+def _ab_tables() -> tuple[NDArray[np.float32], NDArray[np.intp], NDArray[np.intp]]:
+    """Chroma and hue sextant of every 8-bit (a, b), and the (a, b) in order of chroma.
+
+    Indexed ``a8 * 256 + b8``, in float32 as the per-pixel formulas have them.
+    """
+    a = np.repeat(np.arange(256, dtype=np.float32) - np.float32(128.0), 256)
+    b = np.tile(np.arange(256, dtype=np.float32) - np.float32(128.0), 256)
+    chroma = np.hypot(a, b)
+    hue = np.degrees(np.arctan2(b, a)) % np.float32(360.0)
+    sextant = (hue // np.float32(60.0)).astype(np.intp)
+    return chroma, sextant, np.argsort(chroma, kind="stable")
+
+
+_AB_CHROMA, _AB_SEXTANT, _AB_ORDER = _ab_tables()
 
 
 def _inside(box: tuple[int, int, int, int], outer: tuple[int, int, int, int]) -> bool:
@@ -866,17 +1410,40 @@ def _half_width(mask: NDArray[np.bool_]) -> float:
     return float(cv2.distanceTransform(padded, cv2.DIST_L2, 3).max())
 
 
+def _thinner_than(mask: NDArray[np.bool_], limit: float) -> bool:
+    """Whether :func:`_half_width` of ``mask`` is below ``limit``.
+
+    Decided on blocks of 4 x 4 pixels first when the mask is large: a block-level distance
+    D (from a full block to the nearest block that is not full) guarantees a disc of about
+    4 (D - 1) pixels, so only masks that are not clearly thicker than the limit need the
+    full-resolution transform.
+    """
+    k = 4
+    if min(mask.shape) >= 16 * k:
+        full = cv2.erode(mask.view(np.uint8), np.ones((k, k), np.uint8), anchor=(0, 0))
+        blocks = np.pad(np.ascontiguousarray(full[::k, ::k]), 1)
+        depth = float(cv2.distanceTransform(blocks, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).max())
+        if k * (depth - 1.5) >= limit:
+            return False
+    return _half_width(mask) < limit
+
+
 def _border_fraction(
     crop: NDArray[np.bool_], box: tuple[int, int, int, int], shape: tuple[int, int]
 ) -> float:
     """Fraction of the component's pixels within 10 % of the image's shorter side of an edge."""
     height, width = shape
     reach = 0.10 * min(height, width)
-    rows, cols = np.nonzero(crop)
-    rows = rows + box[0]
-    cols = cols + box[1]
-    distance = np.minimum(np.minimum(rows, height - 1 - rows), np.minimum(cols, width - 1 - cols))
-    return float(np.count_nonzero(distance < reach)) / max(len(rows), 1)
+    total = cv2.countNonZero(crop.view(np.uint8))
+    # Pixels at distance >= reach from every edge: rows and columns in [ceil(reach),
+    # size - 1 - ceil(reach)] (distance d = min(r, H - 1 - r, c, W - 1 - c), integer).
+    edge = math.ceil(reach)
+    r0, r1 = max(edge - box[0], 0), min(height - edge - box[0], crop.shape[0])
+    c0, c1 = max(edge - box[1], 0), min(width - edge - box[1], crop.shape[1])
+    inner = 0
+    if r1 > r0 and c1 > c0:
+        inner = cv2.countNonZero(np.ascontiguousarray(crop[r0:r1, c0:c1]).view(np.uint8))
+    return float(total - inner) / max(total, 1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -907,13 +1474,44 @@ def _as_rgb_uint8(rgb: NDArray[Any]) -> NDArray[np.uint8]:
     return out
 
 
-def _reduced(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+def _border(
+    image: NDArray[np.uint8], top: int, bottom: int, left: int, right: int, kind: int
+) -> NDArray[np.uint8]:
+    """``image`` padded by OpenCV's border of ``kind`` (``cv2.BORDER_*``)."""
+    return np.asarray(cv2.copyMakeBorder(image, top, bottom, left, right, kind), np.uint8)
+
+
+def _coarse(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], int]:
+    """The scan box-averaged by an integer factor ``f``, and ``f``.
+
+    ``f`` brings the longer side to at most about :data:`_COARSE_SIDE` px; rows and columns
+    past a multiple of ``f`` are left out. A scan that small already is returned as it is.
+    """
+    height, width = image.shape[:2]
+    f = max(1, max(height, width) // _COARSE_SIDE)
+    if f == 1:
+        return image, 1
+    hc, wc = height // f, width // f
+    coarse = cv2.resize(image[: hc * f, : wc * f], (wc, hc), interpolation=cv2.INTER_AREA)
+    return np.asarray(coarse, dtype=np.uint8), f
+
+
+def _reduced(
+    image: NDArray[np.uint8], coarse: tuple[NDArray[np.uint8], int] | None = None
+) -> NDArray[np.uint8]:
+    """The copy of :data:`WORK_SIDE` px the bed and the cuts are estimated on.
+
+    Made from the coarse copy (:func:`_coarse`, passed in when already made), which costs
+    a fraction of reducing the whole scan again and is the same box average to within
+    rounding.
+    """
     height, width = image.shape[:2]
     scale = WORK_SIDE / max(height, width)
     if scale >= 1.0:
         return image
+    source, _ = _coarse(image) if coarse is None else coarse
     size = (max(2, round(width * scale)), max(2, round(height * scale)))
-    small = np.asarray(cv2.resize(image, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
+    small = np.asarray(cv2.resize(source, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
     return small
 
 

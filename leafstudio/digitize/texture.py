@@ -6,9 +6,12 @@ one pixel wide, centred on the pixel edges, where the mesh's outline lies). And 
 under (semi-)transparent texels: bilinear filtering and mipmaps mix neighbouring texels, so
 any background colour left there - and the scan's own light fringe in the outermost tissue
 pixels - shows as a pale halo. So every texel that is not well inside the tissue (within
-``bleed_px`` of its edge, or outside it, holes included) takes the colour of the nearest
-interior tissue texel (a nearest-neighbour "bleed" through OpenCV's labelled distance
-transform), and the background never reaches the texture at all.
+``bleed_px`` of its edge, or outside it, holes included) takes its colour from the interior
+tissue texels around it, by *push-pull* (Gortler et al. 1996, "The Lumigraph", section 3.4):
+the interior's colours, weighted by coverage, are averaged down an image pyramid until every
+texel of the coarsest level has some, and each texel without colour of its own takes the
+level above's, upsampled. The background never reaches the texture at all, and the fill
+varies smoothly away from the leaf (which mipmaps like).
 
 UV convention (:func:`texture_coordinates`): ``u`` runs along columns and ``v`` along rows,
 ``v = 0`` at the *first row* of the texture array (the top of the scan). That is glTF's
@@ -20,6 +23,7 @@ since OpenGL puts the first row of the data at ``t = 0``. Do not flip the image 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 import cv2
 import numpy as np
@@ -124,38 +128,144 @@ def leaf_texture(
     dst = (slice(src_r0 - row0, src_r1 - row0), slice(src_c0 - col0, src_c1 - col0))
     crop_mask = np.zeros((h, w), np.uint8)
     crop_mask[dst] = tissue[src_r0:src_r1, src_c0:src_c1]
-    # RGBA texels, viewed as one uint32 each so the colour gathers below are single loads.
-    rgba = np.zeros((h, w, 4), np.uint8)
-    rgba[(*dst, slice(0, 3))] = image[src_r0:src_r1, src_c0:src_c1]
-    packed = rgba.view(np.uint32)[:, :, 0]
+    crop_rgb = np.zeros((h, w, 3), np.uint8)
+    crop_rgb[dst] = image[src_r0:src_r1, src_c0:src_c1]
 
-    # Interior tissue: farther than bleed_px from the background (distance to the nearest
-    # background pixel centre; the outermost tissue ring is at distance 1).
-    inside = cv2.distanceTransform(crop_mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    interior = inside > float(bleed_px)
+    interior = _interior(crop_mask, float(bleed_px))
     if not interior.any():  # a sliver thinner than the fringe: trust all of it
         interior = crop_mask > 0
-    # Nearest interior texel of every texel: a labelled distance transform whose sources
-    # (zero pixels) are the interior texels, each with its own label; an interior texel is
-    # its own nearest source, so it keeps its colour.
-    sources = np.where(interior, np.uint8(0), np.uint8(255))
-    _, labels = cv2.distanceTransformWithLabels(
-        sources, cv2.DIST_L2, cv2.DIST_MASK_5, labelType=cv2.DIST_LABEL_PIXEL
-    )
-    lut = np.zeros(int(labels.max()) + 1, np.uint32)
-    lut[labels[interior]] = packed[interior]
-    rgba = np.ascontiguousarray(lut[labels]).view(np.uint8).reshape(h, w, 4)
+    colour = _push_pull(crop_rgb, interior)
 
     soft = cv2.GaussianBlur(
-        crop_mask.astype(np.float32), (0, 0), ALPHA_SIGMA_PX, borderType=cv2.BORDER_CONSTANT
+        crop_mask * np.uint8(255), (0, 0), ALPHA_SIGMA_PX, borderType=cv2.BORDER_CONSTANT
     )
-    alpha = np.clip(np.rint(soft * 255.0), 0, 255).astype(np.uint8)
     # The Gaussian's far tail (a few 1/255 steps) is noise: the ramp is the first ring of
     # texels on either side of the edge.
-    alpha[alpha <= 2] = 0
-    alpha[alpha >= 253] = 255
-    rgba[:, :, 3] = alpha
+    alpha = np.asarray(cv2.LUT(soft, _ALPHA_TAILS))
+    rgba = np.empty((h, w, 4), np.uint8)
+    cv2.mixChannels([colour, alpha], [rgba], [0, 0, 1, 1, 2, 2, 3, 3])
     return rgba, (row0, col0)
+
+
+#: Alpha lookup that zeroes the Gaussian's far tails (<= 2) and saturates its top (>= 253).
+_ALPHA_TAILS: Final[UInt8Array] = np.clip(
+    np.where(np.arange(256) >= 253, 255, np.where(np.arange(256) <= 2, 0, np.arange(256))), 0, 255
+).astype(np.uint8)
+
+
+def _interior(mask: UInt8Array, bleed_px: float) -> NDArray[np.bool_]:
+    """Tissue farther than ``bleed_px`` from the background (pixel centre to pixel centre).
+
+    That is the erosion of the mask by the disc of radius ``bleed_px``: a texel is interior
+    when no background texel lies within that distance (the outermost tissue ring is at
+    distance 1). Outside the array counts as tissue, as in OpenCV's distance transform.
+    """
+    if bleed_px < 1.0:
+        return mask > 0
+    if bleed_px > 8.0:  # a large disc: the exact distance transform is cheaper than erosion
+        inside = cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        out: NDArray[np.bool_] = inside > bleed_px
+        return out
+    r = math.floor(bleed_px)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    disc = (yy * yy + xx * xx <= bleed_px * bleed_px).astype(np.uint8)
+    eroded = cv2.erode(mask, disc, borderType=cv2.BORDER_CONSTANT, borderValue=1)
+    return np.asarray(eroded, dtype=np.uint8) > 0
+
+
+def _push_pull(rgb: UInt8Array, known: NDArray[np.bool_]) -> UInt8Array:
+    """``rgb`` where ``known``; elsewhere a push-pull fill from the known texels around.
+
+    Pull: the known colours, premultiplied by their coverage, and the coverage itself are
+    box-averaged 2 x 2 down a pyramid until no texel of the coarsest level is empty (or it is
+    one texel). Push: from the top down, each level's empty texels take the level above's
+    colour, upsampled bilinearly. The first level is made from the even part of the texture
+    (a last odd row or column is left out of the pull - it is the transparent margin unless
+    ``pad_px`` is 0 - but still filled), and the first and last steps run in 8 bits (the
+    colour of a partly known 2 x 2 block is then within 2 steps of 255 of the exact mean).
+    At least one texel must be known.
+    """
+    h, w = known.shape
+    if h < 2 or w < 2:
+        mean = rgb[known].mean(axis=0) if known.any() else np.zeros(3)
+        out = np.empty_like(rgb)
+        out[:] = np.rint(mean).astype(np.uint8)
+        out[known] = rgb[known]
+        return out
+    k8 = known.view(np.uint8)
+    even = (slice(0, h - h % 2), slice(0, w - w % 2))
+    size = (w // 2, h // 2)
+    premultiplied = cv2.copyTo(rgb, k8, np.zeros_like(rgb))
+    colour8 = np.asarray(cv2.resize(premultiplied[even], size, interpolation=cv2.INTER_AREA))
+    count = np.asarray(cv2.resize(k8[even] * np.uint8(64), size, interpolation=cv2.INTER_AREA))
+    # Level 1 in 8 bits: its own colour where any texel is known (the mean times 4 / count).
+    have8 = count > 0
+    quarters = cv2.merge([count, count, count])  # 16 per known texel of the block
+    own8 = np.asarray(cv2.divide(colour8, quarters, scale=64.0), dtype=np.uint8)
+    colour = colour8.astype(np.float32)
+    weight = count.astype(np.float32) * np.float32(1.0 / 64.0)
+    levels: list[tuple[NDArray[np.float32], NDArray[np.float32]]] = []
+    while weight.size > 1 and cv2.countNonZero(weight) < weight.size:
+        half = ((weight.shape[1] + 1) // 2, (weight.shape[0] + 1) // 2)
+        colour = np.asarray(cv2.resize(colour, half, interpolation=cv2.INTER_AREA))
+        weight = np.asarray(cv2.resize(weight, half, interpolation=cv2.INTER_AREA))
+        levels.append((colour, weight))
+    if levels:
+        colour, weight = levels[-1]
+        filled = _own_colour(colour, weight)
+        if cv2.countNonZero(weight) < weight.size:  # nothing known was pulled up here
+            known_mean = cv2.mean(rgb, mask=k8)[:3]
+            filled[weight <= 0] = np.asarray(known_mean, np.float32)
+        for colour, weight in reversed(levels[:-1]):
+            up = _upsampled(filled, weight.shape)
+            own = _own_colour(colour, weight)
+            filled = np.where((weight > 0)[:, :, np.newaxis], own, up).astype(np.float32)
+        level1 = _upsampled8(np.asarray(cv2.convertScaleAbs(filled), np.uint8), have8.shape)
+        cv2.copyTo(own8, have8.view(np.uint8), level1)
+    else:
+        level1 = own8
+    out8 = _upsampled8(level1, known.shape)
+    cv2.copyTo(rgb, k8, out8)  # the scan's own colours where known
+    return out8
+
+
+def _upsampled8(level: UInt8Array, shape: tuple[int, ...]) -> UInt8Array:
+    """:func:`_upsampled` for 8-bit levels (bilinear in fixed point), contiguous."""
+    h, w = shape[:2]
+    padded = cv2.copyMakeBorder(
+        level,
+        0,
+        max(0, (h + 1) // 2 - level.shape[0]),
+        0,
+        max(0, (w + 1) // 2 - level.shape[1]),
+        cv2.BORDER_REPLICATE,
+    )
+    size = (2 * padded.shape[1], 2 * padded.shape[0])
+    up = np.asarray(cv2.resize(padded, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
+    return np.ascontiguousarray(up[:h, :w])
+
+
+def _own_colour(colour: NDArray[np.float32], weight: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Premultiplied ``colour`` divided by its coverage (0 where there is none)."""
+    safe = np.maximum(weight, np.float32(1e-30))[:, :, np.newaxis]
+    return np.asarray(colour / safe, dtype=np.float32)
+
+
+def _upsampled(level: NDArray[np.float32], shape: tuple[int, ...]) -> NDArray[np.float32]:
+    """``level`` upsampled 2x bilinearly, cut to ``shape`` (the finer level's, maybe odd)."""
+    h, w = shape[:2]
+    padded = cv2.copyMakeBorder(
+        level,
+        0,
+        max(0, (h + 1) // 2 - level.shape[0]),
+        0,
+        max(0, (w + 1) // 2 - level.shape[1]),
+        cv2.BORDER_REPLICATE,
+    )
+    up = cv2.resize(
+        padded, (2 * padded.shape[1], 2 * padded.shape[0]), interpolation=cv2.INTER_LINEAR
+    )
+    return np.asarray(up, dtype=np.float32)[:h, :w]
 
 
 def texture_coordinates(

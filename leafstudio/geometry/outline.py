@@ -17,6 +17,7 @@ Pure numpy + shapely: no OpenCV here.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,14 +32,14 @@ FloatArray = NDArray[np.float64]
 #: IoU the default simplification keeps with the mask.
 DEFAULT_MIN_IOU = 0.99
 
-# Bisection on the tolerance stops when the bracket's ratio is below this (5 %: the vertex
+# The tolerance search stops when the bracket's ratio is below this (5 %: the vertex
 # count hardly changes within it).
 _TOLERANCE_RATIO_STOP = 1.05
 # Smallest tolerance tried (px): below a quarter pixel nothing is worth removing.
 _TOLERANCE_FLOOR_PX = 0.25
 # Largest tolerance tried, relative to sqrt(area): 2 % of a disc's radius-ish scale.
 _TOLERANCE_CEILING = 0.02
-# Tolerance of the working copy the bisection runs on (px).
+# Tolerance of the working copy the search runs on (px).
 _WORK_TOLERANCE_PX = 0.5
 
 __all__ = [
@@ -137,9 +138,15 @@ def _trace_rings(tissue: NDArray[np.bool_]) -> tuple[list[FloatArray], list[tupl
     contact becomes a neck, a diagonal gap a channel, each 0.0003 px wide).
     """
     m = np.pad(np.asarray(tissue, dtype=bool), 1)
-    rows, cols = m.shape
+    cols = m.shape[1]
     stride = cols + 1  # corner (i, j) of the padded image has id i * stride + j
     inner = m[1:-1, 1:-1]
+    # Only pixels with a background 4-neighbour have edges: find those first (raster order,
+    # so each direction's edges below come out in the same order as a full scan would give).
+    edge_pixels = inner & ~(m[:-2, 1:-1] & m[2:, 1:-1] & m[1:-1, :-2] & m[1:-1, 2:])
+    br, bc = np.divmod(np.flatnonzero(edge_pixels), cols - 2)  # (faster than np.nonzero)
+    br += 1
+    bc += 1
 
     starts: list[NDArray[np.int64]] = []
     ends: list[NDArray[np.int64]] = []
@@ -155,10 +162,8 @@ def _trace_rings(tissue: NDArray[np.bool_]) -> tuple[list[FloatArray], list[tupl
         ((-1, 0), (0, 1), (0, 0), 3),  # background above: edge goes -col
     )
     for (dr, dc), (sr, sc), (er, ec), code in specs:
-        neighbour = m[1 + dr : rows - 1 + dr, 1 + dc : cols - 1 + dc]
-        r, c = np.nonzero(inner & ~neighbour)
-        r = r + 1
-        c = c + 1
+        open_side = ~m[br + dr, bc + dc]
+        r, c = br[open_side].astype(np.int64), bc[open_side].astype(np.int64)
         starts.append((r + sr) * stride + (c + sc))
         ends.append((r + er) * stride + (c + ec))
         dirs.append(np.full(r.shape, code, dtype=np.int64))
@@ -329,12 +334,19 @@ def _reference(contour: FloatArray, mask: ArrayLike | None) -> Polygon:
     if r1 <= r0 or c1 <= c0:
         raise ValueError("contour_px: lies outside the mask")
     sub = tissue[r0:r1, c0:c1]
+    pr = np.clip(np.rint(contour[:, 0]).astype(np.int64) - r0, 0, r1 - r0 - 1)
+    pc = np.clip(np.rint(contour[:, 1]).astype(np.int64) - c0, 0, c1 - c0 - 1)
+    shift = np.array([r0, c0], dtype=np.float64)
+    if sub[pr, pc].any():
+        # One outer ring in the box means one component (each 8-connected component has
+        # exactly one): then the contour traces it, and no labelling is needed.
+        rings, _ = _trace_rings(sub)
+        if sum(1 for ring in rings if ring_signed_area(ring) > 0) == 1:
+            return _assemble(rings, shift)[0]
     labels, n_labels = ndimage.label(sub, structure=np.ones((3, 3), dtype=bool))
     if n_labels == 0:
         raise ValueError("mask: no tissue inside the contour's bounding box")
     # The component the contour traces: the most common label under its points.
-    pr = np.clip(np.rint(contour[:, 0]).astype(np.int64) - r0, 0, r1 - r0 - 1)
-    pc = np.clip(np.rint(contour[:, 1]).astype(np.int64) - c0, 0, c1 - c0 - 1)
     hits = np.bincount(labels[pr, pc], minlength=n_labels + 1)
     hits[0] = 0
     label = int(np.argmax(hits))
@@ -345,7 +357,7 @@ def _reference(contour: FloatArray, mask: ArrayLike | None) -> Polygon:
         if float(best.intersection(inside).area) <= 0.0:
             raise ValueError("contour_px: encloses no tissue of the mask")
         return best
-    return _component_polygon(labels == label, np.array([r0, c0], dtype=np.float64))
+    return _component_polygon(labels == label, shift)
 
 
 def _simplified(reference: Polygon, tolerance_px: float) -> Polygon | None:
@@ -405,7 +417,8 @@ def simplify_outline(
     tolerance_mm : float, optional
         Douglas-Peucker tolerance in millimetres (needs `px_per_cm`). When omitted the
         tolerance is chosen adaptively: the largest one whose polygon keeps
-        ``IoU >= min_iou`` with the reference (bisection in log-tolerance), i.e. the fewest
+        ``IoU >= min_iou`` with the reference (a bracket search in log-tolerance, see
+        ``_largest_tolerance``), i.e. the fewest
         vertices at that fidelity.
     px_per_cm : float, optional
         Scale, only needed with `tolerance_mm`.
@@ -429,7 +442,7 @@ def simplify_outline(
     Peucker that never lets rings cross); holes whose area is below the tolerance's disc
     (``pi * tol^2``) are dropped, they are finer than the outline's resolution (the texture's
     alpha still shows them). The IoU of the result is not monotone in the tolerance in
-    general, so the bisection returns the largest tolerance it *verified*.
+    general, so the search returns the largest tolerance it *verified*.
 
     Examples
     --------
@@ -466,28 +479,75 @@ def simplify_outline(
         poly = _simplified(work, tol)
         return (polygon_iou(poly, work), poly) if poly is not None else (0.0, None)
 
-    best_tol, best_poly = 0.0, reference
-    lo = _TOLERANCE_FLOOR_PX
-    iou_lo, poly_lo = iou_at(lo)
-    if iou_lo >= min_iou and poly_lo is not None:
-        best_tol, best_poly = lo, poly_lo
-        hi = max(2.0 * lo, _TOLERANCE_CEILING * math.sqrt(reference.area))
-        iou_hi, poly_hi = iou_at(hi)
-        if iou_hi >= min_iou and poly_hi is not None:
-            best_tol, best_poly = hi, poly_hi
-        else:
-            while hi / lo > _TOLERANCE_RATIO_STOP:
-                mid = math.sqrt(lo * hi)
-                iou_mid, poly_mid = iou_at(mid)
-                if iou_mid >= min_iou and poly_mid is not None:
-                    lo, best_tol, best_poly = mid, mid, poly_mid
-                else:
-                    hi = mid
+    ceiling = max(2.0 * _TOLERANCE_FLOOR_PX, _TOLERANCE_CEILING * math.sqrt(reference.area))
+    best_tol, found = _largest_tolerance(iou_at, _TOLERANCE_FLOOR_PX, ceiling, float(min_iou))
+    best_poly = reference if found is None else found
     # The exact check; the half-pixel copy can cost a little IoU, so back off if needed.
-    while best_tol > 0.0 and polygon_iou(best_poly, reference) < min_iou:
+    iou = polygon_iou(best_poly, reference)
+    while best_tol > 0.0 and iou < min_iou:
         best_tol = best_tol / 1.25 if best_tol / 1.25 >= _TOLERANCE_FLOOR_PX else 0.0
         best_poly = (_simplified(reference, best_tol) if best_tol > 0 else None) or reference
-    return _result(best_poly, reference, best_tol, n_ref)
+        iou = polygon_iou(best_poly, reference)
+    return _result(best_poly, reference, best_tol, n_ref, iou)
+
+
+def _largest_tolerance(
+    iou_at: Callable[[float], tuple[float, Polygon | None]],
+    floor: float,
+    ceiling: float,
+    min_iou: float,
+) -> tuple[float, Polygon | None]:
+    """The largest tolerance in ``[floor, ceiling]`` found to keep ``IoU >= min_iou``.
+
+    A bracket search in log-tolerance: it ends when a verified tolerance and a failing one
+    are within :data:`_TOLERANCE_RATIO_STOP` of each other, and returns the verified one
+    and its polygon, or ``(0.0, None)`` when even `floor` fails. The next tolerance tried is
+    where a power law through the bracket's ends meets the target (the IoU deficit
+    ``1 - IoU`` of a Douglas-Peucker outline grows about as a power of the tolerance), kept
+    at least half the stopping ratio from either end; without a verified end yet, the law
+    is extrapolated down from the failing ones (deficit proportional to the tolerance at
+    first). That takes about four overlays where plain bisection from the floor takes nine,
+    and it never needs the floor's (the costliest) unless the answer lies there.
+    """
+    stop = math.log(_TOLERANCE_RATIO_STOP)
+    target = math.log(max(1.0 - min_iou, 1e-12))
+    lo_floor = math.log(floor)
+
+    def deficit(iou: float) -> float:
+        return math.log(max(1.0 - iou, 1e-12))
+
+    iou, poly = iou_at(ceiling)
+    if iou >= min_iou and poly is not None:
+        return ceiling, poly
+    passed: tuple[float, float, Polygon] | None = None  # (log tol, log deficit, polygon)
+    failed = [(math.log(ceiling), deficit(iou))]  # failing points, the lowest last
+    while True:
+        hi, d_hi = failed[-1]
+        lo = passed[0] if passed is not None else lo_floor
+        if hi - lo <= stop:
+            break
+        if passed is not None and passed[1] < d_hi:
+            slope = (d_hi - passed[1]) / (hi - passed[0])
+        elif len(failed) > 1 and failed[-2][1] > d_hi:
+            slope = (failed[-2][1] - d_hi) / (failed[-2][0] - hi)
+        else:
+            slope = 1.0
+        guess = hi - (d_hi - target) / min(max(slope, 0.25), 4.0)
+        if passed is None and guess <= lo_floor + 0.5 * stop:
+            guess = lo_floor  # the law says the answer is at the floor: try the floor itself
+        else:
+            guess = min(max(guess, lo + 0.5 * stop), hi - 0.5 * stop)
+        iou, poly = iou_at(math.exp(guess))
+        if iou >= min_iou and poly is not None:
+            passed = (guess, deficit(iou), poly)
+        elif guess <= lo_floor:
+            return 0.0, None  # not even the floor keeps the target
+        else:
+            failed.append((guess, deficit(iou)))
+    if passed is None:
+        iou, poly = iou_at(floor)
+        return (floor, poly) if iou >= min_iou and poly is not None else (0.0, None)
+    return math.exp(passed[0]), passed[2]
 
 
 def _open_ring(ring: LinearRing) -> FloatArray:
@@ -495,13 +555,15 @@ def _open_ring(ring: LinearRing) -> FloatArray:
     return np.ascontiguousarray(coords[:-1])
 
 
-def _result(poly: Polygon, reference: Polygon, tol: float, n_ref: int) -> SimplifiedOutline:
+def _result(
+    poly: Polygon, reference: Polygon, tol: float, n_ref: int, iou: float | None = None
+) -> SimplifiedOutline:
     poly = orient(poly, sign=1.0)
     return SimplifiedOutline(
         polygon=poly,
         exterior_px=_open_ring(poly.exterior),
         holes_px=tuple(_open_ring(r) for r in poly.interiors),
         tolerance_px=float(tol),
-        iou=polygon_iou(poly, reference),
+        iou=polygon_iou(poly, reference) if iou is None else iou,
         reference_vertices=n_ref,
     )

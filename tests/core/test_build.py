@@ -157,6 +157,17 @@ def test_all_leaves_and_pick() -> None:
         build_leaf(page, dpi=100, pick=(-5.0, 10.0))
 
 
+def test_binary_silhouette_builds_with_its_petiole(scans_dir) -> None:  # type: ignore[no-untyped-def]
+    # A palette PNG, white leaf on black, tagged 300 dpi (no colours to speak of). Its
+    # petiole, measured by hand (tests/core/test_petiole.py), is 8.09 cm long.
+    model = build_leaf(scans_dir / "petioleborder__AcerCampestre_mask.png")
+    assert model.scale.source == "dpi-tag"
+    assert model.scale.px_per_cm == pytest.approx(300 / 2.54, rel=1e-3)
+    assert model.petiole.present
+    assert model.measurements.petiole_length == pytest.approx(8.09, abs=0.3)
+    assert model.petiole.length_cm == pytest.approx(8.09, abs=0.3)
+
+
 def test_reading_the_written_scan_keeps_its_dpi_tag(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from leafstudio.digitize.synthetic import write_scan
 

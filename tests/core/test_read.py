@@ -127,6 +127,26 @@ def test_8bit_rgb_formats_round_trip(
     assert scan.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@pytest.mark.parametrize(
+    ("mode", "options"),
+    [("RGB", {}), ("RGB", {"progressive": True}), ("RGB", {"subsampling": 0}), ("L", {})],
+)
+def test_jpeg_pixels_are_exactly_pillows(
+    tmp_path: Path, mode: str, options: dict[str, object]
+) -> None:
+    # JPEGs are decoded by OpenCV (quicker to hand to numpy): the pixels must be Pillow's.
+    rng = np.random.default_rng(5)
+    rgb = np.clip(np.kron(pattern(), np.ones((4, 4, 1))) + rng.normal(0, 9, (96, 144, 3)), 0, 255)
+    path = tmp_path / "card.jpg"
+    Image.fromarray(rgb.astype(np.uint8)).convert(mode).save(path, quality=90, **options)  # type: ignore[arg-type]
+    expected = np.asarray(Image.open(path).convert("RGB"))
+    np.testing.assert_array_equal(read_scan(path).rgb, expected)
+    # Bytes after the end-of-image marker: decoded by Pillow instead, to the same pixels.
+    tail = tmp_path / "tail.jpg"
+    tail.write_bytes(path.read_bytes() + b"trailing bytes")
+    np.testing.assert_array_equal(read_scan(tail).rgb, expected)
+
+
 def test_pixels_are_read_only_and_scan_is_frozen(tmp_path: Path) -> None:
     path = tmp_path / "card.png"
     Image.fromarray(pattern()).save(path)

@@ -278,6 +278,41 @@ def test_synthetic_scans_every_bed_and_colour(background: str, colour: str, shad
     assert abs(area_error) < 0.015
 
 
+def _rule_everywhere_and_coarse_first(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from leafstudio.digitize import segment
+
+    coarse = segment._coarse(image)
+    small = segment._reduced(image, coarse)
+    bed = segment._estimate_background(small)
+    cuts = segment._thresholds(segment._Planes.of(small, bed, blur=False), bed)
+    everywhere = segment._leaf_rule(
+        segment._Planes.of(image, bed), cuts, segment._edge_reach(image.shape)
+    )
+    return everywhere, segment._classify(image, bed, cuts, coarse).fg
+
+
+@pytest.mark.skipif(synthetic is None, reason="leafstudio.digitize.synthetic not available")
+@pytest.mark.parametrize(("background", "colour"), [("white", "green"), ("black", "yellow")])
+def test_large_scans_classified_coarse_first_as_at_full_resolution(
+    background: str, colour: str
+) -> None:
+    # A large scan is classified on a reduced copy, and at full resolution only where that
+    # is in doubt: the mask must be the leaf rule applied everywhere, pixel for pixel.
+    spec = synthetic.ScanSpec(
+        dpi=600, background=background, shadow=True, dust=30, jpeg_quality=90, margin_cm=0.3
+    )
+    made = synthetic.synthesize_scan(synthetic.LeafSpec(colour=colour, holes=3), spec, rng=4)
+    assert max(made.image_rgb.shape) > 2000  # so the coarse copy is used
+    everywhere, coarse_first = _rule_everywhere_and_coarse_first(made.image_rgb)
+    assert np.array_equal(coarse_first, everywhere)
+
+
+def test_real_large_scan_classified_coarse_first_as_at_full_resolution(scans_dir: Path) -> None:
+    raw = read_scan(scans_dir / "leafareavision__raw_img1.jpg").rgb  # 3307 x 4677
+    everywhere, coarse_first = _rule_everywhere_and_coarse_first(raw)
+    assert np.array_equal(coarse_first, everywhere)
+
+
 # ---------------------------------------------------------------------------------------------
 # Real scans
 
@@ -421,6 +456,39 @@ def test_camera_photo_of_many_leaves_on_black_cloth(scans_dir: Path) -> None:
 )
 def test_leaf_counts_on_other_real_scans(scans_dir: Path, name: str, count: int) -> None:
     assert len(regions_of(scans_dir / name)) == count
+
+
+SILHOUETTES = [
+    "AcerCampestre",
+    "Acer_platanoides",
+    "GinkgoBiloba",
+    "Hedera_helix",
+    "Liquidambar_styraciflua",
+]
+
+
+@pytest.mark.parametrize("name", SILHOUETTES)
+def test_binary_silhouettes_are_one_leaf_each(scans_dir: Path, name: str) -> None:
+    # Palette PNGs, white leaf on black: the level that does not hold the border is leaf.
+    rgb = read_scan(scans_dir / f"petioleborder__{name}_mask.png").rgb
+    white = np.count_nonzero(rgb[..., 0] > 127)
+    regions = segment_leaves(rgb)
+    assert len(regions) == 1
+    assert regions[0].area_px == pytest.approx(white, rel=0.005)
+
+
+def test_two_level_images_either_way_round() -> None:
+    truth = ellipse((200, 150), (100, 70), (70, 40))
+    truth[95:100, 65:75] = False  # a real hole (bed level), kept
+    truth[60, 70] = False  # a pin-hole, filled
+    white_on_black = np.where(truth[..., None], 255, 0).astype(np.uint8).repeat(3, axis=2)
+    black_on_white = 255 - white_on_black
+    for image in (white_on_black, black_on_white, truth):  # RGB, inverted, bool (H, W)
+        (region,) = segment_leaves(image)
+        expected = truth.copy()
+        expected[60, 70] = True
+        assert np.array_equal(region.mask, expected)
+        assert np.array_equal(region.filled_mask, ellipse((200, 150), (100, 70), (70, 40)))
 
 
 @pytest.mark.xfail(strict=True, reason="known limit: overlapping leaves come out as one region")
