@@ -84,6 +84,12 @@ def build_leaf(
     ValueError
         For bad options (a non-positive dpi, ...).
 
+    Notes
+    -----
+    The scale (:func:`~leafstudio.digitize.scale.find_scale`) is decided, and then the
+    texture made, on a second thread while the petiole and the outline are found: OpenCV,
+    NumPy and shapely release the GIL, so the two overlap on a two-core machine.
+
     Examples
     --------
     >>> from leafstudio.paths import samples_dir

@@ -770,14 +770,6 @@ def _above(plane: NDArray[np.uint8], cut: float) -> NDArray[np.bool_]:
 # Foreground
 
 
-def _foreground_mask(planes: _Planes, bg: BackgroundModel, cuts: _Thresholds) -> NDArray[np.bool_]:
-    """Full-resolution leaf mask before components are taken apart and cleaned."""
-    del bg  # the planes already hold the distances from it
-    fg = _leaf_rule(planes, cuts, _edge_reach(planes.chroma.shape))
-    _clear_edge_strips(fg)
-    return fg
-
-
 def _edge_reach(shape: tuple[int, ...]) -> int:
     """How far (px) from leaf the weak darkness cut applies (~0.07 % of the image)."""
     return max(1, round(max(shape[:2]) / 1500.0))
