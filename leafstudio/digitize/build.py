@@ -20,7 +20,12 @@ from numpy.typing import NDArray
 from leafstudio.digitize.petiole import PetioleSplit, split_petiole
 from leafstudio.digitize.read import Scan, read_scan
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
-from leafstudio.digitize.segment import LeafRegion, NoLeafFoundError, segment_leaves
+from leafstudio.digitize.segment import (
+    LeafRegion,
+    NoLeafFoundError,
+    pick_region,
+    segment_leaves,
+)
 from leafstudio.digitize.texture import leaf_texture, texture_coordinates
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
@@ -162,18 +167,13 @@ def _union(regions: list[LeafRegion]) -> NDArray[np.bool_]:
 
 
 def _pick_region(regions: list[LeafRegion], pick: tuple[float, float] | None) -> LeafRegion:
-    if pick is None:
-        return regions[0]
-    row, col = (float(v) for v in pick)
-    shape = regions[0].image_shape
-    if not (0 <= row < shape[0] and 0 <= col < shape[1]):
-        raise ValueError(f"pick: {pick!r} lies outside the {shape[1]}x{shape[0]} image")
-    best, best_distance = regions[0], np.inf
-    for region in regions:
-        distance = region.distance_to(row, col)
-        if distance < best_distance:
-            best, best_distance = region, distance
-    return best
+    """:func:`pick_region`, after checking that the point lies in the image."""
+    if pick is not None:
+        row, col = (float(v) for v in pick)
+        shape = regions[0].image_shape
+        if not (0 <= row < shape[0] and 0 <= col < shape[1]):
+            raise ValueError(f"pick: {pick!r} lies outside the {shape[1]}x{shape[0]} image")
+    return pick_region(regions, pick)
 
 
 def scale_info(estimate: ScaleEstimate, nominal_px_per_cm: float) -> ScaleInfo:

@@ -432,6 +432,11 @@ def leaf_mask(
     )
     if not regions:
         raise NoLeafFoundError("no leaf found: nothing in the image stands out from its bed")
+    return pick_region(regions, pick)
+
+
+def pick_region(regions: list[LeafRegion], pick: tuple[float, float] | None) -> LeafRegion:
+    """The region under (or nearest to) ``pick = (row, col)``; the first (largest) if None."""
     if pick is None:
         return regions[0]
     row, col = float(pick[0]), float(pick[1])
