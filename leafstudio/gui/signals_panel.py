@@ -1,8 +1,10 @@
 """Live plots of the wind: Nx, Ny, NR and x, y, R over the last 10 s, and their spectra.
 
 pyqtgraph habits (``examples/scrollingPlots.py``): every curve is created once and fed with
-``setData`` from a ring buffer each tick, with clip-to-view and downsampling on. The spectra
-(Welch over the last minute) are refreshed a few times a second, not every frame.
+``setData`` from a ring buffer each tick. The scrolling plots' x axis is time relative to now
+(-10 s .. 0) and their y ranges are fixed by the motion's maxima, so no axis is re-laid out
+per frame (in pyqtgraph that costs more than the curves). The spectra (Welch over the last
+minute) are refreshed twice a second, not every frame.
 """
 
 from __future__ import annotations
@@ -11,7 +13,6 @@ import math
 
 import numpy as np
 import pyqtgraph as pg
-import scipy.signal
 from numpy.typing import NDArray
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import QVBoxLayout, QWidget
@@ -19,7 +20,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
 from leafstudio.motion import MotionParams, leaf_pose
-from leafstudio.noise import spectral_slope
+from leafstudio.noise import slope_of_spectrum, welch_spectrum
 
 #: Sampling rate of the plotted signals, Hz.
 SAMPLE_HZ = 50.0
@@ -28,12 +29,19 @@ WINDOW_S = 10.0
 #: Seconds of history the spectra are estimated from.
 HISTORY_S = 60.0
 #: Milliseconds between spectrum updates.
-SPECTRUM_MS = 300
+SPECTRUM_MS = 500
 
 #: Row names of :class:`SignalHistory`'s buffer: the noises and the pose angles (degrees).
 SERIES = ("Nx", "Ny", "NR", "x", "y", "R")
 _COLOURS = ("#e6550d", "#31a354", "#3182bd")
 _CHANNELS = ("channel_x", "channel_y", "channel_roll")
+
+
+def pose_limit_deg(params: MotionParams) -> float:
+    """Largest |x|, |y| or |R| the motion can reach, degrees (eq. 9, 10, 13: |N| <= 1)."""
+    roll_max = params.max_roll_rad + abs(params.helix_coupling) * params.max_angle_x_rad
+    limit = max(params.max_angle_x_rad, params.max_angle_y_rad, roll_max)
+    return max(1.0, math.degrees(limit))
 
 
 class SignalHistory:
@@ -138,9 +146,14 @@ class SignalsPanel(QWidget):
         self.spectrum_plot = self.graphics.addPlot(
             row=0, col=1, rowspan=2, title="Spectrum (Welch, last 60 s)"
         )
-        self.pose_plot.setXLink(self.noise_plot)
-        self.noise_plot.setYRange(-1.0, 1.0)
-        self.pose_plot.setLabel("bottom", "t", units="s")
+        for plot in (self.noise_plot, self.pose_plot):
+            plot.setXRange(-WINDOW_S, 0.0, padding=0)
+            plot.setMouseEnabled(x=False, y=False)
+            plot.enableAutoRange(x=False, y=False)
+            plot.hideButtons()
+            plot.setMenuEnabled(False)
+        self.noise_plot.setYRange(-1.0, 1.0, padding=0.05)
+        self.pose_plot.setLabel("bottom", "time before now", units="s")
         self.spectrum_plot.setLogMode(x=True, y=True)
         self.spectrum_plot.setLabel("bottom", "f", units="Hz")
         self.spectrum_legend = self.spectrum_plot.addLegend(offset=(-5, 5), brush=(0, 0, 0, 170))
@@ -148,9 +161,8 @@ class SignalsPanel(QWidget):
         self.curves: dict[str, pg.PlotDataItem] = {}
         for i, name in enumerate(SERIES):
             plot = self.noise_plot if i < 3 else self.pose_plot
-            curve = plot.plot(pen=pg.mkPen(_COLOURS[i % 3], width=1.5), name=name)
-            curve.setClipToView(True)
-            curve.setDownsampling(auto=True, method="peak")
+            # Cosmetic 1-px pens: Qt's raster engine strokes wider lines far more slowly.
+            curve = plot.plot(pen=pg.mkPen(_COLOURS[i % 3], width=1), name=name)
             self.curves[name] = curve
         self.spectrum_curves: list[pg.PlotDataItem] = []
         self.fitted_slopes: list[float] = [math.nan] * 3
@@ -168,7 +180,9 @@ class SignalsPanel(QWidget):
         self._on_params_changed("")
 
     def _on_params_changed(self, _field: str) -> None:
-        self.history.reset(self._document.params, self._clock.time_s)
+        params = self._document.params
+        self.history.reset(params, self._clock.time_s)
+        self.pose_plot.setYRange(-pose_limit_deg(params), pose_limit_deg(params), padding=0.05)
         self._redraw()
         self.update_spectra()
 
@@ -178,10 +192,9 @@ class SignalsPanel(QWidget):
 
     def _redraw(self) -> None:
         times, data = self.history.ordered(WINDOW_S)
+        ago = times - self._clock.time_s
         for row, name in enumerate(SERIES):
-            self.curves[name].setData(times, data[row])
-        now = self._clock.time_s
-        self.noise_plot.setXRange(max(0.0, now - WINDOW_S), max(WINDOW_S, now), padding=0)
+            self.curves[name].setData(ago, data[row], skipFiniteCheck=True)
 
     def update_spectra(self) -> None:
         """Welch spectra of Nx, Ny, NR over the history, with the fitted slope in the legend."""
@@ -192,14 +205,11 @@ class SignalsPanel(QWidget):
             signal = data[i]
             slope = math.nan
             if signal.size >= 64:
-                nperseg = min(signal.size, 1024)
-                f, power = scipy.signal.welch(
-                    signal, fs=SAMPLE_HZ, nperseg=nperseg, detrend="linear"
-                )
+                f, power = welch_spectrum(signal, fs=SAMPLE_HZ)
                 keep = (f > 0) & (power > 0)
                 self.spectrum_curves[i].setData(f[keep], power[keep])
                 try:
-                    slope = spectral_slope(signal, fs=SAMPLE_HZ, nperseg=nperseg)
+                    slope = slope_of_spectrum(f, power, fs=SAMPLE_HZ)
                 except ValueError:
                     slope = math.nan
             else:

@@ -4,7 +4,8 @@ Generators
     :func:`midpoint_displacement` (the paper's RMD, eq. 2-8), :func:`davies_harte` (exact fBm,
     the reference), :func:`spectral_synthesis` (inverse-FFT 1/f**beta noise, ref. [5]).
 Estimators
-    :func:`hurst_variogram`, :func:`spectral_slope`, :func:`hurst_dfa`.
+    :func:`hurst_variogram`, :func:`spectral_slope` (= :func:`welch_spectrum` +
+    :func:`slope_of_spectrum`), :func:`hurst_dfa`.
 Endless signals
     :class:`NoiseChannel`: N(t) in [-1, 1] for any t >= 0, as the motion model samples it.
 
@@ -12,7 +13,13 @@ Pure numpy/scipy: no Qt, GL or OpenCV import (checked by import-linter).
 """
 
 from leafstudio.noise.channel import METHODS, NoiseChannel
-from leafstudio.noise.estimators import hurst_dfa, hurst_variogram, spectral_slope
+from leafstudio.noise.estimators import (
+    hurst_dfa,
+    hurst_variogram,
+    slope_of_spectrum,
+    spectral_slope,
+    welch_spectrum,
+)
 from leafstudio.noise.exact import davies_harte, fgn_autocovariance
 from leafstudio.noise.rmd import displacement_std, midpoint_displacement
 from leafstudio.noise.spectral import spectral_autocovariance, spectral_synthesis
@@ -26,7 +33,9 @@ __all__ = [
     "hurst_dfa",
     "hurst_variogram",
     "midpoint_displacement",
+    "slope_of_spectrum",
     "spectral_autocovariance",
     "spectral_slope",
     "spectral_synthesis",
+    "welch_spectrum",
 ]

@@ -102,14 +102,63 @@ def spectral_slope(
     >>> round(spectral_slope(spectral_synthesis(2**14, 2.0, rng=0)), 1)
     2.0
     """
+    f, power = welch_spectrum(x, fs=fs, nperseg=nperseg)
+    return slope_of_spectrum(f, power, fs=fs, band=band)
+
+
+def welch_spectrum(
+    x: ArrayLike, *, fs: float = 1.0, nperseg: int | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Welch power spectrum as :func:`spectral_slope` reads it (Hann, linear detrend, 50 %).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Samples at equal spacing, n >= 64.
+    fs : float, keyword-only
+        Sampling rate.
+    nperseg : int, keyword-only, optional
+        Segment length; by default ``min(n, 1024)``.
+
+    Returns
+    -------
+    f, power : ndarray
+        Frequencies (unit of `fs`) and power spectral density.
+    """
     signal = as_signal(x, minimum_length=64)
     if nperseg is None:
         nperseg = min(signal.size, 1024)
     nperseg = check_count(nperseg, "nperseg", 16, signal.size)
+    f, power = scipy.signal.welch(signal, fs=fs, nperseg=nperseg, detrend="linear")
+    return np.asarray(f, dtype=np.float64), np.asarray(power, dtype=np.float64)
+
+
+def slope_of_spectrum(
+    f: NDArray[np.float64],
+    power: NDArray[np.float64],
+    *,
+    fs: float = 1.0,
+    band: tuple[float, float] | None = None,
+) -> float:
+    """Spectral exponent beta from a computed spectrum: minus the log-log slope over `band`.
+
+    Parameters
+    ----------
+    f, power : ndarray
+        A spectrum, e.g. from :func:`welch_spectrum`.
+    fs : float, keyword-only
+        Sampling rate the spectrum was computed at.
+    band : (float, float), keyword-only, optional
+        Frequencies fitted, inclusive; by default ``SPECTRAL_BAND * fs`` (see
+        :func:`spectral_slope`).
+
+    Returns
+    -------
+    float
+    """
     low, high = (SPECTRAL_BAND[0] * fs, SPECTRAL_BAND[1] * fs) if band is None else band
     if not 0 < low < high <= fs / 2:
         raise ValueError(f"band: must satisfy 0 < low < high <= fs/2, got {(low, high)}")
-    f, power = scipy.signal.welch(signal, fs=fs, nperseg=nperseg, detrend="linear")
     keep = (f >= low) & (f <= high) & (power > 0)
     if np.count_nonzero(keep) < 3:
         raise ValueError(f"band: fewer than 3 frequencies of the spectrum lie in {(low, high)}")

@@ -19,6 +19,7 @@ from leafstudio.gui.app import main
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.main_window import MainWindow
 from leafstudio.gui.presets import BUILTIN_PRESETS
+from leafstudio.gui.signals_panel import SERIES
 from leafstudio.io import load_leaf, save_leaf
 from leafstudio.paths import samples_dir
 
@@ -347,17 +348,29 @@ def test_split_view_shows_two_leaves(window: MainWindow) -> None:
 def test_signals_follow_the_clock_and_fit_slopes(qtbot: QtBot, window: MainWindow) -> None:
     window.clock.pause()
     window.clock.seek(30.0)
-    times, _ = window.signals_panel.curves["Nx"].getData()
+    panel = window.signals_panel
+    times, _ = panel.history.ordered(10.0)
     assert times[-1] == pytest.approx(30.0, abs=0.05)
-    assert times[-1] - times[0] == pytest.approx(10.0, abs=0.05)
+    ago, _ = panel.curves["Nx"].getData()  # plotted against time relative to now
+    assert ago[-1] == pytest.approx(0.0, abs=0.05)
+    assert ago[-1] - ago[0] == pytest.approx(10.0, abs=0.05)
+    # Fixed ranges: the axes do not scroll, and every plotted sample lies inside them.
+    for plot, names in ((panel.noise_plot, SERIES[:3]), (panel.pose_plot, SERIES[3:])):
+        (x0, x1), (y0, y1) = plot.viewRange()
+        assert (x0, x1) == pytest.approx((-10.0, 0.0))
+        for name in names:
+            x, y = panel.curves[name].getData()
+            assert x.min() >= x0 - 1e-9 and x.max() <= x1 + 1e-9
+            assert y.min() >= y0 and y.max() <= y1
     window.signals_panel.update_spectra()
     slopes = window.signals_panel.fitted_slopes
     assert all(np.isfinite(slopes))
     expected = [2 * window.document.params.channel_x.hurst + 1]
     assert abs(slopes[0] - expected[0]) < 1.2
     window.clock.step()
-    times, _ = window.signals_panel.curves["Nx"].getData()
+    times, _ = panel.history.ordered(10.0)
     assert times[-1] == pytest.approx(30.0 + 1 / 30, abs=0.03)
+    assert panel.noise_plot.viewRange()[0] == pytest.approx([-10.0, 0.0])
 
 
 def test_measurements_copy(window: MainWindow) -> None:
