@@ -9,7 +9,9 @@ Two phases in the real window (1280x800, sample leaf, plots on):
    whether the worker starves the GUI thread.
 
 Frames are counted when the 3D view finishes ``paintGL`` (``frame_drawn``); CPU per frame is
-the process's CPU time (all threads, llvmpipe's included) over the frames drawn.
+the GUI process's CPU time (all threads, llvmpipe's included) over the frames drawn. The
+digitizer runs in a worker process (``leafstudio.gui.builder``); its CPU time over the build
+is printed beside (Linux ``/proc``).
 
 Run under a display: ``xvfb-run -s "-screen 0 1280x800x24" python benchmarks/bench_gui.py``.
 """
@@ -17,6 +19,7 @@ Run under a display: ``xvfb-run -s "-screen 0 1280x800x24" python benchmarks/ben
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -54,6 +57,23 @@ class FrameMeter:
             f"{name:>11}: {fps:6.1f} fps over {self.wall_s:5.1f} s, "
             f"CPU {cpu:6.1f} ms/frame, longest gap {longest:6.1f} ms ({frames} frames)"
         )
+
+
+def _process_cpu_s(pid: int) -> float:
+    """User + system CPU seconds of process `pid` so far (Linux), NaN where unknown."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _worker_cpu_s() -> float:
+    from leafstudio.gui.builder import digitizer_process
+
+    executor = digitizer_process().executor()
+    processes = getattr(executor, "_processes", None) or {}
+    return sum(_process_cpu_s(p.pid) for p in processes.values())
 
 
 def _wait(seconds: float) -> None:
@@ -96,11 +116,14 @@ def main(argv: list[str] | None = None) -> int:
         window.builder.built.connect(lambda *_: finished("built"))
         window.builder.failed.connect(lambda _p, m: finished(f"failed: {m}"))
         QTimer.singleShot(round(args.timeout * 1000), loop.quit)
+        worker_cpu0 = _worker_cpu_s()
         meter.start()
         window.open_scan(args.scan)
         loop.exec()
         meter.stop()
+        worker_cpu = _worker_cpu_s() - worker_cpu0
         print(meter.report("digitizing"), "->", done[0] if done else "timed out", args.scan.name)
+        print(f"             digitizer worker process: {worker_cpu:5.2f} s CPU over the build")
     else:
         print(f"digitizing: skipped ({args.scan} not found)")
     window.document.mark_saved(window.document.path or Path("bench.json"))

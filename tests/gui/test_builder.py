@@ -1,0 +1,49 @@
+"""The scan builder: the digitizer runs in its own process, and survives that process dying."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pytestqt.qtbot import QtBot
+
+from leafstudio.gui.builder import ScanBuilder, digitizer_process, is_leaf_model
+from leafstudio.paths import samples_dir
+
+SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
+
+
+def _worker_pids() -> list[int]:
+    executor = digitizer_process().executor()
+    return [p.pid for p in (getattr(executor, "_processes", None) or {}).values()]
+
+
+def test_build_runs_in_a_separate_process_and_reports_progress(qtbot: QtBot) -> None:
+    builder = ScanBuilder()
+    fractions: list[float] = []
+    builder.progress.connect(lambda fraction, _stage: fractions.append(fraction))
+    with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
+        builder.build(SAMPLE_SCAN)
+    model, path = blocker.args
+    assert is_leaf_model(model) and Path(path) == SAMPLE_SCAN
+    assert model.measurements.blade_length > 0
+    pids = _worker_pids()
+    assert pids and os.getpid() not in pids
+    assert fractions and fractions == sorted(fractions) and max(fractions) <= 1.0
+    assert not builder.busy
+
+
+def test_a_killed_worker_is_a_failed_build_and_the_next_build_works(qtbot: QtBot) -> None:
+    builder = ScanBuilder()
+    with qtbot.waitSignal(builder.progress, timeout=60_000):
+        builder.build(SAMPLE_SCAN)  # wait until the worker is really digitizing
+    with qtbot.waitSignal(builder.failed, timeout=30_000) as blocker:
+        for pid in _worker_pids():
+            os.kill(pid, 9)
+    path, message = blocker.args
+    assert Path(path) == SAMPLE_SCAN
+    assert "stopped unexpectedly" in message
+    assert not builder.busy
+    with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
+        builder.build(SAMPLE_SCAN)
+    assert is_leaf_model(blocker.args[0])
