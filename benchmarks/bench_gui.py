@@ -10,7 +10,7 @@ Two phases in the real window (1280x800, sample leaf, plots on):
 
 Frames are counted when the 3D view finishes ``paintGL`` (``frame_drawn``); CPU per frame is
 the GUI process's CPU time (all threads, llvmpipe's included) over the frames drawn. The
-digitizer runs in a worker process (``leafstudio.gui.builder``); its CPU time over the build
+digitizer runs in a worker process (``leafstudio.gui.worker``); its CPU time over the build
 is printed beside (Linux ``/proc``).
 
 Run under a display: ``xvfb-run -s "-screen 0 1280x800x24" python benchmarks/bench_gui.py``.
@@ -69,11 +69,9 @@ def _process_cpu_s(pid: int) -> float:
 
 
 def _worker_cpu_s() -> float:
-    from leafstudio.gui.builder import digitizer_process
+    from leafstudio.gui.worker import worker_process
 
-    executor = digitizer_process().executor()
-    processes = getattr(executor, "_processes", None) or {}
-    return sum(_process_cpu_s(p.pid) for p in processes.values())
+    return sum(_process_cpu_s(pid) for pid in worker_process().pids())
 
 
 def _wait(seconds: float) -> None:

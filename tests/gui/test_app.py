@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
-from PySide6.QtCore import QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
+from PySide6.QtCore import QEventLoop, QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QImage
 from PySide6.QtWidgets import QApplication, QFileDialog, QMessageBox, QSlider
 from pytestqt.qtbot import QtBot
@@ -443,15 +443,22 @@ def test_placeholder_renderer_draws_the_leaf(
     assert leaf_green(pixels).mean() > 0.01
 
 
-def test_main_opens_the_sample(qtbot: QtBot, questions: Recorder) -> None:
+def test_main_opens_the_sample(
+    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, questions: Recorder
+) -> None:
     seen: list[MainWindow] = []
+    # main() ends in QApplication.exec(); run it as a local event loop instead, because
+    # QApplication.quit() leaves Qt's "quit now" flag set and every later test's event loop
+    # would then return at once.
+    loop = QEventLoop()
+    monkeypatch.setattr(QApplication, "exec", lambda *_a: loop.exec())
 
     def finish() -> None:
         for widget in QApplication.topLevelWidgets():
             if isinstance(widget, MainWindow) and widget.isVisible():
                 seen.append(widget)
                 widget.clock.pause()
-        QApplication.quit()
+        loop.quit()
 
     QTimer.singleShot(1500, finish)
     assert main([]) == 0

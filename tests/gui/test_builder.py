@@ -7,15 +7,15 @@ from pathlib import Path
 
 from pytestqt.qtbot import QtBot
 
-from leafstudio.gui.builder import ScanBuilder, digitizer_process, is_leaf_model
+from leafstudio.gui.builder import ScanBuilder, is_leaf_model
+from leafstudio.gui.worker import worker_process
 from leafstudio.paths import samples_dir
 
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
 
 def _worker_pids() -> list[int]:
-    executor = digitizer_process().executor()
-    return [p.pid for p in (getattr(executor, "_processes", None) or {}).values()]
+    return worker_process().pids()
 
 
 def test_build_runs_in_a_separate_process_and_reports_progress(qtbot: QtBot) -> None:

@@ -1,0 +1,247 @@
+"""Long jobs (digitizing, rendering clips) in a worker process, watched from a thread.
+
+The work runs in a separate **process** (one, shared by every window, started in the
+background when the first window opens so its imports are done before the user needs it),
+watched by a Qt worker thread that relays its progress as signals. A process rather than a
+thread because parts of the digitizer hold Python's GIL for tens of milliseconds at a time
+(scikit-image's skeleton, numpy reductions on 15-megapixel images), which starved the GUI
+thread of frames; the worker also runs at a lower scheduling priority, so on a 2-core machine
+the animation keeps its share. A crash of the worker (a decoder fault, the out-of-memory
+killer) is reported as a failed job and a new worker started; the window and its leaf are
+untouched.
+
+Task functions run in the worker and must be importable at module level; they get
+``(report, *args)`` where ``report(fraction, stage)`` sends progress to the window
+(:mod:`leafstudio.gui.tasks`).
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import multiprocessing
+import os
+import queue
+import threading
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.queues import Queue
+from typing import Any
+
+from PySide6.QtCore import QObject, QRunnable, QThreadPool, Signal
+
+#: Seconds between looks at the worker's progress queue while a job runs.
+_POLL_S = 0.05
+#: Scheduling niceness added to the worker process (POSIX).
+WORKER_NICENESS = 10
+
+ProgressMessage = tuple[int, float, str]
+_progress_queue: Queue[ProgressMessage] | None = None  # set in the worker process
+
+
+def _init_worker(progress_queue: Queue[ProgressMessage]) -> None:
+    """Worker process start: lower its priority and import the heavy modules once."""
+    global _progress_queue
+    _progress_queue = progress_queue
+    if hasattr(os, "nice"):
+        with contextlib.suppress(OSError):
+            os.nice(WORKER_NICENESS)
+    import leafstudio.gui.tasks  # noqa: F401  (its imports are the slow part of a start)
+
+
+def _ready() -> bool:
+    return True
+
+
+def _run_task(job: int, task: Callable[..., Any], args: tuple[Any, ...]) -> Any:
+    """In the worker: run `task` with a progress reporter tagged with `job`."""
+
+    def report(fraction: float, stage: str) -> None:
+        if _progress_queue is not None:
+            _progress_queue.put((job, float(fraction), str(stage)))
+
+    return task(report, *args)
+
+
+class WorkerProcess:
+    """The one worker process all windows share, restarted after a crash.
+
+    Use :func:`worker_process` to get it.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._context = multiprocessing.get_context("spawn")
+        self._executor: ProcessPoolExecutor | None = None
+        self.progress_queue: Queue[ProgressMessage] = self._context.Queue()
+
+    def executor(self) -> ProcessPoolExecutor:
+        """The pool of one worker, started (in the background) on first use."""
+        with self._lock:
+            if self._executor is None:
+                self._executor = ProcessPoolExecutor(
+                    max_workers=1,
+                    mp_context=self._context,
+                    initializer=_init_worker,
+                    initargs=(self.progress_queue,),
+                )
+            return self._executor
+
+    def pids(self) -> list[int]:
+        """Process ids of the running worker (empty before it starts)."""
+        with self._lock:
+            executor = self._executor
+        processes = getattr(executor, "_processes", None) or {}
+        return [p.pid for p in processes.values() if p.pid is not None]
+
+    def warm_up(self) -> Future[bool]:
+        """Start the worker now, so the first job does not wait for its imports."""
+        return self.executor().submit(_ready)
+
+    def restart(self) -> None:
+        """Drop a broken worker; the next job starts a fresh one."""
+        with self._lock:
+            executor, self._executor = self._executor, None
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+
+    def shutdown(self) -> None:
+        """Stop the worker (at exit), killing a job still running."""
+        with self._lock:
+            executor, self._executor = self._executor, None
+        if executor is None:
+            return
+        processes: dict[int, Any] = dict(getattr(executor, "_processes", None) or {})
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes.values():
+            if process.is_alive():
+                process.terminate()
+            process.join(timeout=2.0)
+
+
+_worker: WorkerProcess | None = None
+_worker_lock = threading.Lock()
+
+
+def worker_process() -> WorkerProcess:
+    """The shared :class:`WorkerProcess` (created on first call, stopped at exit)."""
+    global _worker
+    with _worker_lock:
+        if _worker is None:
+            _worker = WorkerProcess()
+            atexit.register(_worker.shutdown)
+        return _worker
+
+
+class _Signals(QObject):
+    progress = Signal(int, float, str)
+    finished = Signal(int, object, str)
+    failed = Signal(int, str, str)
+
+
+class _Job(QRunnable):
+    """Submits one task to the worker process and relays its progress until it ends."""
+
+    def __init__(
+        self,
+        job: int,
+        path: str,
+        task: Callable[..., Any],
+        args: tuple[Any, ...],
+        expected_errors: tuple[type[BaseException], ...],
+        signals: _Signals,
+    ) -> None:
+        super().__init__()
+        self._job, self._path, self._task, self._args = job, path, task, args
+        self._expected, self._signals = expected_errors, signals
+
+    def run(self) -> None:
+        worker = worker_process()
+        try:
+            future = worker.executor().submit(_run_task, self._job, self._task, self._args)
+            while True:
+                try:
+                    job, fraction, stage = worker.progress_queue.get(timeout=_POLL_S)
+                except queue.Empty:
+                    if future.done():
+                        break
+                    continue
+                self._signals.progress.emit(job, fraction, stage)
+            result = future.result()
+        except BrokenProcessPool:
+            worker.restart()
+            self._signals.failed.emit(
+                self._job, self._path, "the worker process stopped unexpectedly (out of memory?)"
+            )
+        except self._expected as error:
+            self._signals.failed.emit(self._job, self._path, str(error) or repr(error))
+        except Exception as error:  # a bug in a task must not leave the job hanging
+            self._signals.failed.emit(self._job, self._path, f"internal error: {error!r}")
+        else:
+            self._signals.finished.emit(self._job, result, self._path)
+
+
+class TaskRunner(QObject):
+    """Runs tasks in the worker process one after another; reports only the newest.
+
+    Starting a job makes older ones of this runner stale: their results are dropped.
+
+    Signals
+    -------
+    started(str)
+        A job on the file began.
+    progress(float, str)
+        Fraction done and the stage, from the newest job.
+    finished(object, str)
+        The task's result and the file.
+    failed(str, str)
+        The file and the one-line reason.
+    """
+
+    started = Signal(str)
+    progress = Signal(float, str)
+    finished = Signal(object, str)
+    failed = Signal(str, str)
+
+    def __init__(
+        self,
+        expected_errors: tuple[type[BaseException], ...] = (ValueError, OSError, MemoryError),
+        parent: QObject | None = None,
+    ) -> None:
+        super().__init__(parent)
+        self._expected = expected_errors
+        self._pool = QThreadPool(self)
+        self._pool.setMaxThreadCount(1)
+        self._signals = _Signals(self)
+        self._signals.progress.connect(self._on_progress)
+        self._signals.finished.connect(self._on_finished)
+        self._signals.failed.connect(self._on_failed)
+        self._job = 0
+        self.busy = False
+        worker_process().warm_up()
+
+    def run(self, path: str, task: Callable[..., Any], *args: Any) -> None:
+        """Start ``task(report, *args)`` in the worker (results arrive through the signals)."""
+        self._job += 1
+        self.busy = True
+        self.started.emit(path)
+        self._pool.start(_Job(self._job, path, task, args, self._expected, self._signals))
+
+    def wait(self, msecs: int = -1) -> bool:
+        """Block until every job has finished (for shutdown and tests)."""
+        return self._pool.waitForDone(msecs)
+
+    def _on_progress(self, job: int, fraction: float, stage: str) -> None:
+        if job == self._job:
+            self.progress.emit(fraction, stage)
+
+    def _on_finished(self, job: int, result: object, path: str) -> None:
+        if job == self._job:
+            self.busy = False
+            self.finished.emit(result, path)
+
+    def _on_failed(self, job: int, path: str, message: str) -> None:
+        if job == self._job:
+            self.busy = False
+            self.failed.emit(path, message)
