@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from leafstudio.digitize.petiole import PetioleSplit, split_petiole
+from leafstudio.digitize.petiole import PetioleSplit, split_component, split_petiole
 from leafstudio.digitize.read import Scan, read_scan
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
 from leafstudio.digitize.segment import (
@@ -226,9 +226,14 @@ def _model_from_region(
 
     # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
     # the region's largest component): when the region is one piece that is all of it.
-    one_piece = cv2.connectedComponents(tissue.view(np.uint8), connectivity=8)[0] == 2
+    one_piece = region.is_one_piece
     texture = pool.submit(leaf_texture, rgb, tissue) if one_piece else None
-    split = split_petiole(tissue)  # (its _cm properties are not used here)
+    # (The split's _cm properties are not used here.)
+    if one_piece:  # the region is the leaf: no need to label it again or fill its holes
+        origin = (rr.start - r0, cc.start - c0)
+        split = split_component(region.crop_mask, region.crop_filled, origin, tissue.shape)
+    else:
+        split = split_petiole(tissue)
     leaf = split.blade_mask | split.petiole_mask
     scale = scale_of()
     geometric_px_per_cm = scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px, 1.0))

@@ -83,6 +83,7 @@ __all__ = [
     "MIN_UNIFORMITY",
     "WORK_MAX_PX",
     "PetioleSplit",
+    "split_component",
     "split_petiole",
 ]
 
@@ -333,10 +334,61 @@ def split_petiole(
     # protrusion of the outline, and specks of background inside the tissue (glare, JPEG
     # noise, herbivory) would otherwise pinch the distance transform and fork the skeleton.
     filled = _fill_holes(crop)
+    return _split(crop, filled, origin, image.shape, px_per_cm, max_width_ratio, min_elongation)
+
+
+def split_component(
+    component: NDArray[np.bool_],
+    filled: NDArray[np.bool_],
+    origin: tuple[int, int],
+    shape: tuple[int, int],
+) -> PetioleSplit:
+    """:func:`split_petiole` of a leaf already known to be one component, with defaults.
+
+    The same result as ``split_petiole(mask)`` for a ``mask`` of shape ``shape`` holding
+    ``component`` (one 8-connected component, tight in its bounding box) at ``origin``
+    (its first pixel's ``(row, col)``) and nothing else, without labelling the mask again
+    or filling its holes: ``filled`` is ``component`` with every hole filled (background
+    not 4-connected to the outside), as :class:`~leafstudio.digitize.segment.LeafRegion`
+    holds them.
+
+    Parameters
+    ----------
+    component, filled : ndarray of bool, shape (h, w)
+        The leaf's tissue and its outline's interior.
+    origin : tuple of int
+        ``(row, col)`` of ``component[0, 0]`` in the mask.
+    shape : tuple of int
+        ``(rows, cols)`` of the mask the returned masks and points refer to.
+
+    Returns
+    -------
+    PetioleSplit
+    """
+    if component.ndim != 2 or component.shape != filled.shape or not component.any():
+        raise ValueError("component: must be a non-empty 2-D mask the shape of filled")
+    crop = np.pad(component, 2).view(np.uint8)
+    holes_filled = np.pad(filled, 2).view(np.uint8)
+    at = (origin[0] - 2, origin[1] - 2)
+    return _split(
+        crop, holes_filled, at, shape, None, DEFAULT_MAX_WIDTH_RATIO, DEFAULT_MIN_ELONGATION
+    )
+
+
+def _split(
+    crop: NDArray[np.uint8],
+    filled: NDArray[np.uint8],
+    origin: tuple[int, int],
+    shape: tuple[int, ...],
+    px_per_cm: float | None,
+    max_width_ratio: float,
+    min_elongation: float,
+) -> PetioleSplit:
+    """The split of the leaf ``crop`` (0/1, 2 px of background round it), holes ``filled``."""
     candidate = _find_petiole(filled, max_width_ratio, min_elongation)
     if candidate is None:
-        return _no_petiole(crop, origin, image.shape, px_per_cm)
-    return _with_petiole(crop, filled, origin, image.shape, candidate, px_per_cm)
+        return _no_petiole(crop, origin, shape, px_per_cm)
+    return _with_petiole(crop, filled, origin, shape, candidate, px_per_cm)
 
 
 def _fill_holes(crop: NDArray[np.uint8]) -> NDArray[np.uint8]:

@@ -6,8 +6,9 @@ The model, in the order the code applies it:
    image's border band, plus any light neutral mode of the whole image (a sheet of paper or a
    board that does not reach the border); the bed is the candidate that covers most of the
    image. Modes come from a coarse 3-D histogram in CIE Lab on a copy reduced to
-   :data:`WORK_SIDE` pixels (made from the coarse copy of step 3 on a large scan), refined
-   by the median of every pixel near the peak. One colour, ``(L_bg, a_bg, b_bg)``, and its
+   :data:`WORK_SIDE` pixels (made from the coarse copy of step 3 on a large scan, and
+   sampled on a regular grid down to about 120 000 pixels), refined by the median of every
+   sampled pixel near the peak. One colour, ``(L_bg, a_bg, b_bg)``, and its
    noise.
 2. **Two distances per pixel** from that colour, built so that what a scanner or a lamp adds
    to a bed does not count as leaf:
@@ -111,6 +112,7 @@ _WEAK_FLOOR: Final[float] = 0.30  # the weak darkness cut never goes below this 
 _MAX_CHROMA_THRESHOLD: Final[float] = 25.0
 _COLOURED_BED_CHROMA: Final[float] = 15.0  # a bed this saturated is measured by hue
 _BED_SATURATION_RANGE: Final[tuple[float, float]] = (0.6, 1.4)  # bed chroma range, relative
+_BED_SAMPLES: Final[int] = 120_000  # pixels the bed model is estimated from, at most
 _BAND_FRACTION: Final[float] = 0.04  # width of the border band the bed colour comes from
 _EDGE_BAND_FRACTION: Final[float] = 0.15  # how far in edge strips are looked for
 _EDGE_ROW_FILL: Final[float] = 0.6  # a border row this full of "leaf" is an edge strip
@@ -221,6 +223,15 @@ class LeafRegion:
         centroid: tuple[float, float] = self._cache["centroid"]
         return centroid
 
+    @property
+    def is_one_piece(self) -> bool:
+        """Whether :attr:`crop_mask` is one 8-connected component (labelled once, then kept)."""
+        if "one_piece" not in self._cache:
+            count = cv2.connectedComponents(self.crop_mask.view(np.uint8), connectivity=8)[0]
+            self._cache["one_piece"] = count == 2
+        one: bool = self._cache["one_piece"]
+        return one
+
     def distance_to(self, row: float, col: float) -> float:
         """Distance in pixels from ``(row, col)`` to the nearest tissue pixel (0 on it)."""
         r0, c0, r1, c1 = self.bbox
@@ -330,7 +341,7 @@ def segment_leaves(
     _clear_edge_strips(fg)
     components = _components(fg, factor, min_area)
     del fg
-    found: list[tuple[NDArray[np.bool_], NDArray[np.bool_], tuple[int, int, int, int]]] = []
+    found: list[tuple[NDArray[np.bool_], NDArray[np.bool_], tuple[int, int, int, int], bool]] = []
     charts: list[tuple[int, int, int, int]] = []
     for crop, y, x in components:
         if field is None or cuts is None:  # no colours: only pin-holes are filled
@@ -365,20 +376,23 @@ def segment_leaves(
                 charts.append(box)
             if reason is not None:
                 continue
-        found.append((crop, filled, box))
+        found.append((crop, filled, box, one_piece))
     # Patches that came loose from a colour chart lie inside its bounding box.
     found = [item for item in found if not any(_inside(item[2], chart) for chart in charts)]
-    found.sort(key=lambda item: -int(np.count_nonzero(item[0])))
+    areas = [int(np.count_nonzero(item[0])) for item in found]
+    order = sorted(range(len(found)), key=lambda i: -areas[i])
     return [
         LeafRegion(
-            crop_mask=crop,
-            crop_filled=filled,
-            bbox=box,
+            crop_mask=found[i][0],
+            crop_filled=found[i][1],
+            bbox=found[i][2],
             image_shape=(height, width),
-            area_px=int(np.count_nonzero(crop)),
+            area_px=areas[i],
             label=number,
+            # Known to be one 8-connected component (see LeafRegion.is_one_piece).
+            _cache={"one_piece": True} if found[i][3] else {},
         )
-        for number, (crop, filled, box) in enumerate(found, start=1)
+        for number, i in enumerate(order, start=1)
     ]
 
 
@@ -520,6 +534,16 @@ def foreground_score(
 
 
 def _estimate_background(small: NDArray[np.uint8]) -> BackgroundModel:
+    """The bed model of the reduced copy ``small``, from at most about :data:`_BED_SAMPLES`.
+
+    A larger copy is sampled on a regular grid (every ``step``-th row and column): the
+    modes, medians and noise of a few hundred thousand pixels are those of a hundred
+    thousand to well within a Lab unit, and sampling (unlike averaging) keeps the noise.
+    """
+    height, width = small.shape[:2]
+    step = max(1, math.ceil(math.sqrt(height * width / _BED_SAMPLES)))
+    if step > 1:
+        small = np.ascontiguousarray(small[::step, ::step])
     lab = _lab_float(small)
     height, width = lab.shape[:2]
     band = max(1, min(round(_BAND_FRACTION * min(height, width)), min(height, width) // 2))

@@ -39,8 +39,11 @@ _TOLERANCE_RATIO_STOP = 1.05
 _TOLERANCE_FLOOR_PX = 0.25
 # Largest tolerance tried, relative to sqrt(area): 2 % of a disc's radius-ish scale.
 _TOLERANCE_CEILING = 0.02
-# Tolerance of the working copy the search runs on (px).
+# Tolerance of the working copy the search runs on (px): half a pixel (it only straightens
+# the staircase of pixel edges), up to a whole pixel for a large outline, where the search's
+# tolerances are many pixels (a sixteenth of its ceiling, see simplify_outline).
 _WORK_TOLERANCE_PX = 0.5
+_WORK_TOLERANCE_MAX_PX = 1.0
 
 __all__ = [
     "DEFAULT_MIN_IOU",
@@ -471,15 +474,17 @@ def simplify_outline(
             raise ValueError(f"tolerance_mm={tolerance_mm} collapses the outline")
         return _result(poly, reference, tol, n_ref)
 
-    # Search on a lightly simplified copy (half a pixel: it only straightens the staircase
-    # of pixel edges) so each overlay is cheap, then verify against the exact reference.
-    work = _simplified(reference, _WORK_TOLERANCE_PX) or reference
+    # Search on a lightly simplified copy (half a pixel to a pixel: it only straightens the
+    # staircase of pixel edges) so each overlay is cheap, then verify against the exact
+    # reference.
+    ceiling = max(2.0 * _TOLERANCE_FLOOR_PX, _TOLERANCE_CEILING * math.sqrt(reference.area))
+    work_tol = min(_WORK_TOLERANCE_MAX_PX, max(_WORK_TOLERANCE_PX, ceiling / 16.0))
+    work = _simplified(reference, work_tol) or reference
 
     def iou_at(tol: float) -> tuple[float, Polygon | None]:
         poly = _simplified(work, tol)
         return (polygon_iou(poly, work), poly) if poly is not None else (0.0, None)
 
-    ceiling = max(2.0 * _TOLERANCE_FLOOR_PX, _TOLERANCE_CEILING * math.sqrt(reference.area))
     best_tol, found = _largest_tolerance(iou_at, _TOLERANCE_FLOOR_PX, ceiling, float(min_iou))
     best_poly = reference if found is None else found
     # The exact check; the half-pixel copy can cost a little IoU, so back off if needed.
