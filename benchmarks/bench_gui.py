@@ -4,8 +4,8 @@ Two phases in the real window (1280x800, sample leaf, plots on):
 
 1. **idle**: the wind blows for ``--seconds``;
 2. **digitizing**: the same while a large scan (default: the 3307x4677
-   ``/work/shared/scans/leafareavision__raw_img1.jpg``) is digitized in the worker thread,
-   until the new leaf arrives. The 3D view must keep animating: the longest frame gap says
+   ``/work/shared/scans/leafareavision__raw_img1.jpg``) is digitized in the worker,
+   until one second after the new leaf arrived (so showing it counts too). The 3D view must keep animating: the longest frame gap says
    whether the worker starves the GUI thread.
 
 Frames are counted when the 3D view finishes ``paintGL`` (``frame_drawn``); CPU per frame is
@@ -26,6 +26,8 @@ from pathlib import Path
 from PySide6.QtCore import QEventLoop, QTimer
 
 DEFAULT_SCAN = Path("/work/shared/scans/leafareavision__raw_img1.jpg")
+#: Seconds the digitizing phase goes on after the new leaf arrived.
+AFTER_BUILT_S = 1.0
 
 
 class FrameMeter:
@@ -111,7 +113,13 @@ def main(argv: list[str] | None = None) -> int:
             done.append(outcome)
             loop.quit()
 
-        window.builder.built.connect(lambda *_: finished("built"))
+        def built(*_args: object) -> None:
+            # Keep measuring for a second after the leaf arrives: showing it (texture
+            # upload, scan preview) is part of opening the scan.
+            done.append("built")
+            QTimer.singleShot(round(AFTER_BUILT_S * 1000), loop.quit)
+
+        window.builder.built.connect(built)
         window.builder.failed.connect(lambda _p, m: finished(f"failed: {m}"))
         QTimer.singleShot(round(args.timeout * 1000), loop.quit)
         worker_cpu0 = _worker_cpu_s()

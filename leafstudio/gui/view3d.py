@@ -24,6 +24,8 @@ from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.placeholder_render import PlaceholderCamera, PlaceholderRenderer
 from leafstudio.motion import leaf_pose
 
+#: Longest side of the blade texture the view uploads (``RenderSettings.max_texture_px``).
+VIEW_TEXTURE_PX = 2048
 #: Background colour of the view (a pale sky).
 BACKGROUND_RGB = (0.86, 0.90, 0.95)
 
@@ -132,6 +134,9 @@ class LeafView3D(QOpenGLWidget):
         renderer_cls = _real_renderer()
         if renderer_cls is not None:
             self.renderer = renderer_cls(self.ctx)
+            # A view a few hundred pixels tall needs no 3000-pixel texture, and its mipmaps
+            # would cost software GL a visible stall when a big scan's leaf arrives.
+            self.renderer.settings.max_texture_px = VIEW_TEXTURE_PX
             self.renderer_name = "leafstudio.render"
         else:
             self.renderer = PlaceholderRenderer(self.ctx)

@@ -112,12 +112,14 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> F32:
 def motion_envelope_cm(model: LeafModel, *, levels: int = 5) -> F64:
     """Points that bound everywhere the leaf goes under its motion (rest frame, cm).
 
-    The blade outline, the blade's mesh vertices and the petiole centreline, each moved by
-    the rigid transform of eq. (9)-(13) at every combination of the channel values
-    ``Nx, Ny, NR`` in ``levels`` evenly spaced steps over [-1, 1] (the channels are bounded
-    by 1, NOTES.md section 3, so W and D of the model's :class:`MotionParams` bound the
-    motion). The bent petiole lies between its rest and its posed position, which are both
-    included.
+    The blade outline, the blade's mesh vertices and the petiole centreline (reduced to the
+    vertices of their convex hull: a rigid motion maps the hull of a set onto the hull of its
+    image, and a projection keeps extreme points extreme, so nothing the framing needs is
+    lost), each moved by the rigid transform of eq. (9)-(13) at every combination of the
+    channel values ``Nx, Ny, NR`` in ``levels`` evenly spaced steps over [-1, 1] (the
+    channels are bounded by 1, NOTES.md section 3, so W and D of the model's
+    :class:`MotionParams` bound the motion). The bent petiole lies between its rest and its
+    posed position, which are both included.
 
     Parameters
     ----------
@@ -136,7 +138,7 @@ def motion_envelope_cm(model: LeafModel, *, levels: int = 5) -> F64:
     parts = [model.outline_cm, model.mesh.vertices_cm]
     if model.petiole.present:
         parts.append(model.petiole.centreline_cm)
-    points = np.concatenate(parts, axis=0)
+    points = _hull_points(np.concatenate(parts, axis=0))
     n = np.linspace(-1.0, 1.0, levels)
     nx, ny, nr = (a.ravel() for a in np.meshgrid(n, n, n, indexing="ij"))
     x = mp.max_angle_x_rad * nx  # eq. (9)
@@ -145,6 +147,21 @@ def motion_envelope_cm(model: LeafModel, *, levels: int = 5) -> F64:
     m = pose_transform(x, y, roll, mp.max_shift_x_cm * nx, mp.max_shift_y_cm * ny)
     moved = np.einsum("kij,nj->kni", m[:, :3, :3], points) + m[:, None, :3, 3]
     return np.concatenate([points, moved.reshape(-1, 3)], axis=0)
+
+
+def _hull_points(points: F64) -> F64:
+    """The points on the convex hull of `points` (all of them where qhull cannot tell)."""
+    if len(points) <= 64:
+        return points
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        # "QJ" joggles the input so a flat leaf (all points in one plane) still has a hull.
+        hull = ConvexHull(points, qhull_options="QJ")
+    except (QhullError, ValueError):
+        return points
+    on_hull: F64 = points[np.unique(hull.vertices)]
+    return on_hull
 
 
 def bounding_sphere(points: ArrayLike) -> tuple[F64, float]:

@@ -86,6 +86,17 @@ def linear_to_srgb(rgb: ArrayLike) -> F64:
     )
 
 
+def _capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
+    """`rgba` box-reduced by the smallest integer factor that brings its sides to `max_px`."""
+    factor = math.ceil(max(rgba.shape[:2]) / max_px) if max_px > 0 else 1
+    if factor <= 1:
+        return np.ascontiguousarray(rgba)
+    from PIL import Image
+
+    reduced = Image.fromarray(np.ascontiguousarray(rgba), "RGBA").reduce(factor)
+    return np.asarray(reduced, dtype=np.uint8)
+
+
 @dataclass
 class RenderSettings:
     """What the renderer draws and how the scene is lit; change fields between frames.
@@ -127,6 +138,11 @@ class RenderSettings:
     ground_gap : float
         Height of the leaf's lowest reach above the ground, as a fraction of the radius of
         its motion envelope.
+    max_texture_px : int
+        Longest side of the blade texture uploaded (0: the model's full resolution). Larger
+        textures are box-reduced by an integer factor first: an interactive view shows a
+        leaf a few hundred pixels tall, and software GL builds mipmaps of a 3000-pixel
+        texture in ~0.1 s.
     """
 
     rigid_petiole: bool = False
@@ -146,6 +162,7 @@ class RenderSettings:
     shadow_strength: float = 0.7
     sky_occlusion: float = 0.2
     ground_gap: float = 0.25
+    max_texture_px: int = 0
 
     def sun_unit(self) -> F64:
         """`sun_direction` normalised (straight up if it is zero)."""
@@ -415,7 +432,7 @@ class LeafRenderer:
                 tris,
                 [("in_position", 3), ("in_normal", 3), ("in_uv", 2)],
             )
-            tex = np.ascontiguousarray(model.texture_rgba)
+            tex = _capped_texture(model.texture_rgba, self.settings.max_texture_px)
             h, w = tex.shape[:2]
             # The sRGB values are sampled as they are: the lighting multiplies them with an
             # encoded light factor (shaders/scene.vert), and mipmaps average them as stored.

@@ -127,3 +127,36 @@ def test_frame_model_scales_with_the_leaf(model: LeafModel) -> None:
     small_cam = OrbitCamera().frame_model(model)
     big_cam = OrbitCamera().frame_model(big)
     assert big_cam.distance_cm > 5.0 * small_cam.distance_cm
+
+
+def _full_envelope(model: LeafModel, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:
+    from leafstudio.render import camera
+
+    with monkeypatch.context() as patch:
+        patch.setattr(camera, "_hull_points", lambda points: points)
+        return camera.motion_envelope_cm(model)
+
+
+def test_envelope_reduced_to_the_hull_keeps_every_extreme(
+    model: LeafModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    full = _full_envelope(model, monkeypatch)
+    reduced = motion_envelope_cm(model)
+    assert len(reduced) < len(full) / 2
+    directions = np.random.default_rng(4).normal(size=(200, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    # The support function (the furthest reach in every direction) is unchanged.
+    np.testing.assert_allclose(
+        (reduced @ directions.T).max(axis=0), (full @ directions.T).max(axis=0), atol=1e-9
+    )
+
+
+@pytest.mark.parametrize(("yaw", "pitch"), [(-70, 32), (0, -40)])
+def test_framing_from_the_hull_keeps_every_envelope_point_in_view(
+    model: LeafModel, monkeypatch: pytest.MonkeyPatch, yaw: float, pitch: float
+) -> None:
+    full = _full_envelope(model, monkeypatch)
+    cam = OrbitCamera(yaw_deg=yaw, pitch_deg=pitch).frame_model(model, aspect=1.5)
+    xy = cam.project(full, (600, 400))
+    assert xy[:, 0].min() >= 0 and xy[:, 0].max() <= 600
+    assert xy[:, 1].min() >= 0 and xy[:, 1].max() <= 400
