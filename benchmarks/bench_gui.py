@@ -5,8 +5,8 @@ Two phases in the real window (1280x800, sample leaf, plots on):
 1. **idle**: the wind blows for ``--seconds``;
 2. **digitizing**: the same while a large scan (default: the 3307x4677
    ``/work/shared/scans/leafareavision__raw_img1.jpg``) is digitized in the worker,
-   until one second after the new leaf arrived (so showing it counts too). The 3D view must keep animating: the longest frame gap says
-   whether the worker starves the GUI thread.
+   until one second after the new leaf arrived (so showing it counts too). The 3D view
+   must keep animating: the longest frame gap says whether the work starves the GUI thread.
 
 Frames are counted when the 3D view finishes ``paintGL`` (``frame_drawn``); CPU per frame is
 the GUI process's CPU time (all threads, llvmpipe's included) over the frames drawn. The
@@ -48,6 +48,14 @@ class FrameMeter:
     def stop(self) -> None:
         self.cpu_s = time.process_time() - self._cpu0
         self.wall_s = time.perf_counter() - self._wall0
+
+    def long_gaps(self, limit_s: float, origin: float) -> list[tuple[float, float]]:
+        """(end of the gap relative to `origin`, gap) of every gap over `limit_s`, in s."""
+        return [
+            (b - origin, b - a)
+            for a, b in zip(self.stamps, self.stamps[1:], strict=False)
+            if b - a > limit_s
+        ]
 
     def report(self, name: str) -> str:
         frames = len(self.stamps)
@@ -107,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.scan.is_file():
         done: list[str] = []
+        built_at: list[float] = []
         loop = QEventLoop()
 
         def finished(outcome: str) -> None:
@@ -117,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             # Keep measuring for a second after the leaf arrives: showing it (texture
             # upload, scan preview) is part of opening the scan.
             done.append("built")
+            built_at.append(time.perf_counter())
             QTimer.singleShot(round(AFTER_BUILT_S * 1000), loop.quit)
 
         window.builder.built.connect(built)
@@ -130,6 +140,10 @@ def main(argv: list[str] | None = None) -> int:
         worker_cpu = _worker_cpu_s() - worker_cpu0
         print(meter.report("digitizing"), "->", done[0] if done else "timed out", args.scan.name)
         print(f"             digitizer worker process: {worker_cpu:5.2f} s CPU over the build")
+        if built_at:
+            gaps = meter.long_gaps(0.08, built_at[0])
+            listed = ", ".join(f"{g * 1000:.0f} ms ending {t:+.2f} s" for t, g in gaps)
+            print(f"             gaps over 80 ms (from the leaf's arrival): {listed or 'none'}")
     else:
         print(f"digitizing: skipped ({args.scan} not found)")
     window.document.mark_saved(window.document.path or Path("bench.json"))

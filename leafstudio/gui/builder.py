@@ -6,7 +6,7 @@ from pathlib import Path
 
 from PySide6.QtCore import QObject, Signal
 
-from leafstudio.gui.tasks import DigitizeSettings, build_task
+from leafstudio.gui.tasks import BuiltScan, DigitizeSettings, ScanPreview, build_task
 from leafstudio.gui.worker import TaskRunner
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionParams
@@ -41,9 +41,22 @@ class ScanBuilder(QObject):
         self._runner = TaskRunner(parent=self)
         self._runner.started.connect(self.started)
         self._runner.progress.connect(self.progress)
-        self._runner.finished.connect(self.built)
+        self._runner.finished.connect(self._on_finished)
         self._runner.failed.connect(self.failed)
         self.settings = DigitizeSettings()
+        self._preview: tuple[str, ScanPreview] | None = None
+
+    def preview_for(self, path: Path) -> ScanPreview | None:
+        """The display preview the last build made of `path`, if it was that scan."""
+        if self._preview is not None and self._preview[0] == str(path):
+            return self._preview[1]
+        return None
+
+    def _on_finished(self, result: object, path: str) -> None:
+        if isinstance(result, BuiltScan):
+            if result.preview is not None:
+                self._preview = (path, result.preview)
+            self.built.emit(result.model, path)
 
     @property
     def busy(self) -> bool:

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pyqtgraph as pg
 from numpy.typing import NDArray
-from PIL import Image
 from PySide6.QtCore import QPointF, Qt
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
@@ -30,10 +29,11 @@ from PySide6.QtWidgets import (
 
 from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.tasks import PREVIEW_MAX_PX, scan_preview
 from leafstudio.model import LeafModel
 
-#: Largest side of the scan shown (bigger scans are shown subsampled).
-MAX_DISPLAY_PX = 2048
+#: Largest side of the scan shown (bigger scans are shown reduced).
+MAX_DISPLAY_PX = PREVIEW_MAX_PX
 
 
 def _xy(points_rc: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -73,7 +73,6 @@ class ScanPanel(QWidget):
         self._builder = builder
         self._shown_scan: str | None = None
         self._picking = False
-        self._display_step = 1
 
         self.plot = pg.PlotWidget()
         self.plot.setAspectLocked(True)
@@ -168,17 +167,18 @@ class ScanPanel(QWidget):
             self.image.clear()
             self.status.setText("scan not found" if model is not None else "")
             return
-        try:
-            with Image.open(path) as img:
-                rgb = np.asarray(img.convert("RGB"))
-        except OSError as error:
-            self.image.clear()
-            self.status.setText(f"{path.name}: {error}")
-            return
-        step = max(1, int(np.ceil(max(rgb.shape[:2]) / MAX_DISPLAY_PX)))
-        self._display_step = step
-        self.image.setImage(rgb[::step, ::step], autoLevels=False, levels=(0, 255))
-        self.image.setRect(0.0, 0.0, float(rgb.shape[1]), float(rgb.shape[0]))
+        preview = self._builder.preview_for(path)
+        if preview is None:
+            try:
+                preview = scan_preview(path, MAX_DISPLAY_PX)
+            except OSError as error:
+                self.image.clear()
+                self.status.setText(f"{path.name}: {error}")
+                return
+        rows, cols = preview.full_shape
+        self.image.setImage(preview.rgb, autoLevels=False, levels=(0, 255))
+        # The landmarks are in full-resolution pixels: stretch the preview over that frame.
+        self.image.setRect(0.0, 0.0, float(cols), float(rows))
         self.status.setText(path.name)
 
     def _show_landmarks(self, model: LeafModel | None) -> None:

@@ -62,6 +62,11 @@ class SignalHistory:
         self._last_k = -1  # grid index of the newest sample
         self.params = MotionParams()
 
+    @property
+    def size(self) -> int:
+        """Samples held."""
+        return self._count
+
     def _sample(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
         pose = leaf_pose(self.params, k / SAMPLE_HZ)
         return np.stack(
@@ -181,7 +186,9 @@ class SignalsPanel(QWidget):
 
     def _on_params_changed(self, _field: str) -> None:
         params = self._document.params
-        self.history.reset(params, self._clock.time_s)
+        if params != self.history.params or self.history.size == 0:
+            # (A new leaf with the same wind, e.g. a scan just digitized, keeps the history.)
+            self.history.reset(params, self._clock.time_s)
         self.pose_plot.setYRange(-pose_limit_deg(params), pose_limit_deg(params), padding=0.05)
         self._redraw()
         self.update_spectra()

@@ -10,11 +10,64 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, ImageOps
+
 from leafstudio.digitize.build import build_leaf
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionParams
 
 Report = Callable[[float, str], None]
+
+#: Largest side of the scan preview the scan panel shows.
+PREVIEW_MAX_PX = 2048
+
+
+@dataclass(frozen=True)
+class ScanPreview:
+    """A scan reduced for display, upright as the digitizer saw it.
+
+    Parameters
+    ----------
+    rgb : ndarray, shape (h, w, 3), uint8
+        The reduced image.
+    full_shape : (rows, cols)
+        The full image's size after EXIF orientation: the frame of the landmarks' pixels.
+    """
+
+    rgb: NDArray[np.uint8]
+    full_shape: tuple[int, int]
+
+
+def scan_preview(path: Path, max_px: int = PREVIEW_MAX_PX) -> ScanPreview:
+    """Read `path` reduced to at most `max_px` a side (JPEGs decoded at reduced scale).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read as an image.
+    """
+    with Image.open(path) as img:
+        transposed = img.getexif().get(0x0112, 1) in (5, 6, 7, 8)  # EXIF rotates by 90 degrees
+        cols, rows = img.size
+        if transposed:
+            rows, cols = cols, rows
+        step = max(1, -(-max(rows, cols) // max_px))
+        if step > 1:
+            img.draft("RGB", (img.size[0] // step, img.size[1] // step))  # JPEG DCT scaling
+        upright = ImageOps.exif_transpose(img).convert("RGB")
+        if max(upright.size) > max_px:
+            upright.thumbnail((max_px, max_px), Image.Resampling.BOX)
+        return ScanPreview(np.asarray(upright, dtype=np.uint8), (rows, cols))
+
+
+@dataclass(frozen=True)
+class BuiltScan:
+    """What a build sends back: the model, and the scan's preview for the scan panel."""
+
+    model: LeafModel
+    preview: ScanPreview | None
 
 
 @dataclass(frozen=True)
@@ -39,9 +92,13 @@ class DigitizeSettings:
 
 def build_task(
     report: Report, path: Path, settings: DigitizeSettings, motion: MotionParams | None
-) -> LeafModel:
-    """Digitize the scan at `path` (:func:`leafstudio.digitize.build.build_leaf`)."""
-    return build_leaf(
+) -> BuiltScan:
+    """Digitize the scan at `path` (:func:`leafstudio.digitize.build.build_leaf`).
+
+    The scan's display preview is made here too, so the GUI thread does not decode a large
+    scan when the leaf arrives.
+    """
+    model = build_leaf(
         path,
         dpi=settings.dpi,
         px_per_cm=settings.px_per_cm,
@@ -50,6 +107,11 @@ def build_task(
         motion=motion,
         progress=report,
     )
+    try:
+        preview: ScanPreview | None = scan_preview(path)
+    except OSError:
+        preview = None
+    return BuiltScan(model, preview)
 
 
 def still_task(

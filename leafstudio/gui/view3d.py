@@ -10,10 +10,13 @@ by side, the paper's Fig. 2.
 from __future__ import annotations
 
 import importlib
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import moderngl
 import numpy as np
+from numpy.typing import NDArray
 from PySide6.QtCore import QPointF, Qt, Signal
 from PySide6.QtGui import QMouseEvent, QWheelEvent
 from PySide6.QtOpenGLWidgets import QOpenGLWidget
@@ -22,12 +25,31 @@ from PySide6.QtWidgets import QWidget
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.placeholder_render import PlaceholderCamera, PlaceholderRenderer
+from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
+from leafstudio.render.renderer import capped_texture
 
 #: Longest side of the blade texture the view uploads (``RenderSettings.max_texture_px``).
 VIEW_TEXTURE_PX = 2048
 #: Background colour of the view (a pale sky).
 BACKGROUND_RGB = (0.86, 0.90, 0.95)
+
+
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def _view_texture(rgba: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    return capped_texture(rgba, VIEW_TEXTURE_PX)
+
+
+def _texture_pool() -> ThreadPoolExecutor:
+    """One thread that prepares textures of arriving leaves."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(1, thread_name_prefix="leafstudio-texture")
+        return _pool
 
 
 def _real_renderer() -> Any:
@@ -81,6 +103,7 @@ class LeafView3D(QOpenGLWidget):
         self.renderer_name = "none"
         self.camera: Any = make_camera()
         self._model_dirty = True
+        self._pending: tuple[LeafModel, Future[NDArray[np.uint8]]] | None = None
         self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
         self.frames_drawn = 0
@@ -118,8 +141,36 @@ class LeafView3D(QOpenGLWidget):
 
     # -- document / clock --------------------------------------------------------------------
     def _on_model_changed(self) -> None:
-        self._model_dirty = True
-        self.reset_camera()
+        model = self._document.model
+        if model is None or self.renderer is None or self.renderer_name != "leafstudio.render":
+            self._model_dirty = True
+            self.reset_camera()
+            return
+        # Reduce the new leaf's texture on a thread (PIL releases the GIL) and keep drawing
+        # the previous leaf meanwhile: a big scan's leaf then arrives without a stalled frame.
+        self._pending = (model, _texture_pool().submit(_view_texture, model.texture_rgba))
+        self.update()
+
+    def _swap_in_pending(self) -> None:
+        """Upload the arriving leaf once its texture is ready (at once if nothing is drawn)."""
+        if self._pending is None:
+            return
+        model, texture = self._pending
+        nothing_drawn = getattr(self.renderer, "model", None) is None
+        if not (texture.done() or nothing_drawn):
+            self.update()  # look again next frame
+            return
+        self._pending = None
+        if model is self._document.model:
+            self.renderer.set_model(model, texture_rgba=texture.result())
+            self._model_dirty = False
+            self._frame()
+
+    def settle(self) -> None:
+        """Finish switching to the document's leaf now (tests, screenshots)."""
+        if self._pending is not None:
+            self._pending[1].result()
+        self.update()
 
     def _on_params_changed(self, _field: str) -> None:
         self.update()
@@ -149,6 +200,7 @@ class LeafView3D(QOpenGLWidget):
         """Draw one frame into Qt's framebuffer (one or two viewports)."""
         if self.ctx is None or self.renderer is None:
             return
+        self._swap_in_pending()
         if self._model_dirty:
             self.renderer.set_model(self._document.model)
             self._model_dirty = False

@@ -86,8 +86,12 @@ def linear_to_srgb(rgb: ArrayLike) -> F64:
     )
 
 
-def _capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
-    """`rgba` box-reduced by the smallest integer factor that brings its sides to `max_px`."""
+def capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
+    """`rgba` box-reduced by the smallest integer factor that brings its sides to `max_px`.
+
+    Colour is averaged weighted by alpha (PIL's premultiplied reduce), so the transparent
+    surround lends the edge none of its colour; ``max_px <= 0`` returns `rgba` as it is.
+    """
     factor = math.ceil(max(rgba.shape[:2]) / max_px) if max_px > 0 else 1
     if factor <= 1:
         return np.ascontiguousarray(rgba)
@@ -408,13 +412,19 @@ class LeafRenderer:
             model.append(self._texture)
         return (*self._static, *model)
 
-    def set_model(self, model: LeafModel | None) -> None:
+    def set_model(
+        self, model: LeafModel | None, *, texture_rgba: NDArray[np.uint8] | None = None
+    ) -> None:
         """Upload `model` (blade mesh, texture, petiole tube); release the previous one's.
 
         Parameters
         ----------
         model : LeafModel or None
             None just releases the current model.
+        texture_rgba : ndarray, keyword-only, optional
+            The blade texture to upload instead of ``model.texture_rgba``, already reduced
+            by the caller (``capped_texture(model.texture_rgba, settings.max_texture_px)``,
+            e.g. on another thread while the previous leaf is still drawn).
         """
         self._check_alive()
         self._release_model()
@@ -432,7 +442,9 @@ class LeafRenderer:
                 tris,
                 [("in_position", 3), ("in_normal", 3), ("in_uv", 2)],
             )
-            tex = _capped_texture(model.texture_rgba, self.settings.max_texture_px)
+            if texture_rgba is None:
+                texture_rgba = capped_texture(model.texture_rgba, self.settings.max_texture_px)
+            tex = np.ascontiguousarray(texture_rgba)
             h, w = tex.shape[:2]
             # The sRGB values are sampled as they are: the lighting multiplies them with an
             # encoded light factor (shaders/scene.vert), and mipmaps average them as stored.

@@ -360,11 +360,11 @@ def test_render_rejects_a_pose_of_many_times(
 
 
 def test_capped_texture_box_reduces_by_an_integer_factor() -> None:
-    from leafstudio.render.renderer import _capped_texture
+    from leafstudio.render.renderer import capped_texture
 
     rng = np.random.default_rng(2)
     rgba = rng.integers(0, 256, size=(3000, 1200, 4), dtype=np.uint8)
-    reduced = _capped_texture(rgba, 2048)
+    reduced = capped_texture(rgba, 2048)
     assert reduced.shape == (1500, 600, 4) and reduced.dtype == np.uint8
     # Each texel is its 2 x 2 box: alpha the plain mean, colour the alpha-weighted mean (so
     # transparent texels lend the edge none of their colour).
@@ -373,5 +373,5 @@ def test_capped_texture_box_reduces_by_an_integer_factor() -> None:
     np.testing.assert_allclose(reduced[0, 0, 3], alpha.mean(), atol=0.51)
     colour = (box[:, :3] * alpha[:, None]).sum(axis=0) / alpha.sum()
     np.testing.assert_allclose(reduced[0, 0, :3], colour, atol=1.0)  # 8-bit premultiplied
-    assert _capped_texture(rgba, 0).shape == rgba.shape
-    assert _capped_texture(rgba, 3000).shape == rgba.shape
+    assert capped_texture(rgba, 0).shape == rgba.shape
+    assert capped_texture(rgba, 3000).shape == rgba.shape
