@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import itertools
 import multiprocessing
 import os
-import queue
 import threading
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from multiprocessing.queues import Queue
 from typing import Any
 
 from PySide6.QtCore import QObject, QRunnable, QThreadPool, Signal
@@ -36,14 +35,47 @@ _POLL_S = 0.05
 #: Scheduling niceness added to the worker process (POSIX).
 WORKER_NICENESS = 10
 
-ProgressMessage = tuple[int, float, str]
-_progress_queue: Queue[ProgressMessage] | None = None  # set in the worker process
+#: Longest stage text relayed, bytes.
+_STAGE_BYTES = 160
 
 
-def _init_worker(progress_queue: Queue[ProgressMessage]) -> None:
+class ProgressBoard:
+    """The worker's latest progress, in shared memory without locks.
+
+    A queue or a lock shared with the worker can be left broken by a worker killed in the
+    middle of a write (half a message in the pipe, or a lock never released), and the
+    window's next read would wait forever. This board is read without waiting: the worker
+    writes stage, fraction and job, then bumps a sequence number; the window polls it and
+    relays the newest state (intermediate states may be skipped, which a progress bar does
+    not mind). A torn read can at worst show a stale stage text for one poll.
+    """
+
+    def __init__(self, context: Any) -> None:
+        self.sequence = context.Value("q", 0, lock=False)
+        self.job = context.Value("q", 0, lock=False)
+        self.fraction = context.Value("d", 0.0, lock=False)
+        self.stage = context.Array("c", _STAGE_BYTES, lock=False)
+
+    def post(self, job: int, fraction: float, stage: str) -> None:
+        """Worker side: publish a progress report."""
+        self.stage.value = stage.encode("utf-8")[: _STAGE_BYTES - 1]
+        self.fraction.value = fraction
+        self.job.value = job
+        self.sequence.value += 1
+
+    def read(self) -> tuple[int, int, float, str]:
+        """Window side: (sequence, job, fraction, stage) as last posted."""
+        stage = bytes(self.stage.value).decode("utf-8", errors="replace")
+        return self.sequence.value, self.job.value, self.fraction.value, stage
+
+
+_board: ProgressBoard | None = None  # set in the worker process
+
+
+def _init_worker(board: ProgressBoard) -> None:
     """Worker process start: lower its priority and import the heavy modules once."""
-    global _progress_queue
-    _progress_queue = progress_queue
+    global _board
+    _board = board
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):
             os.nice(WORKER_NICENESS)
@@ -58,8 +90,8 @@ def _run_task(job: int, task: Callable[..., Any], args: tuple[Any, ...]) -> Any:
     """In the worker: run `task` with a progress reporter tagged with `job`."""
 
     def report(fraction: float, stage: str) -> None:
-        if _progress_queue is not None:
-            _progress_queue.put((job, float(fraction), str(stage)))
+        if _board is not None:
+            _board.post(job, float(fraction), str(stage))
 
     return task(report, *args)
 
@@ -74,7 +106,7 @@ class WorkerProcess:
         self._lock = threading.Lock()
         self._context = multiprocessing.get_context("spawn")
         self._executor: ProcessPoolExecutor | None = None
-        self.progress_queue: Queue[ProgressMessage] = self._context.Queue()
+        self.board = ProgressBoard(self._context)
 
     def executor(self) -> ProcessPoolExecutor:
         """The pool of one worker, started (in the background) on first use."""
@@ -84,7 +116,7 @@ class WorkerProcess:
                     max_workers=1,
                     mp_context=self._context,
                     initializer=_init_worker,
-                    initargs=(self.progress_queue,),
+                    initargs=(self.board,),
                 )
             return self._executor
 
@@ -120,6 +152,7 @@ class WorkerProcess:
             process.join(timeout=2.0)
 
 
+_job_numbers = itertools.count(1)
 _worker: WorkerProcess | None = None
 _worker_lock = threading.Lock()
 
@@ -160,14 +193,15 @@ class _Job(QRunnable):
         worker = worker_process()
         try:
             future = worker.executor().submit(_run_task, self._job, self._task, self._args)
+            seen = worker.board.read()[0]
             while True:
-                try:
-                    job, fraction, stage = worker.progress_queue.get(timeout=_POLL_S)
-                except queue.Empty:
-                    if future.done():
-                        break
-                    continue
-                self._signals.progress.emit(job, fraction, stage)
+                wait([future], timeout=_POLL_S)
+                sequence, job, fraction, stage = worker.board.read()
+                if sequence != seen:
+                    seen = sequence
+                    self._signals.progress.emit(job, fraction, stage)
+                if future.done():
+                    break
             result = future.result()
         except BrokenProcessPool:
             worker.restart()
@@ -223,7 +257,7 @@ class TaskRunner(QObject):
 
     def run(self, path: str, task: Callable[..., Any], *args: Any) -> None:
         """Start ``task(report, *args)`` in the worker (results arrive through the signals)."""
-        self._job += 1
+        self._job = next(_job_numbers)  # unique across runners: the board is shared
         self.busy = True
         self.started.emit(path)
         self._pool.start(_Job(self._job, path, task, args, self._expected, self._signals))
