@@ -21,18 +21,19 @@ from PySide6.QtWidgets import (
     QLabel,
     QMainWindow,
     QMenu,
-    QMenuBar,
     QMessageBox,
     QProgressBar,
+    QToolBar,
     QWidget,
 )
 
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
-from leafstudio.gui.params_panel import ParamsPanel, load_ui
+from leafstudio.gui.params_panel import ParamsPanel
 from leafstudio.gui.scan_panel import ScanPanel
 from leafstudio.gui.signals_panel import HISTORY_S, SignalsPanel
+from leafstudio.gui.uifile import load_ui
 from leafstudio.gui.view3d import LeafView3D
 from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
 from leafstudio.model import LeafModel
@@ -68,17 +69,17 @@ class MainWindow(QMainWindow):
         self.builder = ScanBuilder(self)
 
         self.view3d = LeafView3D(self.document, self.clock)
-        self.setCentralWidget(self.view3d)
         self.params_panel = ParamsPanel(self.document)
         self.signals_panel = SignalsPanel(self.document, self.clock)
         self.scan_panel = ScanPanel(self.document, self.builder)
-        self.docks: dict[str, QDockWidget] = {}
-        self._add_dock(
-            "dock_params", "Wind", self.params_panel, Qt.DockWidgetArea.LeftDockWidgetArea
-        )
-        self._add_dock("dock_scan", "Scan", self.scan_panel, Qt.DockWidgetArea.RightDockWidgetArea)
-        self._add_dock(
-            "dock_signals", "Signals", self.signals_panel, Qt.DockWidgetArea.BottomDockWidgetArea
+        # Menus, toolbar, docks and status bar come from ui/main_window.ui.
+        self._form = load_ui("main_window.ui")
+        self._adopt_form(
+            {
+                "dock_params": self.params_panel,
+                "dock_scan": self.scan_panel,
+                "dock_signals": self.signals_panel,
+            }
         )
 
         self.progress = QProgressBar()
@@ -121,28 +122,48 @@ class MainWindow(QMainWindow):
         self.clock.play()
 
     # -- construction ------------------------------------------------------------------------
-    def _add_dock(self, name: str, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> None:
-        dock = QDockWidget(title, self)
-        dock.setObjectName(name)
-        dock.setWidget(widget)
-        self.addDockWidget(area, dock)
-        self.docks[name] = dock
+    def _adopt_form(self, panels: dict[str, QWidget]) -> None:
+        """Move the Designer form's menu bar, toolbars, docks and status bar into self.
+
+        The form is a plain QMainWindow (QUiLoader cannot build this subclass); its parts
+        are re-parented here, keeping the areas the .ui file gives them, and each dock's
+        placeholder is replaced by its panel. The form stays, hidden, as the actions' owner.
+        """
+        form = self._form
+        if not isinstance(form, QMainWindow):
+            raise OSError("main_window.ui: the top-level widget must be a QMainWindow")
+        form.setParent(self)
+        form.hide()
+        self.setCentralWidget(self.view3d)
+        self.setMenuBar(form.menuBar())
+        self.setStatusBar(form.statusBar())
+        self.setDockNestingEnabled(form.isDockNestingEnabled())
+        for bar in form.findChildren(QToolBar):
+            self.addToolBar(form.toolBarArea(bar), bar)
+        self.docks: dict[str, QDockWidget] = {}
+        for dock in form.findChildren(QDockWidget):
+            name = dock.objectName()
+            if name not in panels:
+                raise LookupError(f"main_window.ui: no panel for the dock {name}")
+            area = form.dockWidgetArea(dock)
+            placeholder = dock.widget()
+            dock.setWidget(panels[name])
+            if placeholder is not None:
+                placeholder.deleteLater()
+            self.addDockWidget(area, dock)
+            self.docks[name] = dock
+        missing = set(panels) - set(self.docks)
+        if missing:
+            raise LookupError(f"main_window.ui: no dock named {', '.join(sorted(missing))}")
 
     def _ui_action(self, name: str, slot: Callable[..., object]) -> QAction:
-        action = self._menus_form.findChild(QAction, name)
+        action = self._form.findChild(QAction, name)
         if action is None:
             raise LookupError(f"main_window.ui: no action named {name}")
         action.triggered.connect(slot)
         return action
 
     def _build_actions(self) -> None:
-        # Menus and actions come from ui/main_window.ui; the menu bar moves into this window.
-        self._menus_form = load_ui("main_window.ui", self)
-        self._menus_form.hide()
-        menubar = self._menus_form.findChild(QMenuBar, "menubar")
-        if menubar is None:
-            raise LookupError("main_window.ui: no QMenuBar named menubar")
-        self.setMenuBar(menubar)
         self.action_open_scan = self._ui_action("action_open_scan", self._open_scan_dialog)
         self.action_open = self._ui_action("action_open", self._open_model_dialog)
         self.action_save = self._ui_action("action_save", self.save)
@@ -193,11 +214,10 @@ class MainWindow(QMainWindow):
         )
 
     def _build_toolbar(self) -> None:
-        bar = self.addToolBar("Animation")
-        bar.setObjectName("toolbar_animation")
-        for action in (self.action_play, self.action_step, self.action_reset_camera):
-            bar.addAction(action)
-        bar.addAction(self.action_split)
+        bar = self.findChild(QToolBar, "toolbar_animation")
+        if bar is None:
+            raise LookupError("main_window.ui: no QToolBar named toolbar_animation")
+        # The one control Designer cannot put on a toolbar: the animation speed.
         self.spin_time_scale = QDoubleSpinBox()
         self.spin_time_scale.setRange(0.05, 8.0)
         self.spin_time_scale.setSingleStep(0.25)

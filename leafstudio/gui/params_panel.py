@@ -6,10 +6,7 @@ to the document by object name (:func:`leafstudio.gui.binding.bind_fields`).
 
 from __future__ import annotations
 
-from typing import TypeVar
-
-from PySide6.QtCore import QFile, QIODevice, QSignalBlocker
-from PySide6.QtUiTools import QUiLoader
+from PySide6.QtCore import QSignalBlocker
 from PySide6.QtWidgets import (
     QComboBox,
     QInputDialog,
@@ -29,41 +26,10 @@ from leafstudio.gui.presets import (
     save_user_preset,
     user_presets,
 )
-from leafstudio.paths import ui_dir
+from leafstudio.gui.uifile import child as _child
+from leafstudio.gui.uifile import load_ui
 
 _CUSTOM = "(custom)"
-_W = TypeVar("_W", bound=QWidget)
-
-
-def load_ui(name: str, parent: QWidget | None = None) -> QWidget:
-    """Load ``ui/<name>`` with QUiLoader.
-
-    Raises
-    ------
-    OSError
-        When the file cannot be read or parsed.
-    """
-    path = ui_dir() / name
-    file = QFile(str(path))
-    if not file.open(QIODevice.OpenModeFlag.ReadOnly):
-        raise OSError(f"{path}: cannot open ({file.errorString()})")
-    loader = QUiLoader()
-    try:
-        widget = loader.load(file, parent)
-    except RuntimeError as error:
-        raise OSError(f"{path}: {loader.errorString() or error}") from error
-    finally:
-        file.close()
-    if widget is None:
-        raise OSError(f"{path}: not a valid Designer file ({loader.errorString()})")
-    return widget
-
-
-def _child(root: QWidget, kind: type[_W], name: str) -> _W:
-    widget = root.findChild(kind, name)
-    if widget is None:
-        raise LookupError(f"params_panel.ui: no {kind.__name__} named {name}")
-    return widget
 
 
 class ParamsPanel(QWidget):

@@ -17,8 +17,6 @@ from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QApplication,
     QDoubleSpinBox,
-    QFormLayout,
-    QHBoxLayout,
     QLabel,
     QPushButton,
     QTableWidget,
@@ -30,6 +28,7 @@ from PySide6.QtWidgets import (
 from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.tasks import PREVIEW_MAX_PX, scan_preview
+from leafstudio.gui.uifile import child, load_ui
 from leafstudio.model import LeafModel
 
 #: Largest side of the scan shown (bigger scans are shown reduced).
@@ -74,7 +73,12 @@ class ScanPanel(QWidget):
         self._shown_scan: str | None = None
         self._picking = False
 
-        self.plot = pg.PlotWidget()
+        # The layout is ui/scan_panel.ui; the overlays are pyqtgraph items added here.
+        self.form = load_ui("scan_panel.ui")
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.form)
+        self.plot = child(self.form, pg.PlotWidget, "plot")
         self.plot.setAspectLocked(True)
         self.plot.invertY(True)
         self.plot.hideAxis("left")
@@ -90,55 +94,25 @@ class ScanPanel(QWidget):
         self.plot.addItem(self.points)
         self.plot.scene().sigMouseClicked.connect(self._on_click)
 
-        self.spin_dpi = self._spin(0.0, 4800.0, 0, " dpi", "Scanner resolution (0: from the file)")
-        self.spin_px_per_cm = self._spin(0.0, 2000.0, 2, " px/cm", "Scale (0: automatic)")
-        self.spin_tolerance = self._spin(
-            0.0, 10.0, 2, " mm", "Outline simplification (0: fewest vertices with IoU ≥ 0.99)"
-        )
-        self.button_pick = QPushButton("Pick leaf")
-        self.button_pick.setCheckable(True)
-        self.button_pick.setToolTip("Click a leaf in the scan to digitize that one")
+        self.spin_dpi = child(self.form, QDoubleSpinBox, "spin_dpi")
+        self.spin_px_per_cm = child(self.form, QDoubleSpinBox, "spin_px_per_cm")
+        self.spin_tolerance = child(self.form, QDoubleSpinBox, "spin_tolerance")
+        self.button_pick = child(self.form, QPushButton, "button_pick")
         self.button_pick.toggled.connect(self._set_picking)
-        self.button_rebuild = QPushButton("Rebuild")
-        self.button_rebuild.setToolTip("Digitize the scan again with these settings")
+        self.button_rebuild = child(self.form, QPushButton, "button_rebuild")
         self.button_rebuild.clicked.connect(self.rebuild)
-        self.status = QLabel()
-
-        self.table = QTableWidget(0, 2)
-        self.table.setObjectName("measurements_table")
-        self.table.setHorizontalHeaderLabels(["Measurement", "Value"])
-        self.table.horizontalHeader().setStretchLastSection(True)
-        self.table.verticalHeader().hide()
+        self.status = child(self.form, QLabel, "status")
+        self.table = child(self.form, QTableWidget, "measurements_table")
         copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
         copy.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
         copy.activated.connect(self.copy_measurements)
-
-        form = QFormLayout()
-        form.addRow("Resolution", self.spin_dpi)
-        form.addRow("Scale", self.spin_px_per_cm)
-        form.addRow("Tolerance", self.spin_tolerance)
-        buttons = QHBoxLayout()
-        buttons.addWidget(self.button_pick)
-        buttons.addWidget(self.button_rebuild)
-        layout = QVBoxLayout(self)
-        layout.addWidget(self.plot, 3)
-        layout.addLayout(form)
-        layout.addLayout(buttons)
-        layout.addWidget(self.status)
-        layout.addWidget(self.table, 1)
+        layout_main = self.form.layout()
+        if isinstance(layout_main, QVBoxLayout):  # the scan gets the room, the table the rest
+            layout_main.setStretch(0, 3)
+            layout_main.setStretch(layout_main.count() - 1, 1)
 
         document.model_changed.connect(self._on_model_changed)
         self._on_model_changed()
-
-    @staticmethod
-    def _spin(low: float, high: float, decimals: int, suffix: str, tip: str) -> QDoubleSpinBox:
-        spin = QDoubleSpinBox()
-        spin.setRange(low, high)
-        spin.setDecimals(decimals)
-        spin.setSuffix(suffix)
-        spin.setSpecialValueText("auto")
-        spin.setToolTip(tip)
-        return spin
 
     # -- document -> view --------------------------------------------------------------------
     def _on_model_changed(self) -> None:

@@ -19,6 +19,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.uifile import child, load_ui
 from leafstudio.motion import MotionParams, leaf_pose
 from leafstudio.noise import slope_of_spectrum, welch_spectrum
 
@@ -141,10 +142,11 @@ class SignalsPanel(QWidget):
         self._document = document
         self._clock = clock
         self.history = SignalHistory()
-        self.graphics = pg.GraphicsLayoutWidget()
+        self.form = load_ui("signals_panel.ui")  # the layout; the plots are added here
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        layout.addWidget(self.graphics)
+        layout.addWidget(self.form)
+        self.graphics = child(self.form, pg.GraphicsLayoutWidget, "graphics")
 
         self.noise_plot = self.graphics.addPlot(row=0, col=0, title="Noise N(t)")
         self.pose_plot = self.graphics.addPlot(row=1, col=0, title="Pose x, y, R (°)")
