@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from pathlib import Path
 
@@ -15,6 +16,8 @@ from PySide6.QtGui import (
     QKeySequence,
 )
 from PySide6.QtWidgets import (
+    QDialog,
+    QDialogButtonBox,
     QDockWidget,
     QDoubleSpinBox,
     QFileDialog,
@@ -23,6 +26,7 @@ from PySide6.QtWidgets import (
     QMenu,
     QMessageBox,
     QProgressBar,
+    QSpinBox,
     QToolBar,
     QWidget,
 )
@@ -33,8 +37,10 @@ from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.params_panel import ParamsPanel
 from leafstudio.gui.scan_panel import ScanPanel
 from leafstudio.gui.signals_panel import HISTORY_S, SignalsPanel
-from leafstudio.gui.uifile import load_ui
+from leafstudio.gui.tasks import clip_task, still_task
+from leafstudio.gui.uifile import child, load_ui
 from leafstudio.gui.view3d import LeafView3D
+from leafstudio.gui.worker import TaskRunner
 from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
 from leafstudio.model import LeafModel
 from leafstudio.paths import resources_dir
@@ -67,6 +73,7 @@ class MainWindow(QMainWindow):
         self.document = LeafDocument(self)
         self.clock = AnimationClock(self)
         self.builder = ScanBuilder(self)
+        self.exporter = TaskRunner(parent=self)  # stills and clips, in the worker process
 
         self.view3d = LeafView3D(self.document, self.clock)
         self.params_panel = ParamsPanel(self.document)
@@ -101,6 +108,10 @@ class MainWindow(QMainWindow):
         self.builder.progress.connect(self._on_build_progress)
         self.builder.built.connect(self._on_built)
         self.builder.failed.connect(self._on_build_failed)
+        self.exporter.started.connect(self._on_export_started)
+        self.exporter.progress.connect(self._on_build_progress)
+        self.exporter.finished.connect(self._on_exported)
+        self.exporter.failed.connect(self._on_export_failed)
 
         icon = resources_dir() / "icons" / "leafstudio.svg"
         if icon.is_file():
@@ -169,6 +180,8 @@ class MainWindow(QMainWindow):
         self.action_save = self._ui_action("action_save", self.save)
         self.action_save_as = self._ui_action("action_save_as", self.save_as)
         self.action_export = self._ui_action("action_export", self._export_dialog)
+        self.action_export_still = self._ui_action("action_export_still", self._still_dialog)
+        self.action_export_clip = self._ui_action("action_export_clip", self._clip_dialog)
         self.action_quit = self._ui_action("action_quit", self.close)
         self.action_play = self._ui_action("action_play", self.clock.toggle)
         self.clock.playing_changed.connect(self.action_play.setChecked)
@@ -203,6 +216,8 @@ class MainWindow(QMainWindow):
                 self.action_save,
                 self.action_save_as,
                 self.action_export,
+                self.action_export_still,
+                self.action_export_clip,
                 self.action_quit,
                 self.action_play,
                 self.action_step,
@@ -391,6 +406,98 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
         return True
 
+    # -- rendered exports (in the worker process) ---------------------------------------------
+    def export_still_to(self, path: Path, size: tuple[int, int] = (1920, 1080)) -> bool:
+        """Render the leaf as the view shows it now (time, camera) to a PNG, in the worker.
+
+        Returns False when there is no leaf; the result arrives through :attr:`exporter`.
+        """
+        model = self.document.model
+        if model is None:
+            return False
+        camera = copy.deepcopy(self.view3d.camera)
+        self.exporter.run(
+            str(path), still_task, model, Path(path), self.clock.time_s, size, camera, 4
+        )
+        return True
+
+    def export_clip_to(
+        self,
+        path: Path,
+        seconds: float = 10.0,
+        fps: float = 30.0,
+        size: tuple[int, int] = (1280, 720),
+    ) -> bool:
+        """Render `seconds` of the motion from t = 0 to an MP4 or GIF, in the worker."""
+        model = self.document.model
+        if model is None:
+            return False
+        camera = copy.deepcopy(self.view3d.camera)
+        self.exporter.run(str(path), clip_task, model, Path(path), seconds, fps, size, camera, 4)
+        return True
+
+    def _export_options(self, title: str, clip: bool) -> tuple[int, int, float, float] | None:
+        dialog = load_ui("export_dialog.ui", self)
+        if not isinstance(dialog, QDialog):
+            raise OSError("export_dialog.ui: the top-level widget must be a QDialog")
+        dialog.setWindowTitle(title)
+        spins = {n: child(dialog, QSpinBox, n) for n in ("spin_width", "spin_height")}
+        floats = {n: child(dialog, QDoubleSpinBox, n) for n in ("spin_seconds", "spin_fps")}
+        if clip:
+            spins["spin_width"].setValue(1280)
+            spins["spin_height"].setValue(720)
+        else:
+            for name in ("spin_seconds", "spin_fps", "label_seconds", "label_fps"):
+                child(dialog, QWidget, name).hide()
+        buttons = child(dialog, QDialogButtonBox, "buttons")
+        buttons.accepted.connect(dialog.accept)
+        buttons.rejected.connect(dialog.reject)
+        if dialog.exec() != QDialog.DialogCode.Accepted:
+            return None
+        return (
+            spins["spin_width"].value(),
+            spins["spin_height"].value(),
+            floats["spin_seconds"].value(),
+            floats["spin_fps"].value(),
+        )
+
+    def _still_dialog(self) -> None:
+        name, _ = QFileDialog.getSaveFileName(self, "Export still", "", "PNG image (*.png)")
+        if not name:
+            return
+        options = self._export_options("Export still", clip=False)
+        if options is not None:
+            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".png")
+            self.export_still_to(path, options[:2])
+
+    def _clip_dialog(self) -> None:
+        name, chosen = QFileDialog.getSaveFileName(
+            self, "Export video clip", "", "MP4 video (*.mp4);;GIF animation (*.gif)"
+        )
+        if not name:
+            return
+        options = self._export_options("Export video clip", clip=True)
+        if options is not None:
+            path = Path(name)
+            if path.suffix.lower() not in (".mp4", ".gif"):
+                path = path.with_suffix(".gif" if "gif" in chosen.lower() else ".mp4")
+            self.export_clip_to(path, options[2], options[3], options[:2])
+
+    def _on_export_started(self, path: str) -> None:
+        self.progress.setValue(0)
+        self.progress.show()
+        self.progress_label.setText(f"Exporting {Path(path).name}…")
+
+    def _on_exported(self, _result: object, path: str) -> None:
+        self.progress.hide()
+        self.progress_label.setText("")
+        self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
+
+    def _on_export_failed(self, path: str, message: str) -> None:
+        self.progress.hide()
+        self.progress_label.setText("")
+        QMessageBox.warning(self, "LeafStudio", f"Could not export {path}:\n\n{message}")
+
     def maybe_discard(self) -> bool:
         """Ask before unsaved changes are lost; True when it is fine to go on."""
         if not self.document.dirty:
@@ -435,4 +542,5 @@ class MainWindow(QMainWindow):
         self.save_layout()
         self.clock.pause()
         self.builder.wait()
+        self.exporter.wait()
         event.accept()

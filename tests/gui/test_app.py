@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
+from PIL import Image
 from PySide6.QtCore import QEventLoop, QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QImage
 from PySide6.QtWidgets import QApplication, QFileDialog, QMessageBox, QSlider
@@ -467,3 +468,41 @@ def test_main_opens_the_sample(
         win.close()
         win.deleteLater()
     assert main(["a", "b"]) == 2
+
+
+def test_export_still_renders_the_view_to_png(
+    qtbot: QtBot, tmp_path: Path, window: MainWindow
+) -> None:
+    target = tmp_path / "still.png"
+    window.clock.pause()
+    with qtbot.waitSignal(window.exporter.finished, timeout=60_000):
+        assert window.export_still_to(target, (320, 200))
+    with Image.open(target) as image:
+        assert image.size == (320, 200)
+        pixels = np.asarray(image.convert("RGB"))
+    assert leaf_green(pixels).mean() > 0.01  # the leaf is in the picture
+    assert "Exported still.png" in window.statusBar().currentMessage()
+
+
+def test_export_clip_writes_every_frame(qtbot: QtBot, tmp_path: Path, window: MainWindow) -> None:
+    target = tmp_path / "clip.gif"
+    stages: list[str] = []
+    window.exporter.progress.connect(lambda _f, stage: stages.append(stage))
+    with qtbot.waitSignal(window.exporter.finished, timeout=120_000):
+        assert window.export_clip_to(target, seconds=1.0, fps=8.0, size=(160, 120))
+    with Image.open(target) as image:
+        assert image.size == (160, 120)
+        assert image.n_frames == 8
+    assert any(stage.startswith("Rendering frame") for stage in stages)
+
+
+def test_export_to_a_missing_folder_reports_and_keeps_the_leaf(
+    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+) -> None:
+    model = window.document.model
+    target = tmp_path / "no such folder" / "still.png"
+    with qtbot.waitSignal(window.exporter.failed, timeout=60_000):
+        window.export_still_to(target, (64, 64))
+    assert warnings.calls and "still.png" in warnings.calls[-1]
+    assert window.document.model is model
+    assert not target.exists()
