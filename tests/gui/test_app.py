@@ -506,3 +506,55 @@ def test_export_to_a_missing_folder_reports_and_keeps_the_leaf(
     assert warnings.calls and "still.png" in warnings.calls[-1]
     assert window.document.model is model
     assert not target.exists()
+
+
+def _two_leaf_scan(path: Path) -> tuple[int, int]:
+    """A scan of a big leaf (left) and a small one (right); returns their tissue areas, px."""
+    from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
+
+    scan = ScanSpec(dpi=60.0)
+    big = synthesize_scan(LeafSpec(), scan, rng=1)
+    small = synthesize_scan(LeafSpec(blade_length_cm=6.0, blade_width_cm=3.5), scan, rng=2)
+    height = max(big.image_rgb.shape[0], small.image_rgb.shape[0])
+
+    def padded(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+        out = np.full((height, image.shape[1], 3), 255, dtype=np.uint8)
+        out[: image.shape[0]] = image
+        return out
+
+    Image.fromarray(np.hstack([padded(big.image_rgb), padded(small.image_rgb)])).save(
+        path, dpi=(60, 60)
+    )
+    return int(big.mask.sum()), int(small.mask.sum())
+
+
+def test_click_picks_the_leaf_under_the_cursor(
+    qtbot: QtBot, tmp_path: Path, window: MainWindow
+) -> None:
+    scan = tmp_path / "two_leaves.png"
+    big_px, small_px = _two_leaf_scan(scan)
+    window.document.mark_saved(SAMPLE_MODEL)
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        window.open_scan(scan)
+    by_default = window.document.model
+    assert by_default is not None  # the largest leaf
+    width = Image.open(scan).size[0]
+    assert by_default.landmarks.tip_px[1] < width / 2
+
+    panel = window.scan_panel
+    panel.button_pick.setChecked(True)
+    # Click the middle of the small leaf's bounding box, as the user would on screen.
+    with Image.open(scan) as image:
+        right = np.asarray(image.convert("L"))[:, width // 2 :] < 200
+    rows, cols = np.nonzero(right)
+    target = QPointF(width // 2 + float(np.median(cols)), float(np.median(rows)))
+    scene = panel.plot.getViewBox().mapViewToScene(target)
+    where = panel.plot.mapFromScene(scene)
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        qtbot.mouseClick(panel.plot.viewport(), Qt.MouseButton.LeftButton, pos=where)
+    picked = window.document.model
+    assert picked is not None and picked is not by_default
+    assert picked.landmarks.tip_px[1] > width / 2  # the right-hand leaf
+    assert not panel.button_pick.isChecked()  # one click, one pick
+    ratio = picked.measurements.tissue_area / by_default.measurements.tissue_area
+    assert ratio == pytest.approx(small_px / big_px, rel=0.05)
