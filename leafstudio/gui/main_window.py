@@ -541,6 +541,7 @@ class MainWindow(QMainWindow):
             return
         self.save_layout()
         self.clock.pause()
+        self.scan_panel.cancel_pending()
         self.builder.wait()
         self.exporter.wait()
         event.accept()

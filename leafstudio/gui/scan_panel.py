@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pyqtgraph as pg
 from numpy.typing import NDArray
-from PySide6.QtCore import QPointF, Qt
+from PySide6.QtCore import QPointF, Qt, QTimer
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QApplication,
@@ -31,6 +31,8 @@ from leafstudio.gui.tasks import PREVIEW_MAX_PX, scan_preview
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.model import LeafModel
 
+#: Milliseconds after the last settings change before the digitizer re-runs.
+REBUILD_DELAY_MS = 400
 #: Largest side of the scan shown (bigger scans are shown reduced).
 MAX_DISPLAY_PX = PREVIEW_MAX_PX
 
@@ -101,6 +103,14 @@ class ScanPanel(QWidget):
         self.button_pick.toggled.connect(self._set_picking)
         self.button_rebuild = child(self.form, QPushButton, "button_rebuild")
         self.button_rebuild.clicked.connect(self.rebuild)
+        # A changed setting re-runs the digitizer by itself, once the user stops changing it.
+        self._rebuild_timer = QTimer(self)
+        self._rebuild_timer.setSingleShot(True)
+        self._rebuild_timer.setInterval(REBUILD_DELAY_MS)
+        self._rebuild_timer.timeout.connect(self._rebuild_if_changed)
+        for spin in (self.spin_dpi, self.spin_px_per_cm, self.spin_tolerance):
+            spin.setKeyboardTracking(False)  # valueChanged on Enter, focus-out or a step
+            spin.valueChanged.connect(self._rebuild_timer.start)
         self.status = child(self.form, QLabel, "status")
         self.table = child(self.form, QTableWidget, "measurements_table")
         copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
@@ -230,6 +240,14 @@ class ScanPanel(QWidget):
         self._shown_scan = None
         self._builder.build(path, settings, self._document.params)
         return True
+
+    def _rebuild_if_changed(self) -> None:
+        if self.settings() != self._builder.settings and self.scan_path() is not None:
+            self.rebuild()
+
+    def cancel_pending(self) -> None:
+        """Forget a re-run scheduled by a settings change (the window is closing)."""
+        self._rebuild_timer.stop()
 
     def _set_picking(self, on: bool) -> None:
         self._picking = on

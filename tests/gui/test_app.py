@@ -20,6 +20,7 @@ from leafstudio.gui.app import main
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.main_window import MainWindow
 from leafstudio.gui.presets import BUILTIN_PRESETS
+from leafstudio.gui.scan_panel import REBUILD_DELAY_MS
 from leafstudio.gui.signals_panel import SERIES
 from leafstudio.io import load_leaf, save_leaf
 from leafstudio.paths import samples_dir
@@ -420,12 +421,18 @@ def test_open_scan_menu_action(
     assert window.scan_panel.contour.getData()[0] is not None
 
 
-def test_rebuild_with_settings(qtbot: QtBot, window: MainWindow) -> None:
+def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) -> None:
     vertices_before = len(window.document.model.landmarks.polygon_px)  # type: ignore[union-attr]
-    window.scan_panel.spin_tolerance.setValue(2.0)  # coarse outline: fewer vertices
+    started: list[str] = []
+    window.builder.started.connect(started.append)
     with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
-        assert window.scan_panel.rebuild()
+        window.scan_panel.spin_tolerance.setValue(2.0)  # coarse outline: fewer vertices
     assert len(window.document.model.landmarks.polygon_px) < vertices_before  # type: ignore[union-attr]
+    assert window.builder.settings.tolerance_mm == pytest.approx(2.0)
+    qtbot.wait(2 * REBUILD_DELAY_MS)
+    assert len(started) == 1  # one change, one re-run
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        assert window.scan_panel.rebuild()  # the button does it on demand
 
 
 def test_placeholder_renderer_draws_the_leaf(
