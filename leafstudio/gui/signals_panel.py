@@ -188,9 +188,9 @@ class SignalsPanel(QWidget):
 
     def _on_params_changed(self, _field: str) -> None:
         params = self._document.params
-        if params != self.history.params or self.history.size == 0:
-            # (A new leaf with the same wind, e.g. a scan just digitized, keeps the history.)
-            self.history.reset(params, self._clock.time_s)
+        if params == self.history.params and self.history.size > 0:
+            return  # a new leaf with the same wind (a scan just digitized): nothing to redo
+        self.history.reset(params, self._clock.time_s)
         self.pose_plot.setYRange(-pose_limit_deg(params), pose_limit_deg(params), padding=0.05)
         self._redraw()
         self.update_spectra()

@@ -20,8 +20,9 @@ from leafstudio.motion import MotionParams
 
 Report = Callable[[float, str], None]
 
-#: Largest side of the scan preview the scan panel shows.
-PREVIEW_MAX_PX = 2048
+#: Largest side of the scan preview the scan panel shows (the panel is a few hundred pixels
+#: wide; a bigger preview only costs the GUI thread time to draw when a leaf arrives).
+PREVIEW_MAX_PX = 1280
 
 
 @dataclass(frozen=True)

@@ -104,6 +104,7 @@ class LeafView3D(QOpenGLWidget):
         self.camera: Any = make_camera()
         self._model_dirty = True
         self._pending: tuple[LeafModel, Future[NDArray[np.uint8]]] | None = None
+        self._frames_before_swap = 0
         self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
         self.frames_drawn = 0
@@ -149,6 +150,9 @@ class LeafView3D(QOpenGLWidget):
         # Reduce the new leaf's texture on a thread (PIL releases the GIL) and keep drawing
         # the previous leaf meanwhile: a big scan's leaf then arrives without a stalled frame.
         self._pending = (model, _texture_pool().submit(_view_texture, model.texture_rgba))
+        # ... and for one frame at least: the panels redraw for the new leaf now, so its
+        # upload goes in the frame after, not in the same stall.
+        self._frames_before_swap = 1
         self.update()
 
     def _swap_in_pending(self) -> None:
@@ -157,7 +161,8 @@ class LeafView3D(QOpenGLWidget):
             return
         model, texture = self._pending
         nothing_drawn = getattr(self.renderer, "model", None) is None
-        if not (texture.done() or nothing_drawn):
+        if not nothing_drawn and (self._frames_before_swap > 0 or not texture.done()):
+            self._frames_before_swap -= 1
             self.update()  # look again next frame
             return
         self._pending = None
