@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -50,6 +51,11 @@ def create_window(file: Path | None = None) -> MainWindow:
 
     window = MainWindow()
     window.open_path(file if file is not None else samples_dir() / SAMPLE_MODEL)
+    # The objects made so far (modules, Qt wrappers, pyqtgraph items) live as long as the
+    # app: move them out of the collector's sight, so its full passes, which visit every
+    # tracked object, take a few milliseconds instead of stalling a frame by 20-50 ms.
+    gc.collect()
+    gc.freeze()
     return window
 
 
