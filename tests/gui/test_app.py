@@ -293,6 +293,46 @@ def test_bad_scan_reports_and_keeps_the_leaf(
     assert window.document.model is model
 
 
+def _bad_scan(kind: str, folder: Path) -> Path:
+    if kind == "empty":
+        path = folder / "empty.png"
+        path.write_bytes(b"")
+    elif kind == "truncated":
+        path = folder / "truncated.jpg"
+        buffer = folder / "whole.jpg"
+        Image.open(SAMPLE_SCAN).convert("RGB").save(buffer, format="JPEG")
+        path.write_bytes(buffer.read_bytes()[:2000])
+    else:  # "no leaf": a clean white page
+        path = folder / "blank_page.png"
+        Image.fromarray(np.full((400, 300, 3), 250, dtype=np.uint8)).save(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("kind", "reason"),
+    [("empty", "empty file"), ("truncated", "truncated"), ("no leaf", "no leaf")],
+)
+def test_bad_scan_keeps_the_leaf_and_its_unsaved_edits(
+    qtbot: QtBot,
+    tmp_path: Path,
+    warnings: Recorder,
+    questions: Recorder,
+    window: MainWindow,
+    kind: str,
+    reason: str,
+) -> None:
+    window.document.set_param("helix_coupling", 1.25)  # an unsaved edit
+    model = window.document.model
+    bad = _bad_scan(kind, tmp_path)
+    with qtbot.waitSignal(window.builder.failed, timeout=30_000):
+        window.open_scan(bad)  # "Discard?" is answered yes: the new leaf never comes
+    assert warnings.calls and bad.name in warnings.calls[-1]
+    assert reason in warnings.calls[-1]  # says what is wrong
+    assert window.document.model is model
+    assert window.document.dirty
+    assert window.document.params.helix_coupling == pytest.approx(1.25)
+
+
 def drop(window: MainWindow, path: Path) -> QDropEvent:
     """Drag `path` over the window and drop it, as a file manager would."""
     mime = QMimeData()
