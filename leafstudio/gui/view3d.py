@@ -9,10 +9,8 @@ by side, the paper's Fig. 2.
 
 from __future__ import annotations
 
-import importlib
 import threading
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
 
 import moderngl
 import numpy as np
@@ -24,9 +22,10 @@ from PySide6.QtWidgets import QWidget
 
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
-from leafstudio.gui.placeholder_render import PlaceholderCamera, PlaceholderRenderer
 from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
+from leafstudio.render import LeafRenderer
+from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.renderer import capped_texture
 
 #: Longest side of the blade texture the view uploads (``RenderSettings.max_texture_px``).
@@ -50,22 +49,6 @@ def _texture_pool() -> ThreadPoolExecutor:
         if _pool is None:
             _pool = ThreadPoolExecutor(1, thread_name_prefix="leafstudio-texture")
         return _pool
-
-
-def _real_renderer() -> Any:
-    """``leafstudio.render.LeafRenderer`` when it is importable, else None."""
-    try:
-        return importlib.import_module("leafstudio.render").LeafRenderer
-    except (ImportError, AttributeError):
-        return None
-
-
-def make_camera() -> Any:
-    """``leafstudio.render.camera.OrbitCamera`` when importable, else the placeholder's."""
-    try:
-        return importlib.import_module("leafstudio.render.camera").OrbitCamera()
-    except (ImportError, AttributeError):
-        return PlaceholderCamera()
 
 
 class LeafView3D(QOpenGLWidget):
@@ -99,9 +82,9 @@ class LeafView3D(QOpenGLWidget):
         self._clock = clock
         self._split = False
         self.ctx: moderngl.Context | None = None
-        self.renderer: Any = None
+        self.renderer: LeafRenderer | None = None
         self.renderer_name = "none"
-        self.camera: Any = make_camera()
+        self.camera = OrbitCamera()
         self._model_dirty = True
         self._pending: tuple[LeafModel, Future[NDArray[np.uint8]]] | None = None
         self._frames_before_swap = 0
@@ -143,7 +126,7 @@ class LeafView3D(QOpenGLWidget):
     # -- document / clock --------------------------------------------------------------------
     def _on_model_changed(self) -> None:
         model = self._document.model
-        if model is None or self.renderer is None or self.renderer_name != "leafstudio.render":
+        if model is None or self.renderer is None:
             self._model_dirty = True
             self.reset_camera()
             return
@@ -157,10 +140,10 @@ class LeafView3D(QOpenGLWidget):
 
     def _swap_in_pending(self) -> None:
         """Upload the arriving leaf once its texture is ready (at once if nothing is drawn)."""
-        if self._pending is None:
+        if self._pending is None or self.renderer is None:
             return
         model, texture = self._pending
-        nothing_drawn = getattr(self.renderer, "model", None) is None
+        nothing_drawn = self.renderer.model is None
         if not nothing_drawn and (self._frames_before_swap > 0 or not texture.done()):
             self._frames_before_swap -= 1
             self.update()  # look again next frame
@@ -187,16 +170,11 @@ class LeafView3D(QOpenGLWidget):
     def initializeGL(self) -> None:
         """Attach moderngl to Qt's context and create the renderer."""
         self.ctx = moderngl.create_context(require=330)
-        renderer_cls = _real_renderer()
-        if renderer_cls is not None:
-            self.renderer = renderer_cls(self.ctx)
-            # A view a few hundred pixels tall needs no 3000-pixel texture, and its mipmaps
-            # would cost software GL a visible stall when a big scan's leaf arrives.
-            self.renderer.settings.max_texture_px = VIEW_TEXTURE_PX
-            self.renderer_name = "leafstudio.render"
-        else:
-            self.renderer = PlaceholderRenderer(self.ctx)
-            self.renderer_name = "placeholder"
+        self.renderer = LeafRenderer(self.ctx)
+        # A view a few hundred pixels tall needs no 3000-pixel texture, and its mipmaps
+        # would cost software GL a visible stall when a big scan's leaf arrives.
+        self.renderer.settings.max_texture_px = VIEW_TEXTURE_PX
+        self.renderer_name = "leafstudio.render"
         self._model_dirty = True
         self._frame()
         self.context().aboutToBeDestroyed.connect(self._release_gl)

@@ -15,7 +15,6 @@ from PySide6.QtGui import QDragEnterEvent, QDropEvent, QImage
 from PySide6.QtWidgets import QApplication, QFileDialog, QMessageBox, QSlider
 from pytestqt.qtbot import QtBot
 
-from leafstudio.gui import view3d
 from leafstudio.gui.app import main
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.main_window import MainWindow
@@ -99,7 +98,7 @@ def test_starts_with_the_sample_and_draws_the_leaf(window: MainWindow) -> None:
     assert window.document.model is not None
     assert window.document.path == SAMPLE_MODEL
     assert not window.document.dirty
-    assert window.view3d.renderer_name in ("placeholder", "leafstudio.render")
+    assert window.view3d.renderer_name == "leafstudio.render"
     pixels = frame(window)
     assert set(window.view3d.gl_errors) == {"GL_NO_ERROR"}
     green = leaf_green(pixels).mean()
@@ -473,22 +472,6 @@ def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) 
     assert len(started) == 1  # one change, one re-run
     with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
         assert window.scan_panel.rebuild()  # the button does it on demand
-
-
-def test_placeholder_renderer_draws_the_leaf(
-    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, warnings: Recorder, questions: Recorder
-) -> None:
-    monkeypatch.setattr(view3d, "_real_renderer", lambda: None)
-    win = MainWindow()
-    qtbot.addWidget(win)
-    win.open_path(SAMPLE_MODEL)
-    win.show()
-    qtbot.waitExposed(win)
-    win.clock.pause()
-    pixels = frame(win)
-    assert win.view3d.renderer_name == "placeholder"
-    assert set(win.view3d.gl_errors) == {"GL_NO_ERROR"}
-    assert leaf_green(pixels).mean() > 0.01
 
 
 def test_main_opens_the_sample(
