@@ -34,6 +34,7 @@ from typing import Any
 import moderngl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import gaussian_filter
 
 from leafstudio.model import LeafModel
 from leafstudio.motion import LeafPose
@@ -83,32 +84,6 @@ def linear_to_srgb(rgb: ArrayLike) -> F64:
     return np.asarray(
         np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055), dtype=np.float64
     )
-
-
-#: Widest blur the shadow passes take, in texels each side (``MAX_RADIUS`` in blur.frag).
-MAX_BLUR_RADIUS = 64
-
-
-def gaussian_weights(sigma_texels: float) -> tuple[int, NDArray[np.float32]]:
-    """Radius and one-sided weights of a normalised Gaussian, as scipy truncates it.
-
-    ``radius = int(4 sigma + 0.5)`` (scipy.ndimage's ``truncate=4``), at most
-    :data:`MAX_BLUR_RADIUS`; ``w[0] + 2 sum(w[1:radius+1]) = 1``.
-
-    Returns
-    -------
-    radius : int
-    weights : ndarray of float32, shape (MAX_BLUR_RADIUS + 1,)
-        Zero past the radius.
-    """
-    sigma = max(float(sigma_texels), 1e-3)
-    radius = min(int(4.0 * sigma + 0.5), MAX_BLUR_RADIUS)
-    x = np.arange(radius + 1, dtype=np.float64)
-    w = np.exp(-0.5 * (x / sigma) ** 2)
-    w /= w[0] + 2.0 * w[1:].sum()
-    out = np.zeros(MAX_BLUR_RADIUS + 1, dtype=np.float32)
-    out[: radius + 1] = w
-    return radius, out
 
 
 def capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
@@ -406,24 +381,12 @@ class LeafRenderer:
         self._shadow_tex.repeat_x = False
         self._shadow_tex.repeat_y = False
         self._shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        self._shadow_fbo = ctx.framebuffer(color_attachments=[self._shadow_tex])
-        # The blur runs on the GPU in two passes (rows into a float texture, then columns
-        # into the shadow texture): no read-back stall, no CPU work per frame.
-        self._blur_prog = program("blur.vert", "blur.frag", {})
-        self._blur_vao = ctx.vertex_array(self._blur_prog, [])
-        self._blur_rows = ctx.texture((size, size), 1, dtype="f4")
-        self._blur_rows_fbo = ctx.framebuffer(color_attachments=[self._blur_rows])
         self._static += [
             self._ground_vbo,
             *self._ground_vaos,
             self._silhouette,
             self._silhouette_fbo,
             self._shadow_tex,
-            self._shadow_fbo,
-            self._blur_prog,
-            self._blur_vao,
-            self._blur_rows,
-            self._blur_rows_fbo,
         ]
 
     # -- model ----------------------------------------------------------------------------
@@ -562,10 +525,10 @@ class LeafRenderer:
     def _shadow_pass(self, model_m: F32, sun: F64) -> None:
         """The leaf's silhouette projected along the sun onto the ground, then blurred.
 
-        The silhouette is rasterised into a ground-aligned texture and blurred by a Gaussian
-        of the penumbra's width in two GPU passes (``shaders/blur.frag``; it was read back
-        and blurred on the CPU, which stalled the pipeline every frame), and the ground
-        reads it with one bilinear lookup per pixel.
+        The silhouette is rasterised into a ground-aligned texture, read back, blurred by a
+        Gaussian of the penumbra's width on the CPU (a fraction of a millisecond for 256 x
+        256 texels, and exact, where a blur shader would cost a software rasteriser more)
+        and uploaded for the ground to read with one bilinear lookup per pixel.
         """
         assert self._scene is not None and self._blade is not None and self._texture is not None
         settings = self.settings
@@ -593,22 +556,13 @@ class LeafRenderer:
             _set(prog, "u_rigid", bool(settings.rigid_petiole))
             mesh.vaos[1].render(moderngl.TRIANGLES, vertices=mesh.count)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        sigma = settings.shadow_softness_cm / (region[2] / GROUND_SHADOW_TEXELS) / 2.0
-        radius, weights = gaussian_weights(sigma)
-        prog = self._blur_prog
-        _set(prog, "u_source", 2)
-        _set(prog, "u_radius", radius)
-        member = prog.get("u_weights", None)
-        if isinstance(member, moderngl.Uniform):
-            member.write(weights.tobytes())
-        for source, target, axis in (
-            (self._silhouette, self._blur_rows_fbo, (1, 0)),
-            (self._blur_rows, self._shadow_fbo, (0, 1)),
-        ):
-            source.use(2)
-            _set(prog, "u_axis", axis)
-            target.use()
-            self._blur_vao.render(moderngl.TRIANGLES, vertices=3)
+        size = GROUND_SHADOW_TEXELS
+        cover = np.frombuffer(self._silhouette.read(alignment=1), dtype=np.uint8)
+        sigma = settings.shadow_softness_cm / (region[2] / size) / 2.0
+        blurred = gaussian_filter(
+            cover.reshape(size, size).astype(np.float32), sigma, mode="constant"
+        )
+        self._shadow_tex.write(np.clip(blurred + 0.5, 0, 255).astype(np.uint8).tobytes())
         self._region = region
         self._shadow_key = key
 

@@ -375,30 +375,3 @@ def test_capped_texture_box_reduces_by_an_integer_factor() -> None:
     np.testing.assert_allclose(reduced[0, 0, :3], colour, atol=1.0)  # 8-bit premultiplied
     assert capped_texture(rgba, 0).shape == rgba.shape
     assert capped_texture(rgba, 3000).shape == rgba.shape
-
-
-@pytest.mark.parametrize("softness_cm", [0.3, 1.5])
-def test_gpu_shadow_blur_equals_scipys_gaussian(
-    gl_ctx: moderngl.Context,
-    make_fbo: MakeFbo,
-    renderer: LeafRenderer,
-    model: LeafModel,
-    softness_cm: float,
-) -> None:
-    from scipy.ndimage import gaussian_filter
-
-    from leafstudio.render.renderer import GROUND_SHADOW_TEXELS
-
-    renderer.set_model(model)
-    renderer.settings.shadow_softness_cm = softness_cm
-    camera = OrbitCamera().frame_model(model, aspect=W / H)
-    renderer.render(make_fbo(W, H), None, camera)
-    size = GROUND_SHADOW_TEXELS
-    sharp = np.frombuffer(renderer._silhouette.read(alignment=1), dtype=np.uint8)
-    soft = np.frombuffer(renderer._shadow_tex.read(alignment=1), dtype=np.uint8)
-    sharp, soft = sharp.reshape(size, size), soft.reshape(size, size)
-    assert 0.01 < (sharp > 0).mean() < 0.9  # the leaf's silhouette is in the texture
-    sigma = softness_cm / (renderer._region[2] / size) / 2.0
-    expected = gaussian_filter(sharp.astype(np.float64), sigma, mode="constant")
-    assert np.abs(soft.astype(np.float64) - expected).max() <= 1.0  # 8-bit rounding
-    assert soft.max() > 0 and (soft != sharp).mean() > 0.005  # it did blur

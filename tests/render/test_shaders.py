@@ -35,7 +35,6 @@ def test_bad_names_are_refused(bad: str) -> None:
         ("ground.vert", "ground.frag", {}),
         ("ground.vert", "ground.frag", {"SHADOW_RECEIVER": None}),
         ("flat.vert", "flat.frag", {}),
-        ("blur.vert", "blur.frag", {}),
     ],
 )
 def test_every_program_compiles(
