@@ -18,11 +18,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.petiole import PetioleSplit, split_component, split_petiole
-from leafstudio.digitize.read import Scan, read_scan
+from leafstudio.digitize.read import Scan, read_scan, read_scan_previewed
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
 from leafstudio.digitize.segment import (
     LeafRegion,
     NoLeafFoundError,
+    coarse_factor,
+    coarse_look,
     pick_region,
     segment_leaves,
 )
@@ -93,7 +95,10 @@ def build_leaf(
     -----
     The scale (:func:`~leafstudio.digitize.scale.find_scale`) is decided, and then the
     texture made, on a second thread while the petiole and the outline are found: OpenCV,
-    NumPy and shapely release the GIL, so the two overlap on a two-core machine.
+    NumPy and shapely release the GIL, so the two overlap on a two-core machine. Before
+    that, a large JPEG is decoded on the second thread while the segmentation's coarse half
+    is done on a copy of it decoded at a reduced scale
+    (:func:`~leafstudio.digitize.read.read_scan_previewed`).
 
     Examples
     --------
@@ -103,17 +108,15 @@ def build_leaf(
     ('cm', True)
     """
     report = progress or _silent
-    scan = image_or_path if isinstance(image_or_path, Scan) else read_scan(image_or_path)
-    report(0.15, "read")
-    regions = segment_leaves(scan.rgb)
-    if not regions:
-        raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-    region = _pick_region(regions, pick)
-    report(0.45, "segmented")
     with ThreadPoolExecutor(max_workers=1) as pool:
+        scan, regions = _read_and_segment(image_or_path, pool, report)
+        if not regions:
+            raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
+        region = _pick_region(regions, pick)
+        report(0.45, "segmented")
         # The scale is only needed once the petiole is found: decide it on a second core
         # (where the texture is made next, see _model_from_region).
-        job = pool.submit(find_scale, scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
+        job = pool.submit(_scale_of, scan, regions, px_per_cm, dpi)
 
         def scale_now() -> ScaleEstimate:
             scale = job.result()
@@ -137,13 +140,12 @@ def build_leaves(
 ) -> list[LeafModel]:
     """Build a model of every leaf in a scan, largest first (see :func:`build_leaf`)."""
     report = progress or _silent
-    scan = image_or_path if isinstance(image_or_path, Scan) else read_scan(image_or_path)
-    regions = segment_leaves(scan.rgb)
-    if not regions:
-        raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-    scale = find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
-    models = []
     with ThreadPoolExecutor(max_workers=1) as pool:
+        scan, regions = _read_and_segment(image_or_path, pool, _silent)
+        if not regions:
+            raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
+        scale = find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
+        models = []
         for i, region in enumerate(regions):
             models.append(
                 _model_from_region(
@@ -156,6 +158,34 @@ def build_leaves(
 
 def _silent(fraction: float, stage: str) -> None:
     del fraction, stage
+
+
+def _read_and_segment(
+    image_or_path: ScanInput, pool: ThreadPoolExecutor, report: Progress
+) -> tuple[Scan, list[LeafRegion]]:
+    """The scan and its leaves (:func:`segment_leaves`), ``report(0.15, "read")`` between.
+
+    The coarse half of the segmentation of a large JPEG (bed colour, cuts, sure pixels,
+    :func:`~leafstudio.digitize.segment.coarse_look`) is done here on a copy decoded at a
+    reduced scale while the full picture is decoded in ``pool``
+    (:func:`~leafstudio.digitize.read.read_scan_previewed`): the two overlap on two cores.
+    """
+    if not isinstance(image_or_path, str | os.PathLike):  # a Scan or an array (or a mistake)
+        scan = image_or_path if isinstance(image_or_path, Scan) else read_scan(image_or_path)
+        report(0.15, "read")
+        return scan, segment_leaves(scan.rgb)
+    scan, look = read_scan_previewed(image_or_path, coarse_factor, coarse_look, pool)
+    report(0.15, "read")
+    if look is not None and look.shape != scan.rgb.shape[:2]:  # (cannot happen: the header's)
+        look = None
+    return scan, segment_leaves(scan.rgb, look=look)
+
+
+def _scale_of(
+    scan: Scan, regions: list[LeafRegion], px_per_cm: float | None, dpi: float | None
+) -> ScaleEstimate:
+    """:func:`find_scale` of the scan with all its leaves masked (the mask made here too)."""
+    return find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
 
 
 def _union(regions: list[LeafRegion]) -> NDArray[np.bool_]:
@@ -245,14 +275,15 @@ def _model_from_region(
         px_per_cm=None if tolerance_mm is None else geometric_px_per_cm,
     )
     vertices_local, triangles = triangulate_lamina(outline.polygon)
+    petiole = _petiole(split, frame, offset)
+    leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
+    # Only the mesh's texture coordinates wait for the texture (made on the other thread).
     rgba, origin_local = leaf_texture(rgb, leaf) if texture is None else texture.result()
     mesh = LaminaMesh(
         frame.to_leaf_cm(vertices_local + offset),
         texture_coordinates(vertices_local, origin_local, rgba.shape),
         triangles,
     )
-    petiole = _petiole(split, frame, offset)
-    leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
     measurements = Measurements.from_px(
         blade_length_px=split.blade_length_px,
         blade_width_px=split.blade_width_px,

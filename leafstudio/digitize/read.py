@@ -1,10 +1,12 @@
 """Read a leaf scan from disk (or take an array) into one well-defined RGB image.
 
-:func:`read_scan` is the only door through which pixels enter the digitizer. Whatever the
-file holds — 8- or 16-bit, greyscale, palette, RGBA, CMYK, EXIF-rotated — what comes out is
-an ``(H, W, 3)`` ``uint8`` sRGB array the right way up, plus what the file says about its
-physical scale (the DPI tag) and where the picture came from (EXIF make/model/exposure tags,
-which :mod:`leafstudio.digitize.scale` uses to tell flatbed scans from camera photos).
+:func:`read_scan` is the only door through which pixels enter the digitizer
+(:func:`read_scan_previewed` reads through it too, on another thread, while a reduced copy of
+a large JPEG is looked at first). Whatever the file holds — 8- or 16-bit, greyscale,
+palette, RGBA, CMYK, EXIF-rotated — what comes out is an ``(H, W, 3)`` ``uint8`` sRGB array
+the right way up, plus what the file says about its physical scale (the DPI tag) and where the
+picture came from (EXIF make/model/exposure tags, which :mod:`leafstudio.digitize.scale` uses
+to tell flatbed scans from camera photos).
 
 Every failure — missing, empty, not an image, truncated, corrupt, too large, zero-size — is a
 :class:`ScanError` whose one-line message names the file and the problem, so the GUI can show
@@ -20,18 +22,19 @@ import os
 import re
 import struct
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 from PIL import ExifTags, Image, ImageFile, UnidentifiedImageError
 
-__all__ = ["MAX_PIXELS", "Scan", "ScanError", "read_scan"]
+__all__ = ["MAX_PIXELS", "Scan", "ScanError", "read_scan", "read_scan_previewed"]
 
 #: Largest image accepted, in pixels (200 megapixels: an A3 page at 1200 dpi is ~ 270 Mpx,
 #: an A4 page at 1200 dpi ~ 140 Mpx). Larger files are refused *before* decoding, from the
@@ -144,6 +147,126 @@ def read_scan(path_or_array: str | os.PathLike[str] | NDArray[Any]) -> Scan:
     path = Path(os.fspath(path_or_array))
     data = _read_bytes(path)
     return _scan_from_bytes(data, path)
+
+
+#: ``cv2.imdecode`` flags of the scales a JPEG can be decoded at (colour, grey).
+_REDUCED: Final[dict[int, tuple[int, int]]] = {
+    2: (cv2.IMREAD_REDUCED_COLOR_2, cv2.IMREAD_REDUCED_GRAYSCALE_2),
+    4: (cv2.IMREAD_REDUCED_COLOR_4, cv2.IMREAD_REDUCED_GRAYSCALE_4),
+    8: (cv2.IMREAD_REDUCED_COLOR_8, cv2.IMREAD_REDUCED_GRAYSCALE_8),
+}
+
+_T = TypeVar("_T")
+
+
+def read_scan_previewed(
+    path: str | os.PathLike[str],
+    factor_of: Callable[[tuple[int, int]], int],
+    look_at: Callable[[NDArray[np.uint8], tuple[int, int]], _T],
+    pool: Executor,
+) -> tuple[Scan, _T | None]:
+    """:func:`read_scan` of a file in ``pool``, and meanwhile here a look at a reduced copy.
+
+    A large JPEG can be decoded at 1/2, 1/4 or 1/8 scale in a fraction of the time of a full
+    decode (libjpeg scales in the DCT domain: each pixel is, to within a few levels, the
+    average of a block of the picture's). That copy is decoded and handed to ``look_at`` on
+    the calling thread while the full picture is decoded in ``pool`` (OpenCV's decoder
+    releases the GIL, so the two overlap on two cores).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file, as for :func:`read_scan`.
+    factor_of : callable
+        ``factor_of((H, W))``: the reduction wanted for a picture of that size; a copy is
+        made only when it is 2, 4 or 8 (and the copy at least 8 px a side).
+    look_at : callable
+        ``look_at(copy, (H, W))`` with the copy, ``(H // f, W // f, 3)`` uint8 RGB.
+    pool : Executor
+        Where the full picture is decoded.
+
+    Returns
+    -------
+    scan : Scan
+        As :func:`read_scan` gives it.
+    look : object or None
+        What ``look_at`` returned; None when there was no copy to look at: only a complete
+        8-bit RGB or grey JPEG the right way up (no EXIF rotation or mirroring) gives one,
+        any other file is read here as :func:`read_scan` reads it.
+
+    Raises
+    ------
+    ScanError
+        As :func:`read_scan`.
+    """
+    file = Path(os.fspath(path))
+    data = _read_bytes(file)
+    header = _jpeg_header(data)
+    factor = 0 if header is None else factor_of(header[0])
+    if header is None or factor not in _REDUCED or min(header[0]) < 8 * factor:
+        return _scan_from_bytes(data, file), None  # (a copy under 8 px a side: not worth it)
+    shape, grey = header
+    decoding = pool.submit(_scan_from_bytes, data, file)
+    try:
+        preview = _decode_reduced(data, shape, factor, grey)
+        look = None if preview is None else look_at(preview, shape)
+    finally:
+        scan = decoding.result()  # a ScanError of the file wins over the look's errors
+    return scan, look
+
+
+def _jpeg_header(data: bytes) -> tuple[tuple[int, int], bool] | None:
+    """``((H, W), grey)`` of a JPEG that :func:`_decode_jpeg_fast` decodes as it lies, else None.
+
+    A complete 8-bit RGB or grey JPEG within :data:`MAX_PIXELS` with no EXIF orientation
+    other than 1 (its pixels are then the scan's, row for row).
+    """
+    if ImageFile.LOAD_TRUNCATED_IMAGES or not data.startswith(b"\xff\xd8\xff"):
+        return None
+    if not data[-64:].rstrip(b"\x00\r\n ").endswith(b"\xff\xd9"):
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image = Image.open(io.BytesIO(data))
+    except Exception:  # the full read says what is wrong
+        return None
+    with image:
+        width, height = image.size
+        if image.format != "JPEG" or image.mode not in ("RGB", "L"):
+            return None
+        if not 0 < width * height <= MAX_PIXELS or _bit_depth(image) != 8:
+            return None
+        if _exif(image)[1] != 1:
+            return None
+        return (height, width), image.mode == "L"
+
+
+def _decode_reduced(
+    data: bytes, shape: tuple[int, int], factor: int, grey: bool
+) -> NDArray[np.uint8] | None:
+    """The JPEG ``data`` of ``shape`` decoded at ``1 / factor`` scale, cut to whole blocks.
+
+    ``(H // factor, W // factor, 3)`` RGB, or None if OpenCV cannot decode it so.
+    """
+    colour, mono = _REDUCED[factor]
+    flags = cv2.IMREAD_IGNORE_ORIENTATION | (
+        mono if grey else (colour & ~cv2.IMREAD_COLOR) | cv2.IMREAD_COLOR_RGB
+    )
+    try:
+        decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+    except cv2.error:
+        return None
+    height, width = shape
+    expected = (-(-height // factor), -(-width // factor))
+    if decoded is None or decoded.shape[:2] != expected:
+        return None
+    array = np.asarray(decoded, dtype=np.uint8)[: height // factor, : width // factor]
+    if array.ndim == 2:
+        array = np.asarray(cv2.cvtColor(array, cv2.COLOR_GRAY2RGB), dtype=np.uint8)
+    if array.ndim != 3 or array.shape[2] != 3:
+        return None
+    return np.ascontiguousarray(array)
 
 
 # --------------------------------------------------------------------------------------------

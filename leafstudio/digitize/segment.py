@@ -90,8 +90,11 @@ __all__ = [
     "SHADOW_FRACTION",
     "WORK_SIDE",
     "BackgroundModel",
+    "CoarseLook",
     "LeafRegion",
     "NoLeafFoundError",
+    "coarse_factor",
+    "coarse_look",
     "estimate_background",
     "foreground_score",
     "leaf_mask",
@@ -270,6 +273,7 @@ def segment_leaves(
     drop_distractors: bool = True,
     drop_shadows: bool = True,
     background: BackgroundModel | None = None,
+    look: CoarseLook | None = None,
 ) -> list[LeafRegion]:
     """Find every leaf in a scan, largest first.
 
@@ -290,11 +294,19 @@ def segment_leaves(
     background : BackgroundModel, optional
         The bed colour, if already known; estimated with :func:`estimate_background` if not.
         Not used for a two-level image (a silhouette; see Notes).
+    look : CoarseLook, optional
+        The coarse half of the work, done already (:func:`coarse_look`) from a reduced copy
+        of this scan; ``background`` is then the one it was made with.
 
     Returns
     -------
     list of LeafRegion
         Largest first, ``label`` 1, 2, ...; empty when nothing leaf-like is found.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``min_area_frac``, an unusable image, or a ``look`` of another size.
 
     See Also
     --------
@@ -322,6 +334,110 @@ def segment_leaves(
     if not 0.0 <= min_area_frac < 1.0:
         raise ValueError(f"min_area_frac must be in [0, 1), got {min_area_frac}")
     image = _as_rgb_uint8(rgb)
+    if look is not None and look.shape != image.shape[:2]:
+        raise ValueError(
+            f"look: made for a {look.shape[1]} x {look.shape[0]} px scan, not this "
+            f"{image.shape[1]} x {image.shape[0]} px one"
+        )
+    return _segment(image, look, min_area_frac, drop_distractors, drop_shadows, background)
+
+
+def coarse_factor(shape: tuple[int, ...]) -> int:
+    """The integer factor a scan of ``shape`` is first classified at (1: not reduced).
+
+    A scan longer than about 1000 px is classified on a copy box-averaged by this factor
+    first (see the module notes, step 3); :func:`coarse_look` takes that copy made another
+    way (a JPEG decoded at a reduced scale).
+    """
+    return max(1, max(shape[:2]) // _COARSE_SIDE)
+
+
+@dataclass(frozen=True, eq=False)
+class CoarseLook:
+    """What the segmentation of a large scan needs from its coarse copy alone.
+
+    Made by :func:`coarse_look`, before the scan itself is at hand; passed to
+    :func:`segment_leaves` with the scan (``look=``).
+
+    Attributes
+    ----------
+    shape : tuple of int
+        ``(H, W)`` of the scan it is of.
+    background : BackgroundModel
+        The bed colour, estimated on the copy (or as given).
+    """
+
+    shape: tuple[int, int]
+    background: BackgroundModel
+    _cuts: _Thresholds = field(repr=False)
+    _first: _CoarseField = field(repr=False)
+
+
+def coarse_look(
+    preview: NDArray[np.uint8],
+    shape: tuple[int, int],
+    *,
+    background: BackgroundModel | None = None,
+) -> CoarseLook:
+    """The coarse half of :func:`segment_leaves` of a large scan, from a reduced copy of it.
+
+    The bed colour, the cuts of the leaf rule and the coarse classification (which pixels
+    are surely leaf or surely bed, and which must be looked at in full) need only the copy
+    reduced by the scan's :func:`coarse_factor`: they can be worked out while the scan is
+    still being decoded (on another thread).
+
+    Parameters
+    ----------
+    preview : ndarray of uint8, shape (H // f, W // f, 3)
+        The scan reduced by its :func:`coarse_factor` ``f`` (at least 2): the average of each
+        ``f`` x ``f`` block of its pixels. A JPEG decoded at ``1 / f`` scale is one to within
+        a few levels (on the project's scans the regions come out the same, at most a few
+        pixels differ).
+    shape : tuple of int
+        ``(H, W)`` of the scan.
+    background : BackgroundModel, optional
+        As for :func:`segment_leaves`.
+
+    Returns
+    -------
+    CoarseLook
+
+    Raises
+    ------
+    ValueError
+        If ``preview`` is not the size of the scan reduced by its coarse factor (or that is
+        1: a scan that small is classified in full).
+    """
+    height, width = int(shape[0]), int(shape[1])
+    f = coarse_factor((height, width))
+    if f < 2 or preview.dtype != np.uint8 or preview.shape != (height // f, width // f, 3):
+        raise ValueError(
+            f"preview: shape {preview.shape} is not the {width} x {height} px scan "
+            f"reduced by its coarse factor {f} (at least 2), as uint8 RGB"
+        )
+    coarse = (np.ascontiguousarray(preview), f)
+    bg, cuts = _bed_and_cuts(_reduced_from((height, width), coarse), background)
+    first = _coarse_field((height, width), bg, cuts, coarse)
+    return CoarseLook((height, width), bg, cuts, first)
+
+
+def _bed_and_cuts(
+    small: NDArray[np.uint8], background: BackgroundModel | None
+) -> tuple[BackgroundModel, _Thresholds]:
+    """The bed model (unless given) and the cuts, from the reduced copy ``small``."""
+    bg = _estimate_background(small) if background is None else background
+    return bg, _thresholds(_Planes.of(small, bg, blur=False), bg)
+
+
+def _segment(
+    image: NDArray[np.uint8],
+    look: CoarseLook | None,
+    min_area_frac: float,
+    drop_distractors: bool,
+    drop_shadows: bool,
+    background: BackgroundModel | None,
+) -> list[LeafRegion]:
+    """:func:`segment_leaves` of ``image`` (contiguous uint8 RGB), its coarse look if known."""
     height, width = image.shape[:2]
     min_area = max(4, round(min_area_frac * height * width))
     pinhole = max(2, round(PINHOLE_FRACTION * height * width))
@@ -330,13 +446,15 @@ def segment_leaves(
     cuts: _Thresholds | None = None
     if levels is not None:  # a silhouette: the level that does not hold the border is leaf
         fg = np.asarray(cv2.inRange(image, levels[0], levels[0]), dtype=np.uint8) > 0
-        factor = max(1, max(height, width) // _COARSE_SIDE)
+        factor = coarse_factor(image.shape)
     else:
-        coarse = _coarse(image)
-        small = _reduced(image, coarse)
-        bg = _estimate_background(small) if background is None else background
-        cuts = _thresholds(_Planes.of(small, bg, blur=False), bg)
-        field = _classify(image, bg, cuts, coarse)
+        if look is None:
+            coarse = _coarse(image)
+            bg, cuts = _bed_and_cuts(_reduced(image, coarse), background)
+            field = _classify(image, bg, cuts, coarse)
+        else:
+            cuts = look._cuts
+            field = _refine(image, look.background, cuts, look._first)
         fg, factor = field.fg, field.factor
     _clear_edge_strips(fg)
     components = _components(fg, factor, min_area)
@@ -703,12 +821,16 @@ class _Planes:
             # A light blur, scaled to the image, keeps JPEG speckle from fraying the outline.
             sigma = _blur_sigma(image.shape) if sigma is None else sigma
             lab = np.asarray(cv2.GaussianBlur(lab, (0, 0), sigma), dtype=np.uint8)
-        lightness, a8, b8 = (np.asarray(plane, dtype=np.uint8) for plane in cv2.split(lab))
+        lab = np.ascontiguousarray(lab)
+        lightness = np.asarray(cv2.extractChannel(lab, 0), dtype=np.uint8)
         dark: NDArray[np.uint8] = np.asarray(cv2.LUT(lightness, _dark_table(bg)), dtype=np.uint8)
-        index = a8.astype(np.uint16)
-        index <<= 8
-        index |= b8
-        chroma: NDArray[np.uint8] = np.take(_chroma_table(bg), index)
+        # Each pixel's a and b bytes, read together as a big-endian 16-bit number, are the
+        # chroma table's index a8 * 256 + b8 (no planes split out and combined again).
+        height, width = lab.shape[:2]
+        pairs = np.ndarray(
+            (height, width), dtype=">u2", buffer=lab, offset=1, strides=(lab.strides[0], 3)
+        )
+        chroma: NDArray[np.uint8] = np.take(_chroma_table(bg), pairs)
         return cls(lab=lab, chroma=chroma, dark=dark)
 
     def window(self, rows: slice, cols: slice) -> _Planes:
@@ -911,14 +1033,36 @@ def _classify(
 
     ``coarse_copy`` is :func:`_coarse` of ``image``.
     """
-    height, width = image.shape[:2]
-    reach = _edge_reach(image.shape)
-    small, factor = coarse_copy
+    factor = coarse_copy[1]
     if factor == 1:
+        reach = _edge_reach(image.shape)
         planes = _Planes.of(image, bg)
         rule = _leaf_rule(planes, cuts, reach)
         return _Field(rule, 1, planes, None, np.zeros((0, 5), np.intp), None, 0)
-    f = factor
+    return _refine(image, bg, cuts, _coarse_field(image.shape[:2], bg, cuts, coarse_copy))
+
+
+@dataclass(frozen=True)
+class _CoarseField:
+    """The first, coarse half of :func:`_classify` of a large scan (needs only its copy)."""
+
+    sure_leaf: NDArray[np.bool_]  # coarse pixels surely leaf (the rest: bed or in doubt)
+    factor: int
+    coarse: _Planes
+    runs: NDArray[np.intp]  # (n, 5): what is in doubt, see _doubt_runs
+    halo: int
+
+
+def _coarse_field(
+    shape: tuple[int, ...],
+    bg: BackgroundModel,
+    cuts: _Thresholds,
+    coarse_copy: tuple[NDArray[np.uint8], int],
+) -> _CoarseField:
+    """The sure pixels of a scan of ``shape`` from its coarse copy, and the runs in doubt."""
+    height, width = shape[:2]
+    reach = _edge_reach(shape)
+    small, f = coarse_copy
     hc, wc = small.shape[:2]
     coarse = _Planes.of(small, bg, blur=False)
     spread = cv2.morphologyEx(small, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
@@ -944,15 +1088,29 @@ def _classify(
     grid[hc:, :] = height > hc * f
     grid[:, wc:] = width > wc * f
     doubt: NDArray[np.bool_] = np.asarray(grid.reshape(bands, n, wc + 1).any(axis=1))
-    fg = np.zeros((height, width), bool)
-    fg[: hc * f, : wc * f] = cv2.resize(
-        sure_leaf.view(np.uint8), None, fx=f, fy=f, interpolation=cv2.INTER_NEAREST
-    ).view(bool)
-    sigma = _blur_sigma(image.shape)
+    sigma = _blur_sigma(shape)
     halo = (round(sigma * 6 + 1) | 1) // 2 + reach + 1  # OpenCV's 8-bit Gaussian support
     runs = _doubt_runs(doubt, n * f, f, halo, height, width)
+    return _CoarseField(sure_leaf, f, coarse, runs, halo)
+
+
+def _refine(
+    image: NDArray[np.uint8], bg: BackgroundModel, cuts: _Thresholds, first: _CoarseField
+) -> _Field:
+    """:func:`_classify` of a large scan, its coarse half done: the runs in doubt classified.
+
+    Returns a new field (``first`` is left as it is).
+    """
+    height, width = image.shape[:2]
+    reach = _edge_reach(image.shape)
+    f, runs, halo = first.factor, first.runs.copy(), first.halo
+    hc, wc = first.sure_leaf.shape
+    fg = np.zeros((height, width), bool)
+    fg[: hc * f, : wc * f] = cv2.resize(
+        first.sure_leaf.view(np.uint8), None, fx=f, fy=f, interpolation=cv2.INTER_NEAREST
+    ).view(bool)
     run_planes = _classify_runs(image, bg, cuts, runs, reach, halo, fg)
-    return _Field(fg, f, None, coarse, runs, run_planes, halo)
+    return _Field(fg, first.factor, None, first.coarse, runs, run_planes, halo)
 
 
 def _doubt_runs(
@@ -1505,11 +1663,12 @@ def _border(
 def _coarse(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], int]:
     """The scan box-averaged by an integer factor ``f``, and ``f``.
 
-    ``f`` brings the longer side to at most about :data:`_COARSE_SIDE` px; rows and columns
-    past a multiple of ``f`` are left out. A scan that small already is returned as it is.
+    ``f`` (:func:`coarse_factor`) brings the longer side to at most about
+    :data:`_COARSE_SIDE` px; rows and columns past a multiple of ``f`` are left out. A scan
+    that small already is returned as it is.
     """
     height, width = image.shape[:2]
-    f = max(1, max(height, width) // _COARSE_SIDE)
+    f = coarse_factor(image.shape)
     if f == 1:
         return image, 1
     hc, wc = height // f, width // f
@@ -1527,10 +1686,18 @@ def _reduced(
     rounding.
     """
     height, width = image.shape[:2]
-    scale = WORK_SIDE / max(height, width)
-    if scale >= 1.0:
+    if max(height, width) <= WORK_SIDE:
         return image
-    source, _ = _coarse(image) if coarse is None else coarse
+    return _reduced_from((height, width), _coarse(image) if coarse is None else coarse)
+
+
+def _reduced_from(
+    shape: tuple[int, ...], coarse: tuple[NDArray[np.uint8], int]
+) -> NDArray[np.uint8]:
+    """:func:`_reduced` of a scan of ``shape`` (longer than :data:`WORK_SIDE`), from ``coarse``."""
+    height, width = shape[:2]
+    scale = WORK_SIDE / max(height, width)
+    source, _ = coarse
     size = (max(2, round(width * scale)), max(2, round(height * scale)))
     small = np.asarray(cv2.resize(source, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
     return small

@@ -142,8 +142,10 @@ def leaf_texture(
     # The Gaussian's far tail (a few 1/255 steps) is noise: the ramp is the first ring of
     # texels on either side of the edge.
     alpha = np.asarray(cv2.LUT(soft, _ALPHA_TAILS))
-    rgba = np.empty((h, w, 4), np.uint8)
-    cv2.mixChannels([colour, alpha], [rgba], [0, 0, 1, 1, 2, 2, 3, 3])
+    # The colour with an alpha channel added, then the alpha written into it (quicker than
+    # interleaving the four channels with mixChannels).
+    rgba = np.asarray(cv2.cvtColor(colour, cv2.COLOR_RGB2RGBA), dtype=np.uint8)
+    rgba = np.asarray(cv2.insertChannel(np.ascontiguousarray(alpha), rgba, 3), dtype=np.uint8)
     return rgba, (row0, col0)
 
 
@@ -242,7 +244,7 @@ def _upsampled8(level: UInt8Array, shape: tuple[int, ...]) -> UInt8Array:
     )
     size = (2 * padded.shape[1], 2 * padded.shape[0])
     up = np.asarray(cv2.resize(padded, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
-    return np.ascontiguousarray(up[:h, :w])
+    return up if up.shape[:2] == (h, w) else np.ascontiguousarray(up[:h, :w])
 
 
 def _own_colour(colour: NDArray[np.float32], weight: NDArray[np.float32]) -> NDArray[np.float32]:
