@@ -1157,6 +1157,9 @@ def _classify_runs(
     """
     height, width = image.shape[:2]
     tall = int((runs[:, 1] - runs[:, 0]).max(initial=1)) + 2 * halo
+    if len(runs) == 0:  # nothing in doubt (e.g. a blank page): an empty strip
+        empty = np.zeros((tall, 0), np.uint8)
+        return _Planes(lab=np.zeros((tall, 0, 3), np.uint8), chroma=empty, dark=empty.copy())
     widths = runs[:, 3] - runs[:, 2] + 2 * halo
     runs[:, 4] = np.cumsum(widths) - widths + halo
     strip = np.empty((tall, int(widths.sum()), 3), np.uint8)

@@ -501,3 +501,18 @@ def test_field_photo_on_a_board(scans_dir: Path) -> None:
     coco = json.loads((scans_dir / "roboflowleafarea___annotations.coco.json").read_text())
     boxes = [a for a in coco["annotations"] if a["image_id"] == 4]
     assert len(regions_of(scans_dir / "roboflowleafarea__4-GI-P5-C-ALPHIN.jpg")) == len(boxes)
+
+
+@pytest.mark.parametrize("rows", [4, 40])
+def test_a_blank_strip_of_a_large_image_says_no_leaf(tmp_path: Path, rows: int) -> None:
+    # Wide enough for the coarse-first path, and nothing in doubt anywhere: it used to
+    # crash in OpenCV on an empty strip instead of saying what is wrong.
+    from PIL import Image
+
+    from leafstudio.digitize.build import build_leaf
+    from leafstudio.digitize.segment import NoLeafFoundError
+
+    path = tmp_path / "blank_strip.jpg"
+    Image.fromarray(np.full((rows, 4000, 3), 250, dtype=np.uint8)).save(path, quality=95)
+    with pytest.raises(NoLeafFoundError, match=r"blank_strip\.jpg: no leaf"):
+        build_leaf(path)
