@@ -330,26 +330,31 @@ class MainWindow(QMainWindow):
         if name:
             self.open_model(Path(name))
 
-    def _on_build_started(self, path: str) -> None:
+    def _show_progress(self, text: str) -> None:
         self.progress.setValue(0)
         self.progress.show()
-        self.progress_label.setText(f"Digitizing {Path(path).name}…")
+        self.progress_label.setText(text)
+
+    def _hide_progress(self) -> None:
+        self.progress.hide()
+        self.progress_label.setText("")
+
+    def _on_build_started(self, path: str) -> None:
+        self._show_progress(f"Digitizing {Path(path).name}…")
 
     def _on_build_progress(self, fraction: float, stage: str) -> None:
         self.progress.setValue(round(100 * fraction))
         self.progress_label.setText(stage)
 
     def _on_built(self, model: object, path: str) -> None:
-        self.progress.hide()
-        self.progress_label.setText("")
+        self._hide_progress()
         if isinstance(model, LeafModel):
             self.document.set_model(model, None, dirty=True)
             self._add_recent(Path(path))
             self.statusBar().showMessage(f"Digitized {Path(path).name}", 5000)
 
     def _on_build_failed(self, path: str, message: str) -> None:
-        self.progress.hide()
-        self.progress_label.setText("")
+        self._hide_progress()
         self.show_error(Path(path), message)
 
     def show_error(self, path: Path, message: str) -> None:
@@ -484,18 +489,14 @@ class MainWindow(QMainWindow):
             self.export_clip_to(path, options[2], options[3], options[:2])
 
     def _on_export_started(self, path: str) -> None:
-        self.progress.setValue(0)
-        self.progress.show()
-        self.progress_label.setText(f"Exporting {Path(path).name}…")
+        self._show_progress(f"Exporting {Path(path).name}…")
 
     def _on_exported(self, _result: object, path: str) -> None:
-        self.progress.hide()
-        self.progress_label.setText("")
+        self._hide_progress()
         self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
 
     def _on_export_failed(self, path: str, message: str) -> None:
-        self.progress.hide()
-        self.progress_label.setText("")
+        self._hide_progress()
         QMessageBox.warning(self, "LeafStudio", f"Could not export {path}:\n\n{message}")
 
     def maybe_discard(self) -> bool:
