@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import QCoreApplication, Qt
+from PySide6.QtCore import QCoreApplication, QEvent, Qt, QTimer
 from PySide6.QtGui import QSurfaceFormat
-from PySide6.QtWidgets import QApplication
+from PySide6.QtWidgets import QApplication, QWidget
 
 from leafstudio.paths import samples_dir
 
@@ -77,7 +78,70 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(args) > 1 or any(a in ("-h", "--help") for a in args):
         print("usage: leafstudio [FILE]  (a leaf scan image or a .json leaf model)")
         return 0 if args and args[0] in ("-h", "--help") else 2
+    terminate = _TerminateOnSignal()  # from here on SIGTERM ends the app cleanly
     app = ensure_application([sys.argv[0] if sys.argv else "leafstudio", *args])
+    terminate.attach(app)
     window = create_window(Path(args[0]) if args else None)
     window.show()
-    return int(app.exec())
+    status = int(app.exec())
+    _tear_down(app, window)
+    return status
+
+
+def _tear_down(app: QApplication, window: QWidget) -> None:
+    """Destroy the window's Qt objects now, while Python is whole.
+
+    Left to the interpreter's shutdown, Qt objects die in whatever order its finalizer
+    reaches them, and a pyqtgraph item could then get a Qt event and call back into a
+    half-finalized Python (a segfault at exit, about one run in three after an early close).
+    """
+    window.deleteLater()
+    app.sendPostedEvents(None, QEvent.Type.DeferredDelete.value)
+    app.processEvents()
+    gc.collect()
+
+
+class _TerminateOnSignal:
+    """SIGTERM (a logout, ``kill``, a service manager) ends the app the normal way.
+
+    Python runs signal handlers only between bytecodes, so a timer wakes the interpreter
+    from Qt's event loop a few times a second. The handler closes the windows as the user
+    would (``QApplication.quit`` destroys their native windows under pending repaints,
+    which crashed Qt's xcb backend about one time in five); the last one closed ends the
+    event loop, and the exit handlers stop the worker process. A signal that comes before
+    the event loop runs is acted on as soon as it starts. Unsaved changes cannot be asked
+    about at that point.
+    """
+
+    def __init__(self) -> None:
+        self._app: QApplication | None = None
+        self._requested = False
+        if hasattr(signal, "SIGTERM"):
+            signal.signal(signal.SIGTERM, self._on_signal)
+
+    def attach(self, app: QApplication) -> None:
+        """Start the wake-up timer on `app`'s event loop."""
+        self._app = app
+        timer = QTimer(app)
+        timer.timeout.connect(lambda: None)
+        timer.start(250)
+        if self._requested:
+            QTimer.singleShot(0, self._close_windows)
+
+    def _on_signal(self, *_args: object) -> None:
+        # Only schedule: the handler runs between any two bytecodes, maybe inside a Qt
+        # callback, where raising (SystemExit) or closing windows is not safe.
+        self._requested = True
+        if self._app is not None:
+            QTimer.singleShot(0, self._close_windows)
+
+    def _close_windows(self) -> None:
+        from leafstudio.gui.main_window import MainWindow
+
+        app = self._app
+        if app is None:
+            return
+        for window in [w for w in app.topLevelWidgets() if isinstance(w, MainWindow)]:
+            window.close_without_asking()
+        if not any(w.isVisible() for w in app.topLevelWidgets()):
+            app.quit()

@@ -535,9 +535,14 @@ class MainWindow(QMainWindow):
             event.acceptProposedAction()
             self.open_path(Path(files[0]))
 
+    def close_without_asking(self) -> bool:
+        """Close even with unsaved changes (the session is ending: nobody can answer)."""
+        self._closing_unasked = True
+        return self.close()
+
     def closeEvent(self, event: QCloseEvent) -> None:
         """Ask about unsaved changes, remember the layout, stop the worker."""
-        if not self.maybe_discard():
+        if not getattr(self, "_closing_unasked", False) and not self.maybe_discard():
             event.ignore()
             return
         self.save_layout()

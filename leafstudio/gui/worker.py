@@ -23,6 +23,7 @@ import itertools
 import multiprocessing
 import os
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -32,6 +33,8 @@ from PySide6.QtCore import QObject, QRunnable, QThreadPool, Signal
 
 #: Seconds between looks at the worker's progress queue while a job runs.
 _POLL_S = 0.05
+#: Seconds between the worker's looks at whether the application still runs.
+_PARENT_POLL_S = 0.5
 #: Scheduling niceness added to the worker process (POSIX).
 WORKER_NICENESS = 10
 
@@ -72,10 +75,25 @@ class ProgressBoard:
 _board: ProgressBoard | None = None  # set in the worker process
 
 
-def _init_worker(board: ProgressBoard) -> None:
+def _exit_with_parent(parent_pid: int) -> None:
+    """Worker side: end this process when the window's process is gone (killed, crashed)."""
+    while True:
+        time.sleep(_PARENT_POLL_S)
+        if os.getppid() != parent_pid:  # re-parented: the application died
+            os._exit(0)
+
+
+def _init_worker(board: ProgressBoard, parent_pid: int) -> None:
     """Worker process start: lower its priority and import the heavy modules once."""
     global _board
     _board = board
+    # A killed application cannot ask its worker to stop: the worker watches for it. (The
+    # application's pid comes with the call: it may already be gone when this runs.)
+    if os.getppid() != parent_pid:
+        os._exit(0)
+    threading.Thread(
+        target=_exit_with_parent, args=(parent_pid,), name="parent-watch", daemon=True
+    ).start()
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):
             os.nice(WORKER_NICENESS)
@@ -116,7 +134,7 @@ class WorkerProcess:
                     max_workers=1,
                     mp_context=self._context,
                     initializer=_init_worker,
-                    initargs=(self.board,),
+                    initargs=(self.board, os.getpid()),
                 )
             return self._executor
 
