@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
+import shiboken6
 from PIL import Image
 from PySide6.QtCore import QEventLoop, QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QImage
@@ -494,9 +495,8 @@ def test_main_opens_the_sample(
     QTimer.singleShot(1500, finish)
     assert main([]) == 0
     assert seen and seen[-1].document.path == SAMPLE_MODEL
-    for win in seen:
-        win.close()
-        win.deleteLater()
+    # main() destroys its window before returning (not the interpreter's shutdown).
+    assert not any(shiboken6.isValid(win) for win in seen)
     assert main(["a", "b"]) == 2
 
 
