@@ -457,15 +457,31 @@ def _find_petiole(
     if small.sum() < 16:
         return None
     dist = cv2.distanceTransform(small.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    skeleton: BoolArray = skeletonize(small)  # type: ignore[no-untyped-call]
+    skeleton, core_depth = _skeleton_of_rim(small, dist, max_width_ratio)
     rr, cc, graph = _skeleton_graph(skeleton)
     if rr.size < 8:
         return None
     node_width = np.asarray(2.0 * dist[rr, cc] - 1.0, dtype=np.float64)
-    centre = int(np.argmax(node_width))
-    wide = max_width_ratio * float(node_width[centre])
-    _, pred = csgraph.dijkstra(graph, indices=centre, return_predecessors=True)
     degree = np.diff(graph.indptr)
+    if core_depth is None:  # the whole skeleton: its widest point is the blade's centre
+        centre = int(np.argmax(node_width))
+        wide = max_width_ratio * float(node_width[centre])
+    else:
+        # The rim's skeleton: every node next to the removed core stands for the centre
+        # (one extra node joined to them all).
+        wide = max_width_ratio * (2.0 * float(dist.max()) - 1.0)
+        centre = rr.size
+        inner = np.flatnonzero(dist[rr, cc] >= core_depth)
+        if inner.size == 0:
+            return None
+        link = sparse.csr_matrix(
+            (np.full(inner.size, 1e-9), (inner, np.full(inner.size, centre))),
+            shape=(rr.size + 1, rr.size + 1),
+        )
+        graph = sparse.block_diag([graph, sparse.csr_matrix((1, 1))], format="csr")
+        graph = (graph + link + link.T).tocsr()
+    _, pred = csgraph.dijkstra(graph, indices=centre, return_predecessors=True)
+    pred = pred[: rr.size]
     ends = np.nonzero((degree == 1) & (pred >= 0))[0]
 
     best: tuple[float, list[int], _Section] | None = None
@@ -473,9 +489,13 @@ def _find_petiole(
         path = [end]
         node = end
         beyond = 0
-        while node != centre and beyond < 8:
+        while beyond < 8:
             node = int(pred[node])
+            if node == centre and core_depth is not None:
+                break
             path.append(node)
+            if node == centre:
+                break
             if node_width[node] > wide:
                 beyond += 1
         pts = np.stack([rr[path], cc[path]], axis=1).astype(np.float64)
@@ -494,6 +514,39 @@ def _find_petiole(
     path_crop = np.stack([(pts[:, 0] + 0.5) / sy - 0.5, (pts[:, 1] + 0.5) / sx - 0.5], axis=1)
     scale = min(sy, sx)
     return _Candidate(path_crop=path_crop, wide_crop=wide / scale, section=sec, scale=scale)
+
+
+#: Depth (working px) kept beyond the deepest tissue a petiole's path is read in (see
+#: :func:`_skeleton_of_rim`).
+RIM_MARGIN_PX = 18.0
+
+
+def _skeleton_of_rim(
+    small: BoolArray, dist: NDArray[Any], max_width_ratio: float
+) -> tuple[BoolArray, float | None]:
+    """The skeleton of ``small`` where a petiole's path can run, and the depth of its core.
+
+    A petiole's path is only read where the tissue is at most ``wide`` wide (its depth, the
+    distance to the background, at most ``d = (wide + 1) / 2``) and a few nodes beyond. The
+    thinning that finds the skeleton peels the shape one layer per pass, so a broad blade's
+    deep core costs most of the passes and none of it is read. So the core deeper than
+    ``T = 2 d + 2 m`` (``m`` = :data:`RIM_MARGIN_PX`) is cut out and the rim left is thinned:
+    its skeleton is the leaf's wherever the depth is well under ``T / 2`` (a medial point is
+    decided by the outline within its own depth, and the hole is farther away than that),
+    which covers the path up to ``m - 2`` px of depth past ``d``. The rim's skeleton closes
+    round the hole at depth ~``T / 2``; nodes at least ``T / 2 - 2`` deep stand for the
+    centre (the returned depth). When the blade is not that much deeper than a petiole
+    could be wide, the whole shape is thinned (depth None).
+    """
+    deepest = float(dist.max())
+    wide = max_width_ratio * (2.0 * deepest - 1.0)
+    core = (wide + 1.0) + 2.0 * RIM_MARGIN_PX
+    if deepest <= core + 4.0:
+        whole: BoolArray = skeletonize(small)  # type: ignore[no-untyped-call]
+        return whole, None
+    rim = small & (dist <= core)
+    skeleton: BoolArray = skeletonize(rim)  # type: ignore[no-untyped-call]
+    return skeleton, 0.5 * core - 2.0
 
 
 def _resample(points: FloatArray, step: float) -> FloatArray:
