@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import cv2
@@ -18,17 +18,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.petiole import PetioleSplit, split_component, split_petiole
-from leafstudio.digitize.read import Scan, read_scan, read_scan_previewed
+from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
 from leafstudio.digitize.segment import (
+    CoarseLook,
     LeafRegion,
     NoLeafFoundError,
     coarse_factor,
     coarse_look,
+    is_two_level,
     pick_region,
     segment_leaves,
 )
 from leafstudio.digitize.texture import leaf_texture, texture_coordinates
+from leafstudio.digitize.work import reduced, to_scan_px, upsampled_mask, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
 from leafstudio.model import (
@@ -109,22 +112,33 @@ def build_leaf(
     """
     report = progress or _silent
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, regions = _read_and_segment(image_or_path, pool, report)
+        scan, factor, regions = _read_and_segment(image_or_path, pool, report)
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        region = _pick_region(regions, pick)
+        region = _pick_region(regions, pick, (scan.height, scan.width), factor)
         report(0.45, "segmented")
-        # The scale is only needed once the petiole is found: decide it on a second core
-        # (where the texture is made next, see _model_from_region).
-        job = pool.submit(_scale_of, scan, regions, px_per_cm, dpi)
+        # The scale is only needed at the end: decide it on a second core, after the
+        # texture (queued first by _model_from_region, the petiole and outline meanwhile
+        # found here).
+        holder: list[Future[ScaleEstimate]] = []
+
+        def ask_scale() -> None:
+            holder.append(pool.submit(_scale_of, scan, factor, regions, px_per_cm, dpi))
 
         def scale_now() -> ScaleEstimate:
-            scale = job.result()
+            scale = holder[0].result()
             report(0.55, "scale")
             return scale
 
         model = _model_from_region(
-            scan, region, scale_now, pool, tolerance_mm=tolerance_mm, motion=motion
+            scan,
+            factor,
+            region,
+            scale_now,
+            pool,
+            tolerance_mm=tolerance_mm,
+            motion=motion,
+            queued=ask_scale,
         )
     report(1.0, "built")
     return model
@@ -141,15 +155,21 @@ def build_leaves(
     """Build a model of every leaf in a scan, largest first (see :func:`build_leaf`)."""
     report = progress or _silent
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, regions = _read_and_segment(image_or_path, pool, _silent)
+        scan, factor, regions = _read_and_segment(image_or_path, pool, _silent)
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        scale = find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
+        scale = _scale_of(scan, factor, regions, px_per_cm, dpi)
         models = []
         for i, region in enumerate(regions):
             models.append(
                 _model_from_region(
-                    scan, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=None
+                    scan,
+                    factor,
+                    region,
+                    lambda: scale,
+                    pool,
+                    tolerance_mm=tolerance_mm,
+                    motion=None,
                 )
             )
             report((i + 1) / len(regions), f"leaf {i + 1} of {len(regions)}")
@@ -162,48 +182,130 @@ def _silent(fraction: float, stage: str) -> None:
 
 def _read_and_segment(
     image_or_path: ScanInput, pool: ThreadPoolExecutor, report: Progress
-) -> tuple[Scan, list[LeafRegion]]:
-    """The scan and its leaves (:func:`segment_leaves`), ``report(0.15, "read")`` between.
+) -> tuple[Scan, int, list[LeafRegion]]:
+    """The scan, its working factor and its leaves, ``report(0.15, "read")`` between.
 
-    The coarse half of the segmentation of a large JPEG (bed colour, cuts, sure pixels,
-    :func:`~leafstudio.digitize.segment.coarse_look`) is done here on a copy decoded at a
-    reduced scale while the full picture is decoded in ``pool``
-    (:func:`~leafstudio.digitize.read.read_scan_previewed`): the two overlap on two cores.
+    The leaves (:func:`segment_leaves`) are found on the working copy
+    (:mod:`~leafstudio.digitize.work`): their regions are in its pixels. A large JPEG is
+    looked at while the full picture is decoded in ``pool``
+    (:func:`~leafstudio.digitize.read.read_scan_previewed`), the two overlapping on two
+    cores: one past :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` is decoded at its
+    working scale and segmented; a smaller one decoded at its coarse scale and given the
+    segmentation's coarse half (:func:`~leafstudio.digitize.segment.coarse_look`).
     """
     if not isinstance(image_or_path, str | os.PathLike):  # a Scan or an array (or a mistake)
         scan = image_or_path if isinstance(image_or_path, Scan) else read_scan(image_or_path)
         report(0.15, "read")
-        return scan, segment_leaves(scan.rgb)
-    scan, look = read_scan_previewed(image_or_path, coarse_factor, coarse_look, pool)
+        return (scan, *_segmented(scan))
+    scan, seen = read_scan_staged(image_or_path, _preview_factors, _preview_look, pool)
     report(0.15, "read")
-    if look is not None and look.shape != scan.rgb.shape[:2]:  # (cannot happen: the header's)
-        look = None
-    return scan, segment_leaves(scan.rgb, look=look)
+    if seen is None or seen[0] != scan.rgb.shape[:2]:  # (the shape cannot differ: the header's)
+        return (scan, *_segmented(scan))
+    _, factor, look, regions = seen
+    if regions is not None:
+        return scan, factor, regions
+    return scan, 1, segment_leaves(scan.rgb, look=look)
+
+
+def _segmented(scan: Scan) -> tuple[int, list[LeafRegion]]:
+    """The working factor of a read scan and the leaves of its working copy.
+
+    A binary silhouette is segmented by level at its own resolution (that costs little).
+    """
+    factor = 1 if is_two_level(scan.rgb) else work_factor(scan.rgb.shape)
+    return factor, segment_leaves(reduced(scan.rgb, factor))
+
+
+def _preview_factors(shape: tuple[int, int]) -> tuple[int, int]:
+    """The scales a JPEG of ``shape`` is decoded at first: its coarse look's, its working one.
+
+    The coarse look is taken on the working copy reduced by its own coarse factor, when
+    that is a scale a JPEG decodes at; else the working copy is the first look.
+    """
+    factor = work_factor(shape)
+    if factor == 1:
+        return coarse_factor(shape), 1
+    coarse = factor * coarse_factor((shape[0] // factor, shape[1] // factor))
+    return (coarse if coarse in (4, 8) else factor), factor
+
+
+_Seen = tuple[tuple[int, int], int, CoarseLook | None, list[LeafRegion] | None]
+
+
+def _preview_look(
+    copy: NDArray[np.uint8],
+    working: Callable[[], NDArray[np.uint8] | None],
+    shape: tuple[int, int],
+) -> _Seen | None:
+    """What is done with a JPEG's reduced copies while the picture itself is decoded.
+
+    A scan worked at its own resolution gets the segmentation's coarse half from its coarse
+    copy. A larger one is segmented on its working copy (decoded meanwhile on the other
+    thread), its coarse half from the coarse copy when there is one.
+    """
+    factor = work_factor(shape)
+    if factor == 1:
+        return shape, 1, coarse_look(copy, shape), None
+    work = working()
+    if work is None:
+        return None
+    if work is copy:
+        return shape, factor, None, segment_leaves(work)
+    look = coarse_look(copy, (work.shape[0], work.shape[1]))
+    return shape, factor, None, segment_leaves(work, look=look)
 
 
 def _scale_of(
-    scan: Scan, regions: list[LeafRegion], px_per_cm: float | None, dpi: float | None
+    scan: Scan,
+    factor: int,
+    regions: list[LeafRegion],
+    px_per_cm: float | None,
+    dpi: float | None,
 ) -> ScaleEstimate:
     """:func:`find_scale` of the scan with all its leaves masked (the mask made here too)."""
-    return find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi)
+    if px_per_cm is not None or dpi is not None:  # the user's: no mask needed
+        return find_scale(scan, px_per_cm=px_per_cm, dpi=dpi)
+    mask = _union(regions, factor, (scan.height, scan.width))
+    return find_scale(scan, mask, px_per_cm=px_per_cm, dpi=dpi)
 
 
-def _union(regions: list[LeafRegion]) -> NDArray[np.bool_]:
-    mask = np.zeros(regions[0].image_shape, dtype=bool)
+def _union(
+    regions: list[LeafRegion], factor: int = 1, shape: tuple[int, int] | None = None
+) -> NDArray[np.bool_]:
+    """The leaves' tissue in a scan of ``shape``, their regions found at working ``factor``.
+
+    (The working copy covers the scan's whole ``factor`` x ``factor`` blocks; the last rows
+    or columns past them are left out.)
+    """
+    mask = np.zeros(regions[0].image_shape if shape is None else shape, dtype=bool)
     for region in regions:
-        rows, cols = region.slices
-        mask[rows, cols] |= region.crop_mask
+        r0, c0, r1, c1 = (factor * v for v in region.bbox)
+        if factor == 1:
+            tissue = region.crop_mask
+        else:
+            tissue = cv2.resize(
+                region.crop_mask.view(np.uint8),
+                (c1 - c0, r1 - r0),
+                interpolation=cv2.INTER_NEAREST,
+            ).view(bool)
+        mask[r0:r1, c0:c1] |= tissue
     return mask
 
 
-def _pick_region(regions: list[LeafRegion], pick: tuple[float, float] | None) -> LeafRegion:
-    """:func:`pick_region`, after checking that the point lies in the image."""
-    if pick is not None:
-        row, col = (float(v) for v in pick)
-        shape = regions[0].image_shape
-        if not (0 <= row < shape[0] and 0 <= col < shape[1]):
-            raise ValueError(f"pick: {pick!r} lies outside the {shape[1]}x{shape[0]} image")
-    return pick_region(regions, pick)
+def _pick_region(
+    regions: list[LeafRegion],
+    pick: tuple[float, float] | None,
+    shape: tuple[int, int],
+    factor: int,
+) -> LeafRegion:
+    """:func:`pick_region` of a scan point, after checking that it lies in the scan."""
+    if pick is None:
+        return pick_region(regions, None)
+    row, col = (float(v) for v in pick)
+    if not (0 <= row < shape[0] and 0 <= col < shape[1]):
+        raise ValueError(f"pick: {pick!r} lies outside the {shape[1]}x{shape[0]} image")
+    half = 0.5 * (factor - 1)
+    return pick_region(regions, ((row - half) / factor, (col - half) / factor))
 
 
 def scale_info(estimate: ScaleEstimate, nominal_px_per_cm: float) -> ScaleInfo:
@@ -222,26 +324,32 @@ def model_from_region(
     tolerance_mm: float | None = None,
     motion: MotionParams | None = None,
 ) -> LeafModel:
-    """The leaf model of one segmented leaf (the stages after segmentation and scale)."""
+    """The leaf model of one segmented leaf (the stages after segmentation and scale).
+
+    ``region`` is one of ``segment_leaves(scan.rgb)`` (found at the scan's resolution).
+    """
     with ThreadPoolExecutor(max_workers=1) as pool:
         return _model_from_region(
-            scan, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=motion
+            scan, 1, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=motion
         )
 
 
 def _model_from_region(
     scan: Scan,
+    factor: int,
     region: LeafRegion,
     scale_of: Callable[[], ScaleEstimate],
     pool: ThreadPoolExecutor,
     *,
     tolerance_mm: float | None,
     motion: MotionParams | None,
+    queued: Callable[[], None] | None = None,
 ) -> LeafModel:
-    """:func:`model_from_region`, with the scale asked for (``scale_of()``) only when needed.
+    """:func:`model_from_region` of a region found at working ``factor``.
 
-    The texture is made in ``pool`` meanwhile when the region is one piece (it needs only
-    the leaf's tissue, which is then all of the region).
+    The scale is asked for (``scale_of()``) only when needed. The texture is made in
+    ``pool`` meanwhile when the region is one piece (it needs only the leaf's tissue, which
+    is then all of the region); ``queued()`` is called once it is queued there.
     """
     # Work on the leaf's neighbourhood, not the whole page.
     pad = 8
@@ -252,12 +360,22 @@ def _model_from_region(
     tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
     rr, cc = region.slices
     tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
-    rgb = scan.rgb[r0:r1, c0:c1]
+    # The texture is cut from the scan itself (at the working copy's box).
+    rgb = scan.rgb[factor * r0 : factor * r1, factor * c0 : factor * c1]
+
+    def scan_px(points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Points of the leaf's neighbourhood (working pixels) in the scan's pixels."""
+        return to_scan_px(points + offset, factor)
+
+    def texture_of(leaf: NDArray[np.bool_]) -> tuple[NDArray[np.uint8], tuple[int, int]]:
+        return leaf_texture(rgb, upsampled_mask(leaf, factor))
 
     # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
     # the region's largest component): when the region is one piece that is all of it.
     one_piece = region.is_one_piece
-    texture = pool.submit(leaf_texture, rgb, tissue) if one_piece else None
+    texture = pool.submit(texture_of, tissue) if one_piece else None
+    if queued is not None:
+        queued()
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
         origin = (rr.start - r0, cc.start - c0)
@@ -265,70 +383,92 @@ def _model_from_region(
     else:
         split = split_petiole(tissue)
     leaf = split.blade_mask | split.petiole_mask
-    scale = scale_of()
-    geometric_px_per_cm = scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px, 1.0))
-    frame = LeafFrame(_shift(split.base_px, offset), split.axis_px, geometric_px_per_cm)
+    scale: ScaleEstimate | None = None
+    if tolerance_mm is not None:  # the tolerance is in mm: the scale is needed now
+        scale = scale_of()
     outline = simplify_outline(
         _outer_contour(split.blade_mask),
         split.blade_mask,
         tolerance_mm=tolerance_mm,
-        px_per_cm=None if tolerance_mm is None else geometric_px_per_cm,
+        px_per_cm=None if scale is None else _geometric_px_per_cm(scale, split, factor) / factor,
     )
     vertices_local, triangles = triangulate_lamina(outline.polygon)
-    petiole = _petiole(split, frame, offset)
     leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
+    if scale is None:
+        scale = scale_of()
+    geometric_px_per_cm = _geometric_px_per_cm(scale, split, factor)
+    frame = LeafFrame(
+        _point(scan_px(np.asarray([split.base_px]))), split.axis_px, geometric_px_per_cm
+    )
+    petiole = _petiole(split, frame, scan_px, factor)
     # Only the mesh's texture coordinates wait for the texture (made on the other thread).
-    rgba, origin_local = leaf_texture(rgb, leaf) if texture is None else texture.result()
+    rgba, origin_local = texture_of(leaf) if texture is None else texture.result()
+    vertices_px = scan_px(vertices_local)
     mesh = LaminaMesh(
-        frame.to_leaf_cm(vertices_local + offset),
-        texture_coordinates(vertices_local, origin_local, rgba.shape),
+        frame.to_leaf_cm(vertices_px),
+        texture_coordinates(
+            vertices_px, (origin_local[0] + factor * r0, origin_local[1] + factor * c0), rgba.shape
+        ),
         triangles,
     )
+    area = float(factor * factor)
     measurements = Measurements.from_px(
-        blade_length_px=split.blade_length_px,
-        blade_width_px=split.blade_width_px,
-        tissue_area_px=float(np.count_nonzero(leaf)),
-        filled_area_px=filled_area_px,
-        perimeter_px=_perimeter_px(leaf_contour),
-        petiole_length_px=split.length_px,
+        blade_length_px=split.blade_length_px * factor,
+        blade_width_px=split.blade_width_px * factor,
+        tissue_area_px=float(np.count_nonzero(leaf)) * area,
+        filled_area_px=filled_area_px * area,
+        perimeter_px=_perimeter_px(leaf_contour) * factor,
+        petiole_length_px=split.length_px * factor,
         px_per_cm=scale.px_per_cm,
     )
     landmarks = Landmarks(
-        contour_px=leaf_contour + offset,
-        polygon_px=outline.exterior_px + offset,
-        petiole_centreline_px=split.centreline_px + offset
+        contour_px=scan_px(leaf_contour),
+        polygon_px=scan_px(outline.exterior_px),
+        petiole_centreline_px=scan_px(split.centreline_px)
         if split.centreline_px.size
         else split.centreline_px,
-        junction_px=_shift(split.junction_px, offset),
-        base_px=_shift(split.base_px, offset),
-        tip_px=_shift(split.tip_px, offset),
-        midrib_px=split.midrib_px + offset,
-        polygon_holes_px=tuple(h + offset for h in outline.holes_px),
+        junction_px=_point(scan_px(np.asarray([split.junction_px]))),
+        base_px=frame.base_px,
+        tip_px=_point(scan_px(np.asarray([split.tip_px]))),
+        midrib_px=scan_px(split.midrib_px),
+        polygon_holes_px=tuple(scan_px(h) for h in outline.holes_px),
     )
     return LeafModel(
-        outline_cm=frame.to_leaf_cm(outline.exterior_px + offset),
+        outline_cm=frame.to_leaf_cm(scan_px(outline.exterior_px)),
         mesh=mesh,
         petiole=petiole,
         texture_rgba=rgba,
         measurements=measurements,
         scale=scale_info(scale, geometric_px_per_cm),
-        source=SourceScan(None if scan.path is None else str(scan.path), (rows, cols), scan.sha256),
+        source=SourceScan(
+            None if scan.path is None else str(scan.path), (scan.height, scan.width), scan.sha256
+        ),
         landmarks=landmarks,
         frame=frame,
         motion=MotionParams() if motion is None else motion,
-        texture_origin_px=(origin_local[0] + r0, origin_local[1] + c0),
+        texture_origin_px=(origin_local[0] + factor * r0, origin_local[1] + factor * c0),
     )
 
 
-def _shift(point: tuple[float, float], offset: NDArray[np.float64]) -> tuple[float, float]:
-    return (float(point[0] + offset[0]), float(point[1] + offset[1]))
+def _geometric_px_per_cm(scale: ScaleEstimate, split: PetioleSplit, factor: int) -> float:
+    """The scan's px/cm, or a nominal one from the blade's length when it is unknown."""
+    return scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px * factor, 1.0))
 
 
-def _petiole(split: PetioleSplit, frame: LeafFrame, offset: NDArray[np.float64]) -> Petiole:
+def _point(points: NDArray[np.float64]) -> tuple[float, float]:
+    return (float(points[0, 0]), float(points[0, 1]))
+
+
+def _petiole(
+    split: PetioleSplit,
+    frame: LeafFrame,
+    scan_px: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    factor: int,
+) -> Petiole:
     if not split.present:
         return Petiole.absent()
-    line = frame.to_leaf_cm(split.centreline_px + offset)
-    s = frame.px_per_cm
+    line = frame.to_leaf_cm(scan_px(split.centreline_px))
+    s = frame.px_per_cm / factor  # working px per cm
     return Petiole(
         True,
         float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()),

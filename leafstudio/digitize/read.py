@@ -23,7 +23,7 @@ import re
 import struct
 import warnings
 from collections.abc import Callable, Mapping
-from concurrent.futures import Executor
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -34,7 +34,14 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import ExifTags, Image, ImageFile, UnidentifiedImageError
 
-__all__ = ["MAX_PIXELS", "Scan", "ScanError", "read_scan", "read_scan_previewed"]
+__all__ = [
+    "MAX_PIXELS",
+    "Scan",
+    "ScanError",
+    "read_scan",
+    "read_scan_previewed",
+    "read_scan_staged",
+]
 
 #: Largest image accepted, in pixels (200 megapixels: an A3 page at 1200 dpi is ~ 270 Mpx,
 #: an A4 page at 1200 dpi ~ 140 Mpx). Larger files are refused *before* decoding, from the
@@ -198,18 +205,52 @@ def read_scan_previewed(
     ------
     ScanError
         As :func:`read_scan`.
+
+    See Also
+    --------
+    read_scan_staged : the same with a second, larger copy decoded in ``pool`` first.
+    """
+    return read_scan_staged(
+        path, lambda shape: (factor_of(shape), 1), lambda copy, _, shape: look_at(copy, shape), pool
+    )
+
+
+def read_scan_staged(
+    path: str | os.PathLike[str],
+    factors_of: Callable[[tuple[int, int]], tuple[int, int]],
+    look_at: Callable[
+        [NDArray[np.uint8], Callable[[], NDArray[np.uint8] | None], tuple[int, int]], _T
+    ],
+    pool: Executor,
+) -> tuple[Scan, _T | None]:
+    """:func:`read_scan_previewed`, with a second reduced copy decoded in ``pool`` first.
+
+    ``factors_of((H, W))`` gives ``(p, w)``: the copy at ``1 / p`` is decoded here and
+    handed to ``look_at(copy, working, (H, W))``, and ``working()`` gives the copy at
+    ``1 / w`` (``(H // w, W // w, 3)``), decoded in ``pool`` before the full picture (the
+    preview itself when ``w == p``; None when ``w`` is 1 or it cannot be decoded so). The
+    full picture is decoded in ``pool`` meanwhile; this returns once it is.
     """
     file = Path(os.fspath(path))
     data = _read_bytes(file)
     header = _jpeg_header(data)
-    factor = 0 if header is None else factor_of(header[0])
+    factor, work = (0, 1) if header is None else factors_of(header[0])
     if header is None or factor not in _REDUCED or min(header[0]) < 8 * factor:
         return _scan_from_bytes(data, file), None  # (a copy under 8 px a side: not worth it)
     shape, grey = header
+    copy: Future[NDArray[np.uint8] | None] | None = None
+    if work in _REDUCED and work != factor:
+        copy = pool.submit(_decode_reduced, data, shape, work, grey)
     decoding = pool.submit(_scan_from_bytes, data, file)
     try:
         preview = _decode_reduced(data, shape, factor, grey)
-        look = None if preview is None else look_at(preview, shape)
+
+        def working() -> NDArray[np.uint8] | None:
+            if copy is not None:
+                return copy.result()
+            return preview if work == factor else None
+
+        look = None if preview is None else look_at(preview, working, shape)
     finally:
         scan = decoding.result()  # a ScanError of the file wins over the look's errors
     return scan, look

@@ -97,6 +97,7 @@ __all__ = [
     "coarse_look",
     "estimate_background",
     "foreground_score",
+    "is_two_level",
     "leaf_mask",
     "segment_leaves",
 ]
@@ -1334,6 +1335,15 @@ def _fill_pinholes(
     out = crop.copy()
     out.ravel()[pixels[small[which]]] = True
     return out, filled
+
+
+def is_two_level(rgb: NDArray[np.uint8]) -> bool:
+    """Whether ``rgb`` (uint8 RGB) is a binary silhouette, segmented by level (not colour).
+
+    See the Notes of :func:`segment_leaves`. A photograph or scan is told at once, from a
+    sample of its pixels.
+    """
+    return _two_levels(np.ascontiguousarray(rgb)) is not None
 
 
 def _two_levels(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], NDArray[np.uint8]] | None:
