@@ -30,8 +30,8 @@ from leafstudio.digitize.segment import (
     pick_region,
     segment_leaves,
 )
-from leafstudio.digitize.texture import leaf_texture, texture_coordinates
-from leafstudio.digitize.work import reduced, to_scan_px, upsampled_mask, work_factor
+from leafstudio.digitize.texture import leaf_texture_of_working, texture_coordinates
+from leafstudio.digitize.work import reduced, to_scan_px, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
 from leafstudio.model import (
@@ -246,12 +246,11 @@ def _preview_look(
     factor = work_factor(shape)
     if factor == 1:
         return shape, 1, coarse_look(copy, shape), None
-    work = working()
+    work_shape = (shape[0] // factor, shape[1] // factor)
+    look = coarse_look(copy, work_shape) if copy.shape[0] < work_shape[0] else None
+    work = working()  # decoded meanwhile
     if work is None:
         return None
-    if work is copy:
-        return shape, factor, None, segment_leaves(work)
-    look = coarse_look(copy, (work.shape[0], work.shape[1]))
     return shape, factor, None, segment_leaves(work, look=look)
 
 
@@ -265,30 +264,15 @@ def _scale_of(
     """:func:`find_scale` of the scan with all its leaves masked (the mask made here too)."""
     if px_per_cm is not None or dpi is not None:  # the user's: no mask needed
         return find_scale(scan, px_per_cm=px_per_cm, dpi=dpi)
-    mask = _union(regions, factor, (scan.height, scan.width))
-    return find_scale(scan, mask, px_per_cm=px_per_cm, dpi=dpi)
+    return find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi, mask_factor=factor)
 
 
-def _union(
-    regions: list[LeafRegion], factor: int = 1, shape: tuple[int, int] | None = None
-) -> NDArray[np.bool_]:
-    """The leaves' tissue in a scan of ``shape``, their regions found at working ``factor``.
-
-    (The working copy covers the scan's whole ``factor`` x ``factor`` blocks; the last rows
-    or columns past them are left out.)
-    """
-    mask = np.zeros(regions[0].image_shape if shape is None else shape, dtype=bool)
+def _union(regions: list[LeafRegion]) -> NDArray[np.bool_]:
+    """The tissue of all the leaves, in the image they were found in."""
+    mask = np.zeros(regions[0].image_shape, dtype=bool)
     for region in regions:
-        r0, c0, r1, c1 = (factor * v for v in region.bbox)
-        if factor == 1:
-            tissue = region.crop_mask
-        else:
-            tissue = cv2.resize(
-                region.crop_mask.view(np.uint8),
-                (c1 - c0, r1 - r0),
-                interpolation=cv2.INTER_NEAREST,
-            ).view(bool)
-        mask[r0:r1, c0:c1] |= tissue
+        rows, cols = region.slices
+        mask[rows, cols] |= region.crop_mask
     return mask
 
 
@@ -368,7 +352,7 @@ def _model_from_region(
         return to_scan_px(points + offset, factor)
 
     def texture_of(leaf: NDArray[np.bool_]) -> tuple[NDArray[np.uint8], tuple[int, int]]:
-        return leaf_texture(rgb, upsampled_mask(leaf, factor))
+        return leaf_texture_of_working(rgb, leaf, factor)
 
     # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
     # the region's largest component): when the region is one piece that is all of it.

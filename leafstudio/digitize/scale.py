@@ -144,6 +144,7 @@ def find_scale(
     *,
     px_per_cm: float | None = None,
     dpi: float | None = None,
+    mask_factor: int = 1,
 ) -> ScaleEstimate:
     """Decide the scan's scale, trusting the user, then graph paper, then the DPI tag.
 
@@ -158,6 +159,10 @@ def find_scale(
         A scale the user knows; wins over everything (and over ``dpi``).
     dpi : float, optional
         A resolution the user knows (e.g. the scanner setting); wins over grid and tag.
+    mask_factor : int, optional
+        ``mask`` is given at the scan's scale reduced by this factor: shape
+        ``(H // f, W // f)``, each of its pixels an ``f`` x ``f`` block of the scan's (the
+        leaves found on a working copy, :mod:`leafstudio.digitize.work`).
 
     Returns
     -------
@@ -187,14 +192,20 @@ def find_scale(
         return ScaleEstimate(value / CM_PER_INCH, "user", f"{value:.4g} dpi, as given")
     height, width = scan.rgb.shape[:2]
     leaf = None
+    f = int(mask_factor)
+    if f < 1:
+        raise ValueError(f"mask_factor: must be a positive integer, got {mask_factor!r}")
     if mask is not None:
         leaf = np.asarray(mask, dtype=bool)
-        if leaf.shape != (height, width):
-            raise ValueError(f"mask shape {leaf.shape} does not match the scan ({height}, {width})")
-    tag_ok, tag_why = _dpi_tag_believable(scan, leaf)
+        if leaf.shape != (height // f, width // f):
+            raise ValueError(
+                f"mask shape {leaf.shape} does not match the scan ({height}, {width})"
+                + (f" reduced by {f}" if f > 1 else "")
+            )
+    tag_ok, tag_why = _dpi_tag_believable(scan, leaf, f)
     tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
 
-    grid = _detect_grid(scan.rgb, leaf)
+    grid = _detect_grid(scan.rgb, leaf, f)
     grid_why = "no graph-paper grid in the background"
     if grid is not None and grid.major_multiple is not None:
         minor_mm, how = 1.0, "assumed 1 mm squares"
@@ -291,20 +302,25 @@ def detect_grid(
     return _detect_grid(rgb, ~usable)
 
 
-def _detect_grid(rgb: NDArray[Any], leaf: NDArray[np.bool_] | None) -> GridDetection | None:
-    """:func:`detect_grid` with the leaf (True) given instead of the background."""
+def _detect_grid(
+    rgb: NDArray[Any], leaf: NDArray[np.bool_] | None, factor: int = 1
+) -> GridDetection | None:
+    """:func:`detect_grid` with the leaf (True) given instead of the background.
+
+    ``leaf`` may be at the image's scale reduced by ``factor`` (see :func:`find_scale`).
+    """
     array = np.asarray(rgb)
     if array.ndim not in (2, 3):
         raise ValueError(f"expected an (H, W, 3) or (H, W) image, got shape {array.shape}")
     height, width = array.shape[:2]
-    if leaf is not None and leaf.shape != (height, width):
-        raise ValueError(f"leaf mask shape {leaf.shape} != image {(height, width)}")
+    if leaf is not None and leaf.shape != (height // factor, width // factor):
+        raise ValueError(f"leaf mask shape {leaf.shape} != image {(height, width)} / {factor}")
     # A plain background (the common case) shows no strong spectral peak even in a few lines:
     # look at those first, and measure the spectrum properly only when something is there.
-    rough = _LeafRim.of(leaf, (height, width), exact=False)
+    rough = _LeafRim.of(leaf, (height, width), exact=False, factor=factor)
     if not any(_has_peak(_Lines(array, rough, axis), _PRECHECK_LINES) for axis in ("rows", "cols")):
         return None
-    rim = _LeafRim.of(leaf, (height, width))
+    rim = _LeafRim.of(leaf, (height, width), factor=factor)
     found: list[tuple[GridDetection, str]] = []
     for name in ("rows", "cols"):
         detection = _detect_axis(_Lines(array, rim, name), name)
@@ -350,12 +366,19 @@ class _LeafRim:
 
     @classmethod
     def of(
-        cls, leaf: NDArray[np.bool_] | None, shape: tuple[int, int], *, exact: bool = True
+        cls,
+        leaf: NDArray[np.bool_] | None,
+        shape: tuple[int, int],
+        *,
+        exact: bool = True,
+        factor: int = 1,
     ) -> _LeafRim:
         """The rim of ``leaf``: a disc of ~0.25 % of the image round it.
 
         Not ``exact``: the square around that disc, several times quicker to grow, which
-        keeps a little more off the paper (good enough for a first look).
+        keeps a little more off the paper (good enough for a first look). A ``leaf`` at the
+        image's scale reduced by ``factor`` is grown there (by the rim's reach in its
+        pixels, rounded up) and the result enlarged to the image's pixels.
         """
         empty = cls(np.zeros((0, 0), bool), (0, 0, 0, 0), shape)
         if leaf is None:
@@ -363,15 +386,26 @@ class _LeafRim:
         x, y, w, h = cv2.boundingRect(np.ascontiguousarray(leaf).view(np.uint8))
         if w == 0 or h == 0:
             return empty
-        height, width = shape
+        height, width = shape[0] // factor, shape[1] // factor
         reach = max(2, round(max(shape) / 400.0))
+        reach = -(-reach // factor)
         r0, r1 = max(0, y - reach), min(height, y + h + reach)
         c0, c1 = max(0, x - reach), min(width, x + w + reach)
         shape_of = cv2.MORPH_ELLIPSE if exact else cv2.MORPH_RECT
         kernel = cv2.getStructuringElement(shape_of, (2 * reach + 1, 2 * reach + 1))
         crop = np.ascontiguousarray(leaf[r0:r1, c0:c1]).view(np.uint8)
-        near = np.asarray(cv2.dilate(crop, kernel), dtype=np.uint8).view(bool)
-        return cls(near, (r0, r1, c0, c1), shape)
+        near = np.asarray(cv2.dilate(crop, kernel), dtype=np.uint8)
+        if factor > 1:
+            near = np.asarray(
+                cv2.resize(
+                    near,
+                    (near.shape[1] * factor, near.shape[0] * factor),
+                    interpolation=cv2.INTER_NEAREST,
+                ),
+                dtype=np.uint8,
+            )
+            r0, r1, c0, c1 = (factor * v for v in (r0, r1, c0, c1))
+        return cls(near.view(bool), (r0, r1, c0, c1), shape)
 
     def usable_fraction(self, axis: str) -> NDArray[np.float64]:
         """Fraction of paper (not leaf or rim) along each row (``"rows"``) or column."""
@@ -424,8 +458,8 @@ class _Lines:
         A coloured line on white paper darkens at least one channel strongly.
         """
         lines = self.image[index] if self.axis == "rows" else self.image[:, index].swapaxes(0, 1)
-        if lines.ndim == 3:
-            lines = lines[..., :3].min(axis=2)
+        if lines.ndim == 3:  # (the darkest of three channels, without a slow 3-wide reduce)
+            lines = np.minimum(np.minimum(lines[..., 0], lines[..., 1]), lines[..., 2])
         return lines.astype(np.float64), self.rim.usable(index, self.axis)
 
 
@@ -624,8 +658,13 @@ def _snr_near(spectrum: NDArray[np.float64], freq: float) -> float:
 # DPI tag
 
 
-def _dpi_tag_believable(scan: Scan, leaf: NDArray[np.bool_] | None) -> tuple[bool, str]:
-    """Whether the file's DPI tag can be believed, and a short reason either way."""
+def _dpi_tag_believable(
+    scan: Scan, leaf: NDArray[np.bool_] | None, factor: int = 1
+) -> tuple[bool, str]:
+    """Whether the file's DPI tag can be believed, and a short reason either way.
+
+    ``leaf`` may be at the scan's scale reduced by ``factor`` (see :func:`find_scale`).
+    """
     if scan.dpi is None:
         return False, "the file has no DPI tag"
     x_dpi, y_dpi = scan.dpi
@@ -655,7 +694,7 @@ def _dpi_tag_believable(scan: Scan, leaf: NDArray[np.bool_] | None) -> tuple[boo
             f"scanner page ({low:g}..{high:g} in a side)"
         )
     if leaf is not None and leaf.any():
-        length_cm = _largest_leaf_length_px(leaf) / (value / CM_PER_INCH)
+        length_cm = factor * _largest_leaf_length_px(leaf) / (value / CM_PER_INCH)
         lo_cm, hi_cm = LEAF_LENGTH_RANGE_CM
         if not lo_cm <= length_cm <= hi_cm:
             return False, f"{text} would make the leaf {length_cm:.2g} cm long"

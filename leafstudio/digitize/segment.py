@@ -1067,7 +1067,8 @@ def _coarse_field(
     hc, wc = small.shape[:2]
     coarse = _Planes.of(small, bg, blur=False)
     spread = cv2.morphologyEx(small, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
-    uniform = cv2.reduce(spread.reshape(-1, 3), 1, cv2.REDUCE_MAX).reshape(hc, wc) <= _SURE_RANGE
+    # No channel varies by more than _SURE_RANGE (one pass, not a 3-wide reduce).
+    uniform = np.asarray(cv2.inRange(spread, (0, 0, 0), (_SURE_RANGE,) * 3)) > 0
     sure_leaf = uniform & (
         _above(coarse.dark, _SURE_MARGIN * cuts.dark_strong)
         | _above(coarse.chroma, _SURE_MARGIN * cuts.chroma)

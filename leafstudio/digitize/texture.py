@@ -37,7 +37,13 @@ ALPHA_SIGMA_PX = 0.6
 #: Outermost tissue pixels (px) whose colour is replaced by the interior's.
 DEFAULT_BLEED_PX = 2.0
 
-__all__ = ["ALPHA_SIGMA_PX", "DEFAULT_BLEED_PX", "leaf_texture", "texture_coordinates"]
+__all__ = [
+    "ALPHA_SIGMA_PX",
+    "DEFAULT_BLEED_PX",
+    "leaf_texture",
+    "leaf_texture_of_working",
+    "texture_coordinates",
+]
 
 
 def _as_rgb8(image: ArrayLike) -> UInt8Array:
@@ -112,41 +118,137 @@ def leaf_texture(
     tissue = np.asarray(mask).astype(bool)
     if tissue.shape != image.shape[:2]:
         raise ValueError(f"mask: shape {tissue.shape} differs from the image's {image.shape[:2]}")
+    _check_margins(pad_px, bleed_px)
+    crop_rgb, crop_mask, origin = _crop(image, tissue, int(pad_px))
+    interior = _interior_or_all(crop_mask, float(bleed_px))
+    return _with_alpha(_push_pull(crop_rgb, interior), crop_mask), origin
+
+
+def leaf_texture_of_working(
+    rgb: ArrayLike,
+    mask: NDArray[np.bool_],
+    factor: int,
+    *,
+    pad_px: int = 4,
+    bleed_px: float = DEFAULT_BLEED_PX,
+) -> tuple[UInt8Array, tuple[int, int]]:
+    """:func:`leaf_texture` of a leaf found on a copy of ``rgb`` reduced by ``factor``.
+
+    ``mask`` is the leaf at the reduced scale, ``(H // f, W // f)``; it is upsampled to
+    ``rgb``'s resolution (:func:`~leafstudio.digitize.work.upsampled_mask`) and the texture
+    cut from ``rgb`` itself. The fill under the edge and outside it is pulled at the reduced
+    scale (from ``rgb``'s interior reduced by box averaging) and upsampled: it only has to
+    vary smoothly, and that is a quarter of the work at ``factor`` 2. With ``factor`` 1
+    this is :func:`leaf_texture`.
+    """
+    if factor == 1:
+        return leaf_texture(rgb, mask, pad_px=pad_px, bleed_px=bleed_px)
+    image = _as_rgb8(rgb)
+    small = np.asarray(mask, dtype=bool)
+    f = int(factor)
+    if small.shape != (image.shape[0] // f, image.shape[1] // f):
+        raise ValueError(
+            f"mask: shape {small.shape} is not the image's {image.shape[:2]} reduced by {f}"
+        )
+    _check_margins(pad_px, bleed_px)
+    # The texture's box, in whole working pixels: the leaf's blocks and the margin. (The
+    # upsampled mask's edge runs along the blocks' outer sides, so its box is the blocks'.)
+    x, y, bw, bh = cv2.boundingRect(small.view(np.uint8))
+    if bw == 0 or bh == 0:
+        raise ValueError("mask: holds no tissue")
+    pad = -(-int(pad_px) // f)
+    wy, wx, wh, ww = y - pad, x - pad, bh + 2 * pad, bw + 2 * pad
+    window = _window(small.view(np.uint8), wy, wx, wh, ww) * np.uint8(255)
+    row0, col0, h, w = f * wy, f * wx, f * wh, f * ww
+    # At full resolution only what must be: the mask (0/255), the scan's window, the
+    # interior, one colour buffer, the alpha and the result.
+    tissue = np.asarray(cv2.resize(window, (w, h), interpolation=cv2.INTER_LINEAR), np.uint8)
+    cv2.threshold(tissue, 127, 255, cv2.THRESH_BINARY, dst=tissue)  # as upsampled_mask
+    crop_rgb = _window(image, row0, col0, h, w)
+    known = _interior(tissue, float(bleed_px)).view(np.uint8) * np.uint8(255)
+    if cv2.countNonZero(known) == 0:  # a sliver thinner than the fringe: trust all of it
+        known = tissue
+    colour = np.zeros((h, w, 3), np.uint8)
+    cv2.copyTo(crop_rgb, known, colour)  # premultiplied by coverage (0 or 1)
+    # The interior's colours and coverage box-averaged to the working scale, filled there
+    # by push-pull, upsampled into the colour buffer; then the interior's own colours.
+    summed = cv2.resize(colour, (ww, wh), interpolation=cv2.INTER_AREA)
+    cover = np.asarray(cv2.resize(known, (ww, wh), interpolation=cv2.INTER_AREA), np.uint8)
+    own = np.asarray(cv2.divide(summed, cv2.merge([cover, cover, cover]), scale=255.0), np.uint8)
+    filled = _push_pull(own, cover > 0)
+    cv2.resize(filled, (w, h), dst=colour, interpolation=cv2.INTER_LINEAR)
+    cv2.copyTo(crop_rgb, known, colour)
+    return _with_alpha(colour, tissue, scaled=True), (row0, col0)
+
+
+def _window(array: UInt8Array, row0: int, col0: int, h: int, w: int) -> UInt8Array:
+    """``array[row0 : row0 + h, col0 : col0 + w]``, zero where that runs past its edges.
+
+    A view when the window lies inside the array.
+    """
+    r0, c0 = max(row0, 0), max(col0, 0)
+    r1, c1 = min(row0 + h, array.shape[0]), min(col0 + w, array.shape[1])
+    if (r0, c0, r1, c1) == (row0, col0, row0 + h, col0 + w):
+        return array[r0:r1, c0:c1]
+    out = np.zeros((h, w, *array.shape[2:]), array.dtype)
+    if r1 > r0 and c1 > c0:
+        out[r0 - row0 : r1 - row0, c0 - col0 : c1 - col0] = array[r0:r1, c0:c1]
+    return out
+
+
+def _check_margins(pad_px: int, bleed_px: float) -> None:
     if int(pad_px) < 0 or not (float(bleed_px) >= 0.0 and math.isfinite(bleed_px)):
         raise ValueError("pad_px and bleed_px must be >= 0")
-    rows = np.nonzero(tissue.any(axis=1))[0]
-    cols = np.nonzero(tissue.any(axis=0))[0]
-    if rows.size == 0:
-        raise ValueError("mask: holds no tissue")
-    pad = int(pad_px)
-    row0, col0 = int(rows[0]) - pad, int(cols[0]) - pad
-    h, w = int(rows[-1]) - row0 + 1 + pad, int(cols[-1]) - col0 + 1 + pad
 
-    # The crop, zero-padded where it runs past the image.
+
+def _crop(
+    image: UInt8Array, tissue: NDArray[np.bool_], pad: int
+) -> tuple[UInt8Array, UInt8Array, tuple[int, int]]:
+    """The image and the mask (0/1) cropped to the tissue's box plus ``pad``, and its corner.
+
+    Zero-padded where the box runs past the image.
+    """
+    x, y, bw, bh = cv2.boundingRect(tissue.view(np.uint8))
+    if bw == 0 or bh == 0:
+        raise ValueError("mask: holds no tissue")
+    row0, col0 = y - pad, x - pad
+    h, w = bh + 2 * pad, bw + 2 * pad
     src_r0, src_c0 = max(row0, 0), max(col0, 0)
     src_r1, src_c1 = min(row0 + h, image.shape[0]), min(col0 + w, image.shape[1])
+    if (src_r0, src_c0, src_r1, src_c1) == (row0, col0, row0 + h, col0 + w):
+        crop_rgb = np.ascontiguousarray(image[src_r0:src_r1, src_c0:src_c1])
+        crop_mask = np.ascontiguousarray(tissue[src_r0:src_r1, src_c0:src_c1]).view(np.uint8)
+        return crop_rgb, crop_mask, (row0, col0)
     dst = (slice(src_r0 - row0, src_r1 - row0), slice(src_c0 - col0, src_c1 - col0))
     crop_mask = np.zeros((h, w), np.uint8)
     crop_mask[dst] = tissue[src_r0:src_r1, src_c0:src_c1]
     crop_rgb = np.zeros((h, w, 3), np.uint8)
     crop_rgb[dst] = image[src_r0:src_r1, src_c0:src_c1]
+    return crop_rgb, crop_mask, (row0, col0)
 
-    interior = _interior(crop_mask, float(bleed_px))
+
+def _interior_or_all(crop_mask: UInt8Array, bleed_px: float) -> NDArray[np.bool_]:
+    interior = _interior(crop_mask, bleed_px)
     if not interior.any():  # a sliver thinner than the fringe: trust all of it
         interior = crop_mask > 0
-    colour = _push_pull(crop_rgb, interior)
+    return interior
 
+
+def _with_alpha(colour: UInt8Array, crop_mask: UInt8Array, *, scaled: bool = False) -> UInt8Array:
+    """RGBA: ``colour`` and the alpha edge of ``crop_mask`` (0/1; 0/255 when ``scaled``)."""
     soft = cv2.GaussianBlur(
-        crop_mask * np.uint8(255), (0, 0), ALPHA_SIGMA_PX, borderType=cv2.BORDER_CONSTANT
+        crop_mask if scaled else crop_mask * np.uint8(255),
+        (0, 0),
+        ALPHA_SIGMA_PX,
+        borderType=cv2.BORDER_CONSTANT,
     )
     # The Gaussian's far tail (a few 1/255 steps) is noise: the ramp is the first ring of
     # texels on either side of the edge.
-    alpha = np.asarray(cv2.LUT(soft, _ALPHA_TAILS))
+    alpha = np.asarray(cv2.LUT(soft, _ALPHA_TAILS, dst=soft))
     # The colour with an alpha channel added, then the alpha written into it (quicker than
     # interleaving the four channels with mixChannels).
     rgba = np.asarray(cv2.cvtColor(colour, cv2.COLOR_RGB2RGBA), dtype=np.uint8)
-    rgba = np.asarray(cv2.insertChannel(np.ascontiguousarray(alpha), rgba, 3), dtype=np.uint8)
-    return rgba, (row0, col0)
+    return np.asarray(cv2.insertChannel(np.ascontiguousarray(alpha), rgba, 3), dtype=np.uint8)
 
 
 #: Alpha lookup that zeroes the Gaussian's far tails (<= 2) and saturates its top (>= 253).

@@ -19,7 +19,9 @@ import pytest
 from leafstudio.digitize import work
 from leafstudio.digitize.build import build_leaf
 from leafstudio.digitize.read import read_scan, read_scan_staged
+from leafstudio.digitize.scale import find_scale
 from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan, write_scan
+from leafstudio.digitize.texture import leaf_texture, leaf_texture_of_working
 from leafstudio.model import LeafModel
 
 LEAF = LeafSpec(petiole_curvature_per_cm=0.1, holes=2)
@@ -195,3 +197,37 @@ def test_a_silhouette_is_worked_at_its_own_resolution(truth) -> None:  # type: i
         lowered = build_leaf(silhouette, dpi=300)
     assert lowered.measurements == own.measurements
     np.testing.assert_array_equal(lowered.landmarks.contour_px, own.landmarks.contour_px)
+
+
+def test_the_working_texture_is_the_full_one_but_for_the_fill(truth) -> None:  # type: ignore[no-untyped-def]
+    # The same leaf cut from the same scan: alpha identical, the scan's own colours wherever
+    # the leaf is well inside, and only the bled fill (pulled at the working scale) differs.
+    rgb = truth.image_rgb
+    small = work.reduced(np.dstack([truth.mask.astype(np.uint8) * 255] * 3), 2)[..., 0] >= 128
+    full_mask = work.upsampled_mask(small, 2)
+    h, w = full_mask.shape
+    reference, origin = leaf_texture(rgb[:h, :w], full_mask)
+    scaled, scaled_origin = leaf_texture_of_working(rgb[:h, :w], small, 2)
+    assert scaled_origin == origin and scaled.shape == reference.shape
+    np.testing.assert_array_equal(scaled[..., 3], reference[..., 3])
+    inside = cv2.erode(full_mask.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    rows, cols = np.nonzero(inside)
+    crop_inside = np.zeros(reference.shape[:2], bool)
+    crop_inside[rows - origin[0], cols - origin[1]] = True
+    np.testing.assert_array_equal(scaled[crop_inside, :3], reference[crop_inside, :3])
+    edge = reference[..., 3] > 0
+    difference = np.abs(scaled[..., :3].astype(int) - reference[..., :3].astype(int))[edge]
+    assert difference.mean() < 1.0 and np.percentile(difference, 99) <= 12
+
+
+def test_the_scale_reads_a_reduced_mask_as_the_full_one(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    graph = synthesize_scan(LeafSpec(), ScanSpec(dpi=300, background="graph-paper"), rng=3)
+    scan = read_scan(graph.image_rgb)
+    small = work.reduced(np.dstack([graph.mask.astype(np.uint8) * 255] * 3), 2)[..., 0] >= 128
+    full = find_scale(scan, graph.mask)
+    reduced = find_scale(scan, small, mask_factor=2)
+    assert full.source == reduced.source == "grid"
+    assert reduced.px_per_cm == pytest.approx(full.px_per_cm, rel=1e-3)
+    assert reduced.px_per_cm == pytest.approx(graph.px_per_cm, rel=0.01)
+    with pytest.raises(ValueError, match="reduced by 2"):
+        find_scale(scan, graph.mask, mask_factor=2)
