@@ -1,14 +1,16 @@
 """End-to-end digitizer speed on the 3307x4677 scan, beside a bare OpenCV floor.
 
 Run: ``python benchmarks/bench_digitize.py [SCAN]`` (default
-``../shared/scans/leafareavision__raw_img1.jpg``). Prints the median of 5 runs of
+``../shared/scans/leafareavision__raw_img1.jpg``). Runs, alternately (so both see the same
+spells of a shared machine), 7 times each:
 
 - the floor: ``cv2.imread`` + grey + Otsu threshold + largest external contour + its area;
-- ``build_leaf`` end to end (read, segment, scale, petiole, outline, mesh, texture), with the
-  time of each stage from one run;
+- ``build_leaf`` end to end (read, segment, scale, petiole, outline, mesh, texture);
 
-their ratio, and the peak memory (``tracemalloc`` of Python allocations, and the process's peak
-resident size). Asserts nothing.
+and prints their medians, the median and range of the ratio within each pair, the time of
+each stage run one after another on one thread (their sum is the build's work, which the
+build spreads over two threads), and the peak memory (``tracemalloc`` of Python
+allocations, and the process's peak resident size). Asserts nothing.
 """
 
 from __future__ import annotations
@@ -18,14 +20,17 @@ import statistics
 import sys
 import time
 import tracemalloc
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
 
 from leafstudio.digitize import build
+from leafstudio.digitize.petiole import split_component
 from leafstudio.digitize.read import read_scan
 from leafstudio.digitize.scale import find_scale
 from leafstudio.digitize.segment import segment_leaves
+from leafstudio.digitize.work import reduced, work_factor
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "scans" / "leafareavision__raw_img1.jpg"
 
@@ -38,29 +43,35 @@ def floor(path: Path) -> float:
     return float(cv2.contourArea(max(contours, key=cv2.contourArea)))
 
 
-def median_s(fn, repeats: int = 5) -> float:  # type: ignore[no-untyped-def]
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def stages(path: Path) -> list[tuple[str, float]]:
+    """Each stage of a build, one after another on this thread: ``(name, seconds)``."""
     out = []
     t = time.perf_counter()
     scan = read_scan(path)
-    out.append(("read", time.perf_counter() - t))
+    out.append(("read (full decode)", time.perf_counter() - t))
+    factor = work_factor(scan.rgb.shape)
     t = time.perf_counter()
-    regions = segment_leaves(scan.rgb)
+    copy = reduced(scan.rgb, factor)
+    out.append((f"working copy (1/{factor})", time.perf_counter() - t))
+    t = time.perf_counter()
+    regions = segment_leaves(copy)
     out.append(("segment", time.perf_counter() - t))
     t = time.perf_counter()
-    scale = find_scale(scan, build._union(regions))
+    scale = find_scale(scan, build._union(regions), mask_factor=factor)
     out.append(("scale", time.perf_counter() - t))
-    t = time.perf_counter()
-    build.model_from_region(scan, regions[0], scale)
-    out.append(("petiole+outline+mesh+texture", time.perf_counter() - t))
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        t = time.perf_counter()
+        region = regions[0]
+        split = split_component(
+            region.crop_mask, region.crop_filled, (0, 0), region.crop_mask.shape
+        )
+        out.append(("petiole", time.perf_counter() - t))
+        del split
+        t = time.perf_counter()
+        build._model_from_region(
+            scan, factor, region, lambda: scale, pool, tolerance_mm=None, motion=None
+        )
+        out.append(("model (petiole again, outline, mesh, texture)", time.perf_counter() - t))
     return out
 
 
@@ -70,14 +81,27 @@ def main() -> None:
         sys.exit(f"{path}: not found (the real scans live in ../shared/scans)")
     floor(path)
     build.build_leaf(path)  # warm-up: imports, caches
-    floor_s = median_s(lambda: floor(path))
-    full_s = median_s(lambda: build.build_leaf(path))
+    floors, builds = [], []
+    for _ in range(7):
+        t = time.perf_counter()
+        floor(path)
+        floors.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        build.build_leaf(path)
+        builds.append(time.perf_counter() - t)
+    floor_s, full_s = statistics.median(floors), statistics.median(builds)
+    ratios = sorted(b / f for b, f in zip(builds, floors, strict=True))
     print(f"scan: {path.name}")
     print(f"floor (cv2 read + Otsu + largest contour + area): {floor_s:.3f} s")
     print(
         f"build_leaf end to end:                            {full_s:.3f} s  "
         f"ratio {full_s / floor_s:.1f}  (targets: <= 3x the floor, < 1 s)"
     )
+    print(
+        f"ratio within each pair: median {statistics.median(ratios):.2f}, "
+        f"{ratios[0]:.2f} to {ratios[-1]:.2f}"
+    )
+    print("stages, one after another on one thread:")
     for name, seconds in stages(path):
         print(f"  {name:30s} {seconds:.3f} s")
     tracemalloc.start()

@@ -117,16 +117,19 @@ def build_leaf(
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
         region = _pick_region(regions, pick, (scan.height, scan.width), factor)
         report(0.45, "segmented")
-        # The scale is only needed at the end: decide it on a second core, after the
+        # The scale is only needed at the end: it is queued on the second core after the
         # texture (queued first by _model_from_region, the petiole and outline meanwhile
-        # found here).
+        # found here), and decided here instead if this thread gets there first.
         holder: list[Future[ScaleEstimate]] = []
 
         def ask_scale() -> None:
             holder.append(pool.submit(_scale_of, scan, factor, regions, px_per_cm, dpi))
 
         def scale_now() -> ScaleEstimate:
-            scale = holder[0].result()
+            job = holder[0]
+            scale = (
+                _scale_of(scan, factor, regions, px_per_cm, dpi) if job.cancel() else job.result()
+            )
             report(0.55, "scale")
             return scale
 
