@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import cv2
 import numpy as np
@@ -30,7 +30,7 @@ from leafstudio.digitize.segment import (
     pick_region,
     segment_leaves,
 )
-from leafstudio.digitize.texture import leaf_texture_of_working, texture_coordinates
+from leafstudio.digitize.texture import TextureParts, texture_coordinates, texture_parts
 from leafstudio.digitize.work import reduced, to_scan_px, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
@@ -117,32 +117,17 @@ def build_leaf(
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
         region = _pick_region(regions, pick, (scan.height, scan.width), factor)
         report(0.45, "segmented")
+
         # The scale is only needed at the end: it is queued on the second core after the
-        # texture (queued first by _model_from_region, the petiole and outline meanwhile
-        # found here), and decided here instead if this thread gets there first.
-        holder: list[Future[ScaleEstimate]] = []
-
-        def ask_scale() -> None:
-            holder.append(pool.submit(_scale_of, scan, factor, regions, px_per_cm, dpi))
-
-        def scale_now() -> ScaleEstimate:
-            job = holder[0]
-            scale = (
-                _scale_of(scan, factor, regions, px_per_cm, dpi) if job.cancel() else job.result()
-            )
-            report(0.55, "scale")
-            return scale
+        # texture's colour (queued first by _model_from_region, the petiole and outline
+        # meanwhile found here).
+        def scale_job() -> _Job[ScaleEstimate]:
+            return _Job(pool, _scale_of, scan, factor, regions, px_per_cm, dpi)
 
         model = _model_from_region(
-            scan,
-            factor,
-            region,
-            scale_now,
-            pool,
-            tolerance_mm=tolerance_mm,
-            motion=motion,
-            queued=ask_scale,
+            scan, factor, region, scale_job, pool, tolerance_mm=tolerance_mm, motion=motion
         )
+        report(0.9, "model")
     report(1.0, "built")
     return model
 
@@ -161,7 +146,7 @@ def build_leaves(
         scan, factor, regions = _read_and_segment(image_or_path, pool, _silent)
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        scale = _scale_of(scan, factor, regions, px_per_cm, dpi)
+        scale = _Job.done(_scale_of(scan, factor, regions, px_per_cm, dpi))
         models = []
         for i, region in enumerate(regions):
             models.append(
@@ -257,6 +242,46 @@ def _preview_look(
     return shape, factor, None, segment_leaves(work, look=look)
 
 
+_T = TypeVar("_T")
+
+
+class _Job(Generic[_T]):
+    """A call queued on the build's second thread, made here instead if it has not started.
+
+    (A thread that would otherwise wait takes the work on: :meth:`steal`.)
+    """
+
+    def __init__(
+        self, pool: ThreadPoolExecutor | None, fn: Callable[..., _T], *args: object
+    ) -> None:
+        self._fn, self._args = fn, args
+        self._future: Future[_T] | None = None if pool is None else pool.submit(fn, *args)
+        self._value: tuple[_T] | None = None
+
+    @classmethod
+    def done(cls, value: _T) -> _Job[_T]:
+        """A job whose result is known already."""
+        job: _Job[_T] = cls(None, lambda: value)
+        job._value = (value,)
+        return job
+
+    def steal(self) -> bool:
+        """Make the call here if the other thread has not started it; whether it was."""
+        if self._value is not None or self._future is None or not self._future.cancel():
+            return False
+        self._value = (self._fn(*self._args),)
+        return True
+
+    def result(self) -> _T:
+        """The call's result, made here if it had not been started."""
+        if self._value is None:
+            self.steal()
+        if self._value is not None:
+            return self._value[0]
+        assert self._future is not None
+        return self._future.result()
+
+
 def _scale_of(
     scan: Scan,
     factor: int,
@@ -317,7 +342,13 @@ def model_from_region(
     """
     with ThreadPoolExecutor(max_workers=1) as pool:
         return _model_from_region(
-            scan, 1, region, lambda: scale, pool, tolerance_mm=tolerance_mm, motion=motion
+            scan,
+            1,
+            region,
+            lambda: _Job.done(scale),
+            pool,
+            tolerance_mm=tolerance_mm,
+            motion=motion,
         )
 
 
@@ -325,18 +356,17 @@ def _model_from_region(
     scan: Scan,
     factor: int,
     region: LeafRegion,
-    scale_of: Callable[[], ScaleEstimate],
+    scale_job: Callable[[], _Job[ScaleEstimate]],
     pool: ThreadPoolExecutor,
     *,
     tolerance_mm: float | None,
     motion: MotionParams | None,
-    queued: Callable[[], None] | None = None,
 ) -> LeafModel:
     """:func:`model_from_region` of a region found at working ``factor``.
 
-    The scale is asked for (``scale_of()``) only when needed. The texture is made in
-    ``pool`` meanwhile when the region is one piece (it needs only the leaf's tissue, which
-    is then all of the region); ``queued()`` is called once it is queued there.
+    The scale comes from ``scale_job()``, asked for once the texture's colour is queued in
+    ``pool`` (made there when the region is one piece: it needs only the leaf's tissue,
+    which is then all of the region).
     """
     # Work on the leaf's neighbourhood, not the whole page.
     pad = 8
@@ -354,15 +384,17 @@ def _model_from_region(
         """Points of the leaf's neighbourhood (working pixels) in the scan's pixels."""
         return to_scan_px(points + offset, factor)
 
-    def texture_of(leaf: NDArray[np.bool_]) -> tuple[NDArray[np.uint8], tuple[int, int]]:
-        return leaf_texture_of_working(rgb, leaf, factor)
+    def parts_of(leaf: NDArray[np.bool_]) -> TextureParts:
+        return texture_parts(rgb, leaf, factor)
 
     # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
-    # the region's largest component): when the region is one piece that is all of it.
+    # the region's largest component): when the region is one piece that is all of it. Its
+    # colour is made on the other thread meanwhile, then (after anything ``queued``) its
+    # alpha, unless this thread is free first and takes that on.
     one_piece = region.is_one_piece
-    texture = pool.submit(texture_of, tissue) if one_piece else None
-    if queued is not None:
-        queued()
+    colour = pool.submit(parts_of, tissue) if one_piece else None
+    scale_queued = scale_job()
+    texture = None if colour is None else _Job(pool, lambda: colour.result().rgba())
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
         origin = (rr.start - r0, cc.start - c0)
@@ -372,7 +404,7 @@ def _model_from_region(
     leaf = split.blade_mask | split.petiole_mask
     scale: ScaleEstimate | None = None
     if tolerance_mm is not None:  # the tolerance is in mm: the scale is needed now
-        scale = scale_of()
+        scale = scale_queued.result()
     outline = simplify_outline(
         _outer_contour(split.blade_mask),
         split.blade_mask,
@@ -381,15 +413,24 @@ def _model_from_region(
     )
     vertices_local, triangles = triangulate_lamina(outline.polygon)
     leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
+    # What the other thread has not started yet is done here (the scale first: the alpha
+    # needs the colour, which that thread makes before the scale).
+    if not scale_queued.steal() and texture is not None:
+        texture.steal()
     if scale is None:
-        scale = scale_of()
+        scale = scale_queued.result()
     geometric_px_per_cm = _geometric_px_per_cm(scale, split, factor)
     frame = LeafFrame(
         _point(scan_px(np.asarray([split.base_px]))), split.axis_px, geometric_px_per_cm
     )
     petiole = _petiole(split, frame, scan_px, factor)
     # Only the mesh's texture coordinates wait for the texture (made on the other thread).
-    rgba, origin_local = texture_of(leaf) if texture is None else texture.result()
+    if colour is None or texture is None:
+        parts = parts_of(leaf)
+        rgba = parts.rgba()
+    else:
+        parts, rgba = colour.result(), texture.result()
+    origin_local = parts.origin
     vertices_px = scan_px(vertices_local)
     mesh = LaminaMesh(
         frame.to_leaf_cm(vertices_px),

@@ -23,6 +23,7 @@ since OpenGL puts the first row of the data at ``t = 0``. Do not flip the image 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Final
 
 import cv2
@@ -40,9 +41,11 @@ DEFAULT_BLEED_PX = 2.0
 __all__ = [
     "ALPHA_SIGMA_PX",
     "DEFAULT_BLEED_PX",
+    "TextureParts",
     "leaf_texture",
     "leaf_texture_of_working",
     "texture_coordinates",
+    "texture_parts",
 ]
 
 
@@ -114,14 +117,8 @@ def leaf_texture(
     >>> rgba.shape, (row0, col0), rgba[0, 0].tolist()
     ((38, 33, 4), (6, 16), [40, 120, 30, 0])
     """
-    image = _as_rgb8(rgb)
-    tissue = np.asarray(mask).astype(bool)
-    if tissue.shape != image.shape[:2]:
-        raise ValueError(f"mask: shape {tissue.shape} differs from the image's {image.shape[:2]}")
-    _check_margins(pad_px, bleed_px)
-    crop_rgb, crop_mask, origin = _crop(image, tissue, int(pad_px))
-    interior = _interior_or_all(crop_mask, float(bleed_px))
-    return _with_alpha(_push_pull(crop_rgb, interior), crop_mask), origin
+    parts = texture_parts(rgb, mask, 1, pad_px=pad_px, bleed_px=bleed_px)
+    return parts.rgba(), parts.origin
 
 
 def leaf_texture_of_working(
@@ -141,8 +138,60 @@ def leaf_texture_of_working(
     vary smoothly, and that is a quarter of the work at ``factor`` 2. With ``factor`` 1
     this is :func:`leaf_texture`.
     """
+    parts = texture_parts(rgb, mask, factor, pad_px=pad_px, bleed_px=bleed_px)
+    return parts.rgba(), parts.origin
+
+
+@dataclass(frozen=True, eq=False)
+class TextureParts:
+    """A leaf texture before its alpha channel is added (:meth:`rgba`).
+
+    Made by :func:`texture_parts`, in two steps so that a build can make them on
+    different threads.
+
+    Attributes
+    ----------
+    colour : ndarray of uint8, shape (h, w, 3)
+        The texture's colour: the scan's inside the tissue, bled outside it.
+    tissue : ndarray of uint8, shape (h, w)
+        The leaf's tissue in the texture, 0/1 (or 0/255 when ``scaled``).
+    origin : tuple of int
+        ``(row0, col0)``: the image position of the texture's first texel (may be
+        negative).
+    scaled : bool
+        Whether ``tissue`` is 0/255.
+    """
+
+    colour: UInt8Array
+    tissue: UInt8Array
+    origin: tuple[int, int]
+    scaled: bool = False
+
+    def rgba(self) -> UInt8Array:
+        """The texture: :attr:`colour` and the alpha edge of :attr:`tissue`."""
+        return _with_alpha(self.colour, self.tissue, scaled=self.scaled)
+
+
+def texture_parts(
+    rgb: ArrayLike,
+    mask: ArrayLike,
+    factor: int = 1,
+    *,
+    pad_px: int = 4,
+    bleed_px: float = DEFAULT_BLEED_PX,
+) -> TextureParts:
+    """:func:`leaf_texture` (``factor`` 1) or :func:`leaf_texture_of_working`, but the alpha."""
     if factor == 1:
-        return leaf_texture(rgb, mask, pad_px=pad_px, bleed_px=bleed_px)
+        image = _as_rgb8(rgb)
+        tissue = np.asarray(mask).astype(bool)
+        if tissue.shape != image.shape[:2]:
+            raise ValueError(
+                f"mask: shape {tissue.shape} differs from the image's {image.shape[:2]}"
+            )
+        _check_margins(pad_px, bleed_px)
+        crop_rgb, crop_mask, origin = _crop(image, tissue, int(pad_px))
+        interior = _interior_or_all(crop_mask, float(bleed_px))
+        return TextureParts(_push_pull(crop_rgb, interior), crop_mask, origin)
     image = _as_rgb8(rgb)
     small = np.asarray(mask, dtype=bool)
     f = int(factor)
@@ -178,7 +227,7 @@ def leaf_texture_of_working(
     filled = _push_pull(own, cover > 0)
     cv2.resize(filled, (w, h), dst=colour, interpolation=cv2.INTER_LINEAR)
     cv2.copyTo(crop_rgb, known, colour)
-    return _with_alpha(colour, tissue, scaled=True), (row0, col0)
+    return TextureParts(colour, tissue, (row0, col0), scaled=True)
 
 
 def _window(array: UInt8Array, row0: int, col0: int, h: int, w: int) -> UInt8Array:
