@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from leafstudio.digitize import work
-from leafstudio.digitize.build import build_leaf
+from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan, read_scan_staged
 from leafstudio.digitize.scale import find_scale
 from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan, write_scan
@@ -184,6 +184,9 @@ def test_a_point_picks_its_leaf_in_scan_pixels() -> None:
         patch.setattr(work, "WORK_MAX_PIXELS", page.shape[0] * page.shape[1] // 3)
         default = build_leaf(page, dpi=200)
         picked = build_leaf(page, dpi=200, pick=at)
+        every = build_leaves(page, dpi=200)
+    assert [m.measurements.blade_length for m in every] == pytest.approx([8.0, 5.0], rel=0.03)
+    assert every[1].landmarks.tip_px == pytest.approx(picked.landmarks.tip_px, abs=1e-6)
     assert default.measurements.blade_length == pytest.approx(8.0, rel=0.03)
     assert picked.measurements.blade_length == pytest.approx(5.0, rel=0.03)
     assert np.hypot(*np.subtract(picked.landmarks.tip_px, at)) <= 0.03 * 5.0 * 200 / 2.54
