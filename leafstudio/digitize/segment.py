@@ -379,6 +379,7 @@ def coarse_look(
     shape: tuple[int, int],
     *,
     background: BackgroundModel | None = None,
+    factor: int | None = None,
 ) -> CoarseLook:
     """The coarse half of :func:`segment_leaves` of a large scan, from a reduced copy of it.
 
@@ -398,6 +399,10 @@ def coarse_look(
         ``(H, W)`` of the scan.
     background : BackgroundModel, optional
         As for :func:`segment_leaves`.
+    factor : int, optional
+        The copy's reduction, if not the scan's :func:`coarse_factor` (a coarser copy is
+        quicker to look at; more of the scan is then classified in full). When the copy is
+        no longer than :data:`WORK_SIDE`, the bed and the cuts are estimated on it as it is.
 
     Returns
     -------
@@ -406,11 +411,11 @@ def coarse_look(
     Raises
     ------
     ValueError
-        If ``preview`` is not the size of the scan reduced by its coarse factor (or that is
-        1: a scan that small is classified in full).
+        If ``preview`` is not the size of the scan reduced by the factor (or that is 1: a
+        scan that small is classified in full).
     """
     height, width = int(shape[0]), int(shape[1])
-    f = coarse_factor((height, width))
+    f = coarse_factor((height, width)) if factor is None else int(factor)
     if f < 2 or preview.dtype != np.uint8 or preview.shape != (height // f, width // f, 3):
         raise ValueError(
             f"preview: shape {preview.shape} is not the {width} x {height} px scan "
@@ -1712,6 +1717,8 @@ def _reduced_from(
     height, width = shape[:2]
     scale = WORK_SIDE / max(height, width)
     source, _ = coarse
+    if max(source.shape[:2]) <= WORK_SIDE:  # the coarse copy is small enough itself
+        return source
     size = (max(2, round(width * scale)), max(2, round(height * scale)))
     small = np.asarray(cv2.resize(source, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
     return small

@@ -234,3 +234,39 @@ def test_the_scale_reads_a_reduced_mask_as_the_full_one(tmp_path) -> None:  # ty
     assert reduced.px_per_cm == pytest.approx(graph.px_per_cm, rel=0.01)
     with pytest.raises(ValueError, match="reduced by 2"):
         find_scale(scan, graph.mask, mask_factor=2)
+
+
+def test_a_large_worked_jpeg_looks_coarsely_first_and_finds_the_same_leaf(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # 600 dpi: the working copy (1/2) is over 2000 px long, so its coarse look is taken on
+    # the JPEG decoded at 1/8 while the 1/2 copy decodes on the other thread. The leaf must
+    # come out as from the same pixels segmented in full (an array: no staged decode).
+    truth = synthesize_scan(
+        LeafSpec(blade_length_cm=8, blade_width_cm=5, petiole_length_cm=3, holes=1),
+        ScanSpec(dpi=600, dust=4),
+        rng=9,
+    )
+    path = tmp_path / "large.jpg"
+    write_scan(truth, path, dpi=600, jpeg_quality=92)
+    h, w = truth.image_rgb.shape[:2]
+    limit = h * w // 3
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(work, "WORK_MAX_PIXELS", limit)
+        assert work.work_factor((h, w)) == 2
+        staged = build_leaf(path)
+        plain = build_leaf(read_scan(path))
+    a, b = staged.measurements, plain.measurements
+    # The same leaf: its area to 0.2 %, its texture the same crop of the scan.
+    assert a.tissue_area == pytest.approx(b.tissue_area, rel=2e-3)
+    assert staged.texture_rgba.shape == plain.texture_rgba.shape
+    # The junction sits where the width profile starts to rise, which a few pixels' change
+    # of the mask can move along the petiole's flared end (here the 1/2 DCT copy moves it
+    # by 36 px of 2600 against the box average): both builds are held to the issue's
+    # tolerances against the truth.
+    leaf_px = (truth.blade_length_cm + truth.petiole_length_cm) * truth.px_per_cm
+    for model in (staged, plain):
+        m = model.measurements
+        assert m.tissue_area == pytest.approx(truth.tissue_area_cm2, rel=0.01)
+        assert m.blade_length == pytest.approx(truth.blade_length_cm, rel=0.02)
+        assert m.petiole_length == pytest.approx(truth.petiole_length_cm, rel=0.05)
+        junction = np.hypot(*np.subtract(model.landmarks.junction_px, truth.junction_px))
+        assert junction <= 0.02 * leaf_px
