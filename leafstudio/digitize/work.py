@@ -1,13 +1,14 @@
 """The working resolution: large scans are digitized on a copy reduced by an integer factor.
 
 A 400 dpi A4 scan (3307 x 4677 px, 15.5 Mpx) resolves a leaf's edge to 0.06 mm, far finer
-than anything the model needs: its outline polygon keeps vertices ~0.5 mm apart, and the
-LeafArea reference areas (the accuracy test) come from 100 dpi scans. Segmentation, the
-petiole split and the outline cost in proportion to the pixels they look at, so scans larger
-than :data:`WORK_MAX_PIXELS` are worked on a copy reduced by the smallest power of two that
-brings them under it (the 400 dpi page at 200 dpi). The texture is still cut from the scan
-itself at full resolution, the mask upsampled to it; every point, length and area in the
-model is in the scan's own pixels.
+than the model keeps: its outline polygon departs from the mask by up to 0.86 mm there (the
+simplification that keeps IoU >= 0.99; a working pixel is 0.13 mm), and the LeafArea
+reference areas (the accuracy test) come from 100 dpi scans. Segmentation, the petiole split
+and the outline cost in proportion to the pixels they look at, so scans larger than
+:data:`WORK_MAX_PIXELS` are worked on a copy reduced by the smallest power of two that brings
+them under it (the 400 dpi page at 200 dpi; measured effect in ``docs/digitize.md``). The
+texture is still cut from the scan itself at full resolution, the mask upsampled to it; every
+point, length and area in the model is in the scan's own pixels.
 
 Pixel-centre convention: working pixel ``(i, j)`` covers scan pixels ``f i .. f i + f - 1``,
 so a working point ``p`` is the scan point ``f p + (f - 1) / 2``.
