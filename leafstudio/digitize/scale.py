@@ -560,11 +560,17 @@ def _spectral_peaks(
     for centre in _jpeg_bins(nfft):
         lo, hi = math.floor(centre - 1.5), math.ceil(centre + 1.5)
         snr[max(lo, 0) : hi + 1] = 0.0
-    peaks: list[tuple[float, float, float]] = []
-    for k in range(low, high + 1):
-        if snr[k] < min_snr or spectrum[k] < spectrum[k - 1] or spectrum[k] < spectrum[k + 1]:
-            continue
-        peaks.append((_refine(spectrum, k), float(spectrum[k]), float(snr[k])))
+    # Local maxima at least min_snr over the baseline (found in one pass, not bin by bin).
+    at = spectrum[low : high + 1]
+    strong = (
+        (snr[low : high + 1] >= min_snr)
+        & (at >= spectrum[low - 1 : high])
+        & (at >= spectrum[low + 1 : high + 2])
+    )
+    peaks: list[tuple[float, float, float]] = [
+        (_refine(spectrum, k), float(spectrum[k]), float(snr[k]))
+        for k in (np.flatnonzero(strong) + low).tolist()
+    ]
     peaks.sort(key=lambda p: -p[1])
     return peaks[:16]
 
