@@ -61,6 +61,7 @@ __all__ = [
     "LeafSpec",
     "ScanSpec",
     "SyntheticScan",
+    "side_by_side",
     "synthesize_scan",
     "write_scan",
 ]
@@ -1291,6 +1292,23 @@ def synthesize_scan(
         leaf=leaf,
         scan=scan,
     )
+
+
+def side_by_side(*scans: SyntheticScan) -> NDArray[np.uint8]:
+    """The scans' pictures on one white page, left to right, top-aligned.
+
+    Each leaf keeps its pixel coordinates shifted by the widths of the scans to its left
+    (a multi-leaf page for :func:`~leafstudio.digitize.build.build_leaves` and ``pick``).
+    """
+    if not scans:
+        raise ValueError("side_by_side: no scans")
+    height = max(scan.image_rgb.shape[0] for scan in scans)
+    columns = []
+    for scan in scans:
+        column = np.full((height, scan.image_rgb.shape[1], 3), 255, np.uint8)
+        column[: scan.image_rgb.shape[0]] = scan.image_rgb
+        columns.append(column)
+    return np.concatenate(columns, axis=1)
 
 
 def write_scan(

@@ -8,7 +8,7 @@ import pytest
 from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan
 from leafstudio.digitize.segment import NoLeafFoundError
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
+from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, side_by_side, synthesize_scan
 from leafstudio.paths import samples_dir
 
 CASES = {
@@ -138,12 +138,7 @@ def test_all_leaves_and_pick() -> None:
     right = synthesize_scan(
         LeafSpec(blade_length_cm=9, blade_width_cm=5, petiole_length_cm=3), ScanSpec(dpi=100), rng=2
     )
-    h = max(left.image_rgb.shape[0], right.image_rgb.shape[0])
-    page = np.full((h, left.image_rgb.shape[1] + right.image_rgb.shape[1], 3), 0, np.uint8)
-    page[: left.image_rgb.shape[0], : left.image_rgb.shape[1]] = left.image_rgb
-    page[: left.image_rgb.shape[0], left.image_rgb.shape[1] :] = 255
-    page[left.image_rgb.shape[0] :] = 255
-    page[: right.image_rgb.shape[0], left.image_rgb.shape[1] :] = right.image_rgb
+    page = side_by_side(left, right)
     models = build_leaves(page, dpi=100)
     assert len(models) == 2
     areas = [m.measurements.tissue_area for m in models]

@@ -20,7 +20,13 @@ from leafstudio.digitize import work
 from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan, read_scan_staged
 from leafstudio.digitize.scale import find_scale
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan, write_scan
+from leafstudio.digitize.synthetic import (
+    LeafSpec,
+    ScanSpec,
+    side_by_side,
+    synthesize_scan,
+    write_scan,
+)
 from leafstudio.digitize.texture import leaf_texture, leaf_texture_of_working
 from leafstudio.model import LeafModel
 
@@ -171,14 +177,7 @@ def test_a_point_picks_its_leaf_in_scan_pixels() -> None:
     large = synthesize_scan(
         LeafSpec(blade_length_cm=8, blade_width_cm=5, petiole_length_cm=3), ScanSpec(dpi=200), rng=2
     )
-    height = max(small.image_rgb.shape[0], large.image_rgb.shape[0])
-    pad = [
-        np.full((height, im.shape[1], 3), 255, np.uint8)
-        for im in (small.image_rgb, large.image_rgb)
-    ]
-    pad[0][: small.image_rgb.shape[0]] = small.image_rgb
-    pad[1][: large.image_rgb.shape[0]] = large.image_rgb
-    page = np.concatenate(pad, axis=1)
+    page = side_by_side(small, large)
     at = small.tip_px  # in the left (small) leaf
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(work, "WORK_MAX_PIXELS", page.shape[0] * page.shape[1] // 3)
