@@ -118,9 +118,9 @@ def build_leaf(
         region = _pick_region(regions, pick, (scan.height, scan.width), factor)
         report(0.45, "segmented")
 
-        # The scale is only needed at the end: it is queued on the second core after the
-        # texture's colour (queued first by _model_from_region, the petiole and outline
-        # meanwhile found here).
+        # The scale is only needed at the end: it is decided on the second core (queued by
+        # _model_from_region before the texture) while the petiole and the outline are
+        # found here.
         def scale_job() -> _Job[ScaleEstimate]:
             return _Job(pool, _scale_of, scan, factor, regions, px_per_cm, dpi)
 
@@ -369,9 +369,9 @@ def _model_from_region(
 ) -> LeafModel:
     """:func:`model_from_region` of a region found at working ``factor``.
 
-    The scale comes from ``scale_job()``, asked for once the texture's colour is queued in
-    ``pool`` (made there when the region is one piece: it needs only the leaf's tissue,
-    which is then all of the region).
+    The scale comes from ``scale_job()``, asked for before the texture is queued in ``pool``
+    (made there when the region is one piece: it needs only the leaf's tissue, which is then
+    all of the region).
     """
     # Work on the leaf's neighbourhood, not the whole page.
     pad = 8
@@ -392,13 +392,14 @@ def _model_from_region(
     def parts_of(leaf: NDArray[np.bool_]) -> TextureParts:
         return texture_parts(rgb, leaf, factor)
 
-    # The texture needs only the leaf's tissue (the split's blade and petiole together, i.e.
-    # the region's largest component): when the region is one piece that is all of it. Its
-    # colour is made on the other thread meanwhile, then (after anything ``queued``) its
-    # alpha, unless this thread is free first and takes that on.
+    # The other thread decides the scale (while this one thins the petiole's skeleton,
+    # which leaves it the interpreter), then makes the texture: it needs only the leaf's
+    # tissue (the split's blade and petiole together, i.e. the region's largest component),
+    # and when the region is one piece that is all of it. Its alpha comes last, unless this
+    # thread is free first and takes that on.
     one_piece = region.is_one_piece
-    colour = pool.submit(parts_of, tissue) if one_piece else None
     scale_queued = scale_job()
+    colour = pool.submit(parts_of, tissue) if one_piece else None
     texture = None if colour is None else _Job(pool, lambda: colour.result().rgba())
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
@@ -418,8 +419,7 @@ def _model_from_region(
     )
     vertices_local, triangles = triangulate_lamina(outline.polygon)
     leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
-    # What the other thread has not started yet is done here (the scale first: the alpha
-    # needs the colour, which that thread makes before the scale).
+    # What the other thread has not started yet is done here.
     if not scale_queued.steal() and texture is not None:
         texture.steal()
     if scale is None:
