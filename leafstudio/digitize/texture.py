@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final
+from typing import Final, TypeVar
 
 import cv2
 import numpy as np
@@ -373,17 +373,29 @@ def _push_pull(rgb: UInt8Array, known: NDArray[np.bool_]) -> UInt8Array:
             up = _upsampled(filled, weight.shape)
             own = _own_colour(colour, weight)
             filled = np.where((weight > 0)[:, :, np.newaxis], own, up).astype(np.float32)
-        level1 = _upsampled8(np.asarray(cv2.convertScaleAbs(filled), np.uint8), have8.shape)
+        level1 = _upsampled(np.asarray(cv2.convertScaleAbs(filled), np.uint8), have8.shape)
         cv2.copyTo(own8, have8.view(np.uint8), level1)
     else:
         level1 = own8
-    out8 = _upsampled8(level1, known.shape)
+    out8 = _upsampled(level1, known.shape)
     cv2.copyTo(rgb, k8, out8)  # the scan's own colours where known
     return out8
 
 
-def _upsampled8(level: UInt8Array, shape: tuple[int, ...]) -> UInt8Array:
-    """:func:`_upsampled` for 8-bit levels (bilinear in fixed point), contiguous."""
+def _own_colour(colour: NDArray[np.float32], weight: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Premultiplied ``colour`` divided by its coverage (0 where there is none)."""
+    safe = np.maximum(weight, np.float32(1e-30))[:, :, np.newaxis]
+    return np.asarray(colour / safe, dtype=np.float32)
+
+
+_Level = TypeVar("_Level", NDArray[np.uint8], NDArray[np.float32])
+
+
+def _upsampled(level: _Level, shape: tuple[int, ...]) -> _Level:
+    """``level`` upsampled 2x bilinearly, cut to ``shape`` (the finer level's, maybe odd).
+
+    8-bit levels are interpolated in fixed point. The result is contiguous.
+    """
     h, w = shape[:2]
     padded = cv2.copyMakeBorder(
         level,
@@ -394,31 +406,8 @@ def _upsampled8(level: UInt8Array, shape: tuple[int, ...]) -> UInt8Array:
         cv2.BORDER_REPLICATE,
     )
     size = (2 * padded.shape[1], 2 * padded.shape[0])
-    up = np.asarray(cv2.resize(padded, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
+    up = np.asarray(cv2.resize(padded, size, interpolation=cv2.INTER_LINEAR), dtype=level.dtype)
     return up if up.shape[:2] == (h, w) else np.ascontiguousarray(up[:h, :w])
-
-
-def _own_colour(colour: NDArray[np.float32], weight: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Premultiplied ``colour`` divided by its coverage (0 where there is none)."""
-    safe = np.maximum(weight, np.float32(1e-30))[:, :, np.newaxis]
-    return np.asarray(colour / safe, dtype=np.float32)
-
-
-def _upsampled(level: NDArray[np.float32], shape: tuple[int, ...]) -> NDArray[np.float32]:
-    """``level`` upsampled 2x bilinearly, cut to ``shape`` (the finer level's, maybe odd)."""
-    h, w = shape[:2]
-    padded = cv2.copyMakeBorder(
-        level,
-        0,
-        max(0, (h + 1) // 2 - level.shape[0]),
-        0,
-        max(0, (w + 1) // 2 - level.shape[1]),
-        cv2.BORDER_REPLICATE,
-    )
-    up = cv2.resize(
-        padded, (2 * padded.shape[1], 2 * padded.shape[0]), interpolation=cv2.INTER_LINEAR
-    )
-    return np.asarray(up, dtype=np.float32)[:h, :w]
 
 
 def texture_coordinates(
