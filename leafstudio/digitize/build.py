@@ -389,6 +389,10 @@ def _model_from_region(
         """Points of the leaf's neighbourhood (working pixels) in the scan's pixels."""
         return to_scan_px(points + offset, factor)
 
+    def scan_point(point: tuple[float, float]) -> tuple[float, float]:
+        row, col = scan_px(np.asarray([point], dtype=np.float64))[0]
+        return (float(row), float(col))
+
     def parts_of(leaf: NDArray[np.bool_]) -> TextureParts:
         return texture_parts(rgb, leaf, factor)
 
@@ -425,9 +429,7 @@ def _model_from_region(
     if scale is None:
         scale = scale_queued.result()
     geometric_px_per_cm = _geometric_px_per_cm(scale, split, factor)
-    frame = LeafFrame(
-        _point(scan_px(np.asarray([split.base_px]))), split.axis_px, geometric_px_per_cm
-    )
+    frame = LeafFrame(scan_point(split.base_px), split.axis_px, geometric_px_per_cm)
     petiole = _petiole(split, frame, scan_px, factor)
     # Only the mesh's texture coordinates wait for the texture (made on the other thread).
     if colour is None or texture is None:
@@ -435,13 +437,11 @@ def _model_from_region(
         rgba = parts.rgba()
     else:
         parts, rgba = colour.result(), texture.result()
-    origin_local = parts.origin
+    texture_origin = (parts.origin[0] + factor * r0, parts.origin[1] + factor * c0)
     vertices_px = scan_px(vertices_local)
     mesh = LaminaMesh(
         frame.to_leaf_cm(vertices_px),
-        texture_coordinates(
-            vertices_px, (origin_local[0] + factor * r0, origin_local[1] + factor * c0), rgba.shape
-        ),
+        texture_coordinates(vertices_px, texture_origin, rgba.shape),
         triangles,
     )
     area = float(factor * factor)
@@ -460,9 +460,9 @@ def _model_from_region(
         petiole_centreline_px=scan_px(split.centreline_px)
         if split.centreline_px.size
         else split.centreline_px,
-        junction_px=_point(scan_px(np.asarray([split.junction_px]))),
+        junction_px=scan_point(split.junction_px),
         base_px=frame.base_px,
-        tip_px=_point(scan_px(np.asarray([split.tip_px]))),
+        tip_px=scan_point(split.tip_px),
         midrib_px=scan_px(split.midrib_px),
         polygon_holes_px=tuple(scan_px(h) for h in outline.holes_px),
     )
@@ -479,17 +479,13 @@ def _model_from_region(
         landmarks=landmarks,
         frame=frame,
         motion=MotionParams() if motion is None else motion,
-        texture_origin_px=(origin_local[0] + factor * r0, origin_local[1] + factor * c0),
+        texture_origin_px=texture_origin,
     )
 
 
 def _geometric_px_per_cm(scale: ScaleEstimate, split: PetioleSplit, factor: int) -> float:
     """The scan's px/cm, or a nominal one from the blade's length when it is unknown."""
     return scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px * factor, 1.0))
-
-
-def _point(points: NDArray[np.float64]) -> tuple[float, float]:
-    return (float(points[0, 0]), float(points[0, 1]))
 
 
 def _petiole(
