@@ -181,8 +181,9 @@ def texture_parts(
     bleed_px: float = DEFAULT_BLEED_PX,
 ) -> TextureParts:
     """:func:`leaf_texture` (``factor`` 1) or :func:`leaf_texture_of_working`, but the alpha."""
-    if factor == 1:
-        image = _as_rgb8(rgb)
+    image = _as_rgb8(rgb)
+    f = int(factor)
+    if f == 1:
         tissue = np.asarray(mask).astype(bool)
         if tissue.shape != image.shape[:2]:
             raise ValueError(
@@ -192,9 +193,7 @@ def texture_parts(
         crop_rgb, crop_mask, origin = _crop(image, tissue, int(pad_px))
         interior = _interior_or_all(crop_mask, float(bleed_px))
         return TextureParts(_push_pull(crop_rgb, interior), crop_mask, origin)
-    image = _as_rgb8(rgb)
     small = np.asarray(mask, dtype=bool)
-    f = int(factor)
     if small.shape != (image.shape[0] // f, image.shape[1] // f):
         raise ValueError(
             f"mask: shape {small.shape} is not the image's {image.shape[:2]} reduced by {f}"
