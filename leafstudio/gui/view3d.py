@@ -9,8 +9,7 @@ by side, the paper's Fig. 2.
 
 from __future__ import annotations
 
-import threading
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 
 import moderngl
 import numpy as np
@@ -20,6 +19,7 @@ from PySide6.QtGui import QMouseEvent, QWheelEvent
 from PySide6.QtOpenGLWidgets import QOpenGLWidget
 from PySide6.QtWidgets import QWidget
 
+from leafstudio._pools import LazyPool
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
 from leafstudio.model import LeafModel
@@ -34,21 +34,12 @@ VIEW_TEXTURE_PX = 2048
 BACKGROUND_RGB = (0.86, 0.90, 0.95)
 
 
-_pool: ThreadPoolExecutor | None = None
-_pool_lock = threading.Lock()
-
-
 def _view_texture(rgba: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return capped_texture(rgba, VIEW_TEXTURE_PX)
 
 
-def _texture_pool() -> ThreadPoolExecutor:
-    """One thread that prepares textures of arriving leaves."""
-    global _pool
-    with _pool_lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(1, thread_name_prefix="leafstudio-texture")
-        return _pool
+#: One thread that prepares textures of arriving leaves.
+_texture_pool = LazyPool(1, "leafstudio-texture")
 
 
 class LeafView3D(QOpenGLWidget):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import threading
-from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
 import numpy as np
@@ -11,6 +9,7 @@ import scipy.fft
 from numpy.typing import NDArray
 
 from leafstudio._checks import check_count, check_hurst, check_positive
+from leafstudio._pools import LazyPool
 
 #: Largest number of increments accepted (2**26).
 MAX_SAMPLES = 1 << 26
@@ -20,17 +19,8 @@ MAX_SAMPLES = 1 << 26
 #: the thread hand-off costs more than it saves.
 SPLIT_MIN_SAMPLES = 1 << 16
 
-_pool_lock = threading.Lock()
-_pool: ThreadPoolExecutor | None = None
-
-
-def _thread_pool() -> ThreadPoolExecutor:
-    """The two worker threads a split draw runs on, started on first use."""
-    global _pool
-    with _pool_lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(2, thread_name_prefix="leafstudio-fbm")
-        return _pool
+#: The two worker threads a split draw runs on, started on first use.
+_thread_pool = LazyPool(2, "leafstudio-fbm")
 
 
 def fgn_autocovariance(n: int, hurst: float) -> NDArray[np.float64]:
