@@ -59,6 +59,34 @@ def write_model(model: LeafModel, stem: Path) -> Path:
     return path
 
 
+def _built(
+    scan: str,
+    all_leaves: bool,
+    dpi: float | None,
+    px_per_cm: float | None,
+    tolerance_mm: float | None,
+    full_resolution: bool,
+) -> list[LeafModel]:
+    """The models of one scan: every leaf's, or the largest leaf's."""
+    if all_leaves:
+        return build_leaves(
+            scan,
+            dpi=dpi,
+            px_per_cm=px_per_cm,
+            tolerance_mm=tolerance_mm,
+            full_resolution=full_resolution,
+        )
+    return [
+        build_leaf(
+            scan,
+            dpi=dpi,
+            px_per_cm=px_per_cm,
+            tolerance_mm=tolerance_mm,
+            full_resolution=full_resolution,
+        )
+    ]
+
+
 def run_digitize(
     scans: Sequence[str],
     *,
@@ -68,6 +96,7 @@ def run_digitize(
     all_leaves: bool = False,
     csv_path: str | None = None,
     tolerance_mm: float | None = None,
+    full_resolution: bool = False,
     stderr: TextIO | None = None,
 ) -> int:
     """Digitize `scans`; return 0, or 2 when any of them failed."""
@@ -81,10 +110,7 @@ def run_digitize(
         if show_progress:
             print(f"\r[{i}/{len(scans)}] {Path(scan).name[:60]:60s}", end="", file=err, flush=True)
         try:
-            if all_leaves:
-                models = build_leaves(scan, dpi=dpi, px_per_cm=px_per_cm, tolerance_mm=tolerance_mm)
-            else:
-                models = [build_leaf(scan, dpi=dpi, px_per_cm=px_per_cm, tolerance_mm=tolerance_mm)]
+            models = _built(scan, all_leaves, dpi, px_per_cm, tolerance_mm, full_resolution)
             stem = Path(scan).stem
             for n, model in enumerate(models, start=1):
                 name = stem if len(models) == 1 else f"{stem}-leaf{n}"

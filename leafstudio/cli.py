@@ -63,6 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
     digitize.add_argument("--all", action="store_true", help="every leaf, not just the largest")
     digitize.add_argument("--csv", metavar="FILE", help="write the measurements here (- = stdout)")
     digitize.add_argument("--tolerance-mm", type=float, help="outline simplification tolerance")
+    digitize.add_argument(
+        "--full-resolution",
+        action="store_true",
+        help="work scans over 12 Mpx at their own resolution, not on a half-size copy (slower)",
+    )
 
     export = commands.add_parser(
         "export",
@@ -165,6 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 all_leaves=args.all,
                 csv_path=args.csv,
                 tolerance_mm=args.tolerance_mm,
+                full_resolution=args.full_resolution,
             )
         if args.command == "export":
             from leafstudio.io import export_gltf, load_leaf

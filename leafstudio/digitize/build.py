@@ -8,6 +8,7 @@ LeafModel`, with measurements and the landmarks drawn over the scan.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -62,6 +63,7 @@ def build_leaf(
     tolerance_mm: float | None = None,
     motion: MotionParams | None = None,
     progress: Progress | None = None,
+    full_resolution: bool = False,
 ) -> LeafModel:
     """Build the leaf model of one leaf in a scan (paper section 1, automated).
 
@@ -80,6 +82,11 @@ def build_leaf(
         Motion parameters to store with the model (default: a gentle breeze).
     progress : callable, keyword-only, optional
         ``progress(fraction, stage)`` after each stage.
+    full_resolution : bool, keyword-only, optional
+        Segment, split and outline a scan over
+        :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` at its own resolution too, not
+        on a reduced working copy (:mod:`~leafstudio.digitize.work`; slower, and the same
+        to a fraction of a percent on the project's scans).
 
     Returns
     -------
@@ -112,7 +119,9 @@ def build_leaf(
     """
     report = progress or _silent
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, factor, regions = _read_and_segment(image_or_path, pool, report)
+        scan, factor, regions = _read_and_segment(
+            image_or_path, pool, report, _factor_rule(full_resolution)
+        )
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
         region = _pick_region(regions, pick, (scan.height, scan.width), factor)
@@ -139,11 +148,14 @@ def build_leaves(
     px_per_cm: float | None = None,
     tolerance_mm: float | None = None,
     progress: Progress | None = None,
+    full_resolution: bool = False,
 ) -> list[LeafModel]:
     """Build a model of every leaf in a scan, largest first (see :func:`build_leaf`)."""
     report = progress or _silent
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, factor, regions = _read_and_segment(image_or_path, pool, _silent)
+        scan, factor, regions = _read_and_segment(
+            image_or_path, pool, _silent, _factor_rule(full_resolution)
+        )
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
         scale = _Job.done(_scale_of(scan, factor, regions, px_per_cm, dpi))
@@ -168,8 +180,16 @@ def _silent(fraction: float, stage: str) -> None:
     del fraction, stage
 
 
+def _factor_rule(full_resolution: bool) -> Callable[[tuple[int, ...]], int]:
+    """The working factor of a scan's shape: :func:`work_factor`, or 1 at full resolution."""
+    return (lambda shape: 1) if full_resolution else work_factor
+
+
 def _read_and_segment(
-    image_or_path: ScanInput, pool: ThreadPoolExecutor, report: Progress
+    image_or_path: ScanInput,
+    pool: ThreadPoolExecutor,
+    report: Progress,
+    factor_of: Callable[[tuple[int, ...]], int] = work_factor,
 ) -> tuple[Scan, int, list[LeafRegion]]:
     """The scan, its working factor and its leaves, ``report(0.15, "read")`` between.
 
@@ -184,27 +204,36 @@ def _read_and_segment(
     if not isinstance(image_or_path, str | os.PathLike):  # a Scan or an array (or a mistake)
         scan = image_or_path if isinstance(image_or_path, Scan) else read_scan(image_or_path)
         report(0.15, "read")
-        return (scan, *_segmented(scan))
-    scan, seen = read_scan_staged(image_or_path, _preview_factors, _preview_look, pool)
+        return (scan, *_segmented(scan, factor_of))
+    scan, seen = read_scan_staged(
+        image_or_path,
+        functools.partial(_preview_factors, factor_of=factor_of),
+        functools.partial(_preview_look, factor_of=factor_of),
+        pool,
+    )
     report(0.15, "read")
     if seen is None or seen[0] != scan.rgb.shape[:2]:  # (the shape cannot differ: the header's)
-        return (scan, *_segmented(scan))
+        return (scan, *_segmented(scan, factor_of))
     _, factor, look, regions = seen
     if regions is not None:
         return scan, factor, regions
     return scan, 1, segment_leaves(scan.rgb, look=look)
 
 
-def _segmented(scan: Scan) -> tuple[int, list[LeafRegion]]:
+def _segmented(
+    scan: Scan, factor_of: Callable[[tuple[int, ...]], int]
+) -> tuple[int, list[LeafRegion]]:
     """The working factor of a read scan and the leaves of its working copy.
 
     A binary silhouette is segmented by level at its own resolution (that costs little).
     """
-    factor = 1 if is_two_level(scan.rgb) else work_factor(scan.rgb.shape)
+    factor = 1 if is_two_level(scan.rgb) else factor_of(scan.rgb.shape)
     return factor, segment_leaves(reduced(scan.rgb, factor))
 
 
-def _preview_factors(shape: tuple[int, int]) -> tuple[int, int]:
+def _preview_factors(
+    shape: tuple[int, int], *, factor_of: Callable[[tuple[int, ...]], int]
+) -> tuple[int, int]:
     """The scales a JPEG of ``shape`` is decoded at first: its coarse look's, its working one.
 
     A worked scan large enough for a coarse look of its own (its :func:`coarse_factor` at
@@ -213,7 +242,7 @@ def _preview_factors(shape: tuple[int, int]) -> tuple[int, int]:
     three large scans come out the same), when that is a scale a JPEG decodes at; else the
     working copy is the first look.
     """
-    factor = work_factor(shape)
+    factor = factor_of(shape)
     if factor == 1:
         return coarse_factor(shape), 1
     own = coarse_factor((shape[0] // factor, shape[1] // factor))
@@ -228,6 +257,8 @@ def _preview_look(
     copy: NDArray[np.uint8],
     working: Callable[[], NDArray[np.uint8] | None],
     shape: tuple[int, int],
+    *,
+    factor_of: Callable[[tuple[int, ...]], int],
 ) -> _Seen | None:
     """What is done with a JPEG's reduced copies while the picture itself is decoded.
 
@@ -235,7 +266,7 @@ def _preview_look(
     copy. A larger one is segmented on its working copy (decoded meanwhile on the other
     thread), its coarse half from the coarse copy when there is one.
     """
-    factor = work_factor(shape)
+    factor = factor_of(shape)
     if factor == 1:
         return shape, 1, coarse_look(copy, shape), None
     work_shape = (shape[0] // factor, shape[1] // factor)

@@ -9,6 +9,7 @@ generator's truth.
 
 from __future__ import annotations
 
+import csv
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import cv2
 import numpy as np
 import pytest
 
+from leafstudio.cli import main
 from leafstudio.digitize import work
 from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan, read_scan_staged
@@ -269,3 +271,24 @@ def test_a_large_worked_jpeg_looks_coarsely_first_and_finds_the_same_leaf(tmp_pa
         assert m.petiole_length == pytest.approx(truth.petiole_length_cm, rel=0.05)
         junction = np.hypot(*np.subtract(model.landmarks.junction_px, truth.junction_px))
         assert junction <= 0.02 * leaf_px
+
+
+def test_full_resolution_on_request(files, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # Asked for, the whole build is at the scan's own resolution: the same model as when
+    # the scan is under the limit anyway; from the command line too.
+    own = build_leaf(files["jpeg"])
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
+        worked = build_leaf(files["jpeg"])
+        full = build_leaf(files["jpeg"], full_resolution=True)
+        (every,) = build_leaves(files["jpeg"], full_resolution=True)
+        table_path = tmp_path / "rows.csv"
+        args = ["digitize", str(files["jpeg"]), "-o", str(tmp_path), "--csv", str(table_path)]
+        code = main([*args, "--full-resolution"])
+    assert full.measurements == own.measurements == every.measurements
+    np.testing.assert_array_equal(full.landmarks.contour_px, own.landmarks.contour_px)
+    assert worked.measurements != own.measurements
+    assert code == 0
+    with open(table_path, newline="") as table:
+        (row,) = list(csv.DictReader(table))
+    assert float(row["area_cm2"]) == pytest.approx(own.measurements.tissue_area, rel=1e-6)
