@@ -7,6 +7,7 @@ worker (:class:`~leafstudio.gui.builder.ScanBuilder`).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from PySide6.QtCore import QPointF, Qt, QTimer
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QApplication,
+    QCheckBox,
     QDoubleSpinBox,
     QLabel,
     QPushButton,
@@ -99,6 +101,7 @@ class ScanPanel(QWidget):
         self.spin_dpi = child(self.form, QDoubleSpinBox, "spin_dpi")
         self.spin_px_per_cm = child(self.form, QDoubleSpinBox, "spin_px_per_cm")
         self.spin_tolerance = child(self.form, QDoubleSpinBox, "spin_tolerance")
+        self.check_full_resolution = child(self.form, QCheckBox, "check_full_resolution")
         self.button_pick = child(self.form, QPushButton, "button_pick")
         self.button_pick.toggled.connect(self._set_picking)
         self.button_rebuild = child(self.form, QPushButton, "button_rebuild")
@@ -111,6 +114,7 @@ class ScanPanel(QWidget):
         for spin in (self.spin_dpi, self.spin_px_per_cm, self.spin_tolerance):
             spin.setKeyboardTracking(False)  # valueChanged on Enter, focus-out or a step
             spin.valueChanged.connect(self._rebuild_timer.start)
+        self.check_full_resolution.toggled.connect(self._rebuild_timer.start)
         self.status = child(self.form, QLabel, "status")
         self.table = child(self.form, QTableWidget, "measurements_table")
         copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
@@ -224,6 +228,7 @@ class ScanPanel(QWidget):
             px_per_cm=_auto(self.spin_px_per_cm.value()),
             tolerance_mm=_auto(self.spin_tolerance.value()),
             pick=self._builder.settings.pick,
+            full_resolution=self.check_full_resolution.isChecked(),
         )
 
     def rebuild(self, pick: tuple[float, float] | None = None) -> bool:
@@ -234,9 +239,7 @@ class ScanPanel(QWidget):
             return False
         settings = self.settings()
         if pick is not None:
-            settings = DigitizeSettings(
-                settings.dpi, settings.px_per_cm, settings.tolerance_mm, pick
-            )
+            settings = dataclasses.replace(settings, pick=pick)
         self._shown_scan = None
         self._builder.build(path, settings, self._document.params)
         return True

@@ -83,12 +83,16 @@ class DigitizeSettings:
         Outline simplification tolerance.
     pick : (row, col), optional
         A point on the wanted leaf of a multi-leaf scan.
+    full_resolution : bool
+        Work a scan over 12 Mpx at its own resolution too (see
+        :mod:`leafstudio.digitize.work`).
     """
 
     dpi: float | None = None
     px_per_cm: float | None = None
     tolerance_mm: float | None = None
     pick: tuple[float, float] | None = None
+    full_resolution: bool = False
 
 
 def build_task(
@@ -107,6 +111,7 @@ def build_task(
         tolerance_mm=settings.tolerance_mm,
         motion=motion,
         progress=report,
+        full_resolution=settings.full_resolution,
     )
     try:
         preview: ScanPreview | None = scan_preview(path)

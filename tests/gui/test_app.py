@@ -475,6 +475,17 @@ def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) 
         assert window.scan_panel.rebuild()  # the button does it on demand
 
 
+def test_the_full_resolution_switch_rebuilds_with_it(qtbot: QtBot, window: MainWindow) -> None:
+    started: list[str] = []
+    window.builder.started.connect(started.append)
+    assert not window.builder.settings.full_resolution
+    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+        window.scan_panel.check_full_resolution.setChecked(True)
+    assert window.builder.settings.full_resolution
+    qtbot.wait(2 * REBUILD_DELAY_MS)
+    assert len(started) == 1  # one toggle, one re-run
+
+
 def test_main_opens_the_sample(
     qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, questions: Recorder
 ) -> None:

@@ -5,9 +5,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import pytest
 from pytestqt.qtbot import QtBot
 
+from leafstudio.digitize import work
+from leafstudio.digitize.build import build_leaf
+from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan, write_scan
 from leafstudio.gui.builder import ScanBuilder, is_leaf_model
+from leafstudio.gui.tasks import DigitizeSettings, build_task
 from leafstudio.gui.worker import worker_process
 from leafstudio.paths import samples_dir
 
@@ -47,3 +52,23 @@ def test_a_killed_worker_is_a_failed_build_and_the_next_build_works(qtbot: QtBot
     with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
         builder.build(SAMPLE_SCAN)
     assert is_leaf_model(blocker.args[0])
+
+
+def test_the_task_passes_full_resolution_on(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A 2.6 Mpx synthetic scan with the working limit lowered to 1 Mpx: the task asked for
+    # full resolution builds what an unreduced build gives, the default task does not.
+    truth = synthesize_scan(LeafSpec(holes=1), ScanSpec(dpi=300), rng=4)
+    path = tmp_path / "leaf.png"
+    write_scan(truth, path, dpi=300)
+    own = build_leaf(path)
+    monkeypatch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
+    full = build_task(_silent, path, DigitizeSettings(full_resolution=True), None)
+    worked = build_task(_silent, path, DigitizeSettings(), None)
+    assert full.model.measurements == own.measurements
+    assert worked.model.measurements != own.measurements
+
+
+def _silent(fraction: float, stage: str) -> None:
+    del fraction, stage
