@@ -185,7 +185,8 @@ class ScanPanel(QWidget):
             {"pos": (marks.base_px[1], marks.base_px[0]), "brush": "#ff4500"},
         ]
         self.points.setData(spots)
-        self.plot.autoRange()
+        # Fit the scan now and again as the panel is laid out, until the user pans or zooms.
+        self.plot.enableAutoRange()
 
     def measurement_rows(self) -> list[tuple[str, str]]:
         """(name, value with unit) of the current model's measurements."""

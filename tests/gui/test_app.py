@@ -461,6 +461,25 @@ def test_open_scan_menu_action(
     assert window.scan_panel.contour.getData()[0] is not None
 
 
+def test_the_scan_fills_its_panel_once_the_window_is_laid_out(
+    qtbot: QtBot, window: MainWindow
+) -> None:
+    # The leaf (and its scan) arrived before the window was shown: the panel's view still
+    # fits the scan to the panel as laid out, and again after a resize (the margin is the
+    # fit's padding and the landmark dots; a view fitted to the panel's first, small size
+    # showed the scan at 0.31 of it).
+    panel = window.scan_panel
+
+    def fill() -> float:
+        (x0, x1), (y0, y1) = panel.plot.getViewBox().viewRange()
+        rect = panel.image.boundingRect()
+        return max(rect.width() / (x1 - x0), rect.height() / (y1 - y0))
+
+    qtbot.waitUntil(lambda: fill() > 0.8, timeout=5_000)
+    window.resize(window.width() - 200, window.height() + 100)
+    qtbot.waitUntil(lambda: fill() > 0.8, timeout=5_000)
+
+
 def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) -> None:
     vertices_before = len(window.document.model.landmarks.polygon_px)  # type: ignore[union-attr]
     started: list[str] = []
