@@ -107,8 +107,9 @@ def build_leaf(
     texture made, on a second thread while the petiole and the outline are found: OpenCV,
     NumPy and shapely release the GIL, so the two overlap on a two-core machine. Before
     that, a large JPEG is decoded on the second thread while the segmentation's coarse half
-    is done on a copy of it decoded at a reduced scale
-    (:func:`~leafstudio.digitize.read.read_scan_previewed`).
+    is done on a copy of it decoded at a reduced scale, and a scan over
+    :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` is segmented on its working copy
+    (:func:`~leafstudio.digitize.read.read_scan_staged`).
 
     Examples
     --------
@@ -196,7 +197,7 @@ def _read_and_segment(
     The leaves (:func:`segment_leaves`) are found on the working copy
     (:mod:`~leafstudio.digitize.work`): their regions are in its pixels. A large JPEG is
     looked at while the full picture is decoded in ``pool``
-    (:func:`~leafstudio.digitize.read.read_scan_previewed`), the two overlapping on two
+    (:func:`~leafstudio.digitize.read.read_scan_staged`), the two overlapping on two
     cores: one past :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` is decoded at its
     working scale and segmented; a smaller one decoded at its coarse scale and given the
     segmentation's coarse half (:func:`~leafstudio.digitize.segment.coarse_look`).

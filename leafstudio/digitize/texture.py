@@ -30,6 +30,8 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from leafstudio.digitize.work import upsampled_mask255
+
 FloatArray = NDArray[np.float64]
 UInt8Array = NDArray[np.uint8]
 
@@ -210,8 +212,7 @@ def texture_parts(
     row0, col0, h, w = f * wy, f * wx, f * wh, f * ww
     # At full resolution only what must be: the mask (0/255), the scan's window, the
     # interior, one colour buffer, the alpha and the result.
-    tissue = np.asarray(cv2.resize(window, (w, h), interpolation=cv2.INTER_LINEAR), np.uint8)
-    cv2.threshold(tissue, 127, 255, cv2.THRESH_BINARY, dst=tissue)  # as upsampled_mask
+    tissue = upsampled_mask255(window, f)
     crop_rgb = _window(image, row0, col0, h, w)
     known = _interior(tissue, float(bleed_px)).view(np.uint8) * np.uint8(255)
     if cv2.countNonZero(known) == 0:  # a sliver thinner than the fringe: trust all of it

@@ -22,7 +22,14 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["WORK_MAX_PIXELS", "reduced", "to_scan_px", "upsampled_mask", "work_factor"]
+__all__ = [
+    "WORK_MAX_PIXELS",
+    "reduced",
+    "to_scan_px",
+    "upsampled_mask",
+    "upsampled_mask255",
+    "work_factor",
+]
 
 #: Largest image digitized at its own resolution: an A4 page at 300 dpi (8.7 Mpx) and a
 #: 12 Mpx camera photo are; a 400 dpi A4 page (15.5 Mpx) is worked at half resolution.
@@ -75,10 +82,15 @@ def upsampled_mask(mask: NDArray[np.bool_], factor: int) -> NDArray[np.bool_]:
     """
     if factor == 1:
         return mask
-    height, width = mask.shape
-    soft = cv2.resize(
-        mask.view(np.uint8) * np.uint8(255),
-        (width * factor, height * factor),
-        interpolation=cv2.INTER_LINEAR,
+    return upsampled_mask255(mask.view(np.uint8) * np.uint8(255), factor) > 0
+
+
+def upsampled_mask255(mask255: NDArray[np.uint8], factor: int) -> NDArray[np.uint8]:
+    """:func:`upsampled_mask` of a 0/255 mask, as 0/255 (one buffer at the scan's size)."""
+    height, width = mask255.shape
+    up = np.asarray(
+        cv2.resize(mask255, (width * factor, height * factor), interpolation=cv2.INTER_LINEAR),
+        dtype=np.uint8,
     )
-    return np.asarray(soft, dtype=np.uint8) >= 128
+    cv2.threshold(up, 127, 255, cv2.THRESH_BINARY, dst=up)  # >= 128: at least one half
+    return up
