@@ -12,7 +12,7 @@ Endless signals
 Pure numpy/scipy: no Qt, GL or OpenCV import (checked by import-linter).
 """
 
-from leafstudio.noise.channel import METHODS, NoiseChannel
+from leafstudio.noise.channel import METHODS, SEGMENT_STORE, NoiseChannel
 from leafstudio.noise.estimators import (
     hurst_dfa,
     hurst_variogram,
@@ -26,6 +26,7 @@ from leafstudio.noise.spectral import spectral_autocovariance, spectral_synthesi
 
 __all__ = [
     "METHODS",
+    "SEGMENT_STORE",
     "NoiseChannel",
     "davies_harte",
     "displacement_std",

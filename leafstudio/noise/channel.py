@@ -30,12 +30,20 @@ cannot hold with N bounded; here they change the tempo and the timing, not the s
 
 Sampling evaluates only additions, multiplications, divisions and square roots on the cached
 grid values, so N(t) is bitwise the same however t is batched, at any frame rate, in any order.
+
+The generated segments live in one process-wide store (:data:`SEGMENT_STORE`), keyed by the
+settings that shape them (H, period, seed, method; the phase only shifts time), bounded in
+bytes and least-recently-used first out, and safe to fill from another thread
+(:meth:`NoiseChannel.prepare`). A channel object holds its five settings and nothing else, so
+keeping many of them (an undo history) costs no signal memory, and two equal channels share
+their segments.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -63,10 +71,11 @@ WINDOW_START_PERIODS = (0.5, 1.5)
 SQUASH = 1.5
 #: Grid density: at least this many grid points per second of signal (see ``segment_levels``).
 MIN_POINTS_PER_S = 1024
-#: Segments kept in memory per channel (a segment is 6 * 2**L bytes, 48 KiB at L = 13)...
-CACHE_SEGMENTS = 96
-#: ...but no more than this many bytes of them (long periods have big segments), at least 8.
-CACHE_BYTES = 32 * 1024 * 1024
+#: Bytes of generated segments kept by the process-wide store, all channels together (a segment
+#: is 6 * 2**L bytes: 48 KiB at L = 13, 1.5 MiB at L = 18).
+CACHE_BYTES = 128 * 1024 * 1024
+#: Gathered segment tables kept (one per channel settings, the newest few).
+CACHE_TABLES = 8
 #: Segments one vectorised run of :meth:`NoiseChannel.gaussian` gathers from, at most.
 _RUN_SEGMENTS = 32
 #: Largest period accepted, in seconds (an hour).
@@ -100,7 +109,7 @@ def _raw_path(
     return spectral_synthesis(2 * n, 2.0 * hurst + 1.0, rng=rng)[: n + 1]
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=8)
 def _structure_function(
     method: Literal["exact", "spectral"], levels: int, hurst: float
 ) -> NDArray[np.float64]:
@@ -135,7 +144,7 @@ def _highpass_std(method: Literal["exact", "spectral"], levels: int, hurst: floa
     return math.sqrt(near - 0.5 * pairs)
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=8)
 def _rmd_highpass_std(levels: int, hurst: float) -> NDArray[np.float64]:
     """Pointwise standard deviation of a high-passed RMD segment (its trimmed grid points).
 
@@ -204,6 +213,93 @@ def _quarter_sine_scalar(r: float) -> float:
         acc = acc * x2 + c
     return acc * x
 
+#: A channel's shape: (H, period, seed, method); the phase only shifts time.
+_Key = tuple[float, float, int, str]
+_Segment = tuple[NDArray[np.float64], float]
+
+
+class SegmentStore:
+    """The process-wide cache of generated segments: thread-safe, LRU, bounded in bytes.
+
+    Parameters
+    ----------
+    max_bytes : int
+        Bytes of segment values kept, all channels together; the least recently used go
+        first (the newest segment always stays).
+    max_tables : int
+        Gathered tables (see :meth:`NoiseChannel.gaussian`) kept, least recently used out.
+    """
+
+    def __init__(self, max_bytes: int = CACHE_BYTES, max_tables: int = CACHE_TABLES) -> None:
+        self.max_bytes = int(max_bytes)
+        self.max_tables = int(max_tables)
+        self._lock = threading.Lock()
+        self._segments: OrderedDict[tuple[_Key, int], _Segment] = OrderedDict()
+        self._tables: OrderedDict[_Key, tuple[int, int, NDArray[np.float64], Any, int]] = (
+            OrderedDict()
+        )
+        self._bytes = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of segment values held now."""
+        return self._bytes
+
+    def __len__(self) -> int:
+        return len(self._segments)
+
+    def get(self, key: _Key, k: int) -> _Segment | None:
+        """Segment `k` of the channel shaped `key`, if held (it becomes the most recent)."""
+        with self._lock:
+            found = self._segments.get((key, k))
+            if found is not None:
+                self._segments.move_to_end((key, k))
+            return found
+
+    def __contains__(self, item: tuple[_Key, int]) -> bool:
+        with self._lock:
+            return item in self._segments
+
+    def put(self, key: _Key, k: int, segment: _Segment) -> _Segment:
+        """Keep `segment`; returns the one held (an equal one another thread stored first)."""
+        with self._lock:
+            held = self._segments.get((key, k))
+            if held is not None:
+                return held
+            self._segments[(key, k)] = segment
+            self._bytes += segment[0].nbytes
+            while self._bytes > self.max_bytes and len(self._segments) > 1:
+                _, (values, _start) = self._segments.popitem(last=False)
+                self._bytes -= values.nbytes
+            return segment
+
+    def table(self, key: _Key) -> tuple[int, int, NDArray[np.float64], Any, int] | None:
+        """The newest gathered table of the channel shaped `key`, if held."""
+        with self._lock:
+            found = self._tables.get(key)
+            if found is not None:
+                self._tables.move_to_end(key)
+            return found
+
+    def hold_table(self, key: _Key, table: tuple[int, int, NDArray[np.float64], Any, int]) -> None:
+        """Keep `table` as the channel's newest gathered table."""
+        with self._lock:
+            self._tables[key] = table
+            self._tables.move_to_end(key)
+            while len(self._tables) > self.max_tables:
+                self._tables.popitem(last=False)
+
+    def clear(self) -> None:
+        """Forget every segment and table (benchmarks measure cold costs this way)."""
+        with self._lock:
+            self._segments.clear()
+            self._tables.clear()
+            self._bytes = 0
+
+
+#: The one store every :class:`NoiseChannel` of the process draws into.
+SEGMENT_STORE = SegmentStore()
+
 
 @dataclass(frozen=True)
 class NoiseChannel:
@@ -225,9 +321,9 @@ class NoiseChannel:
 
     Notes
     -----
-    The module docstring describes the construction. Sampling keeps the segments it made in a
-    small cache, so playing forward costs O(1) per sample: a new segment is drawn once per
-    period, never per frame. Equality and hashing use the five settings only.
+    The module docstring describes the construction. Sampling keeps the segments it made in the
+    process-wide :data:`SEGMENT_STORE`, so playing forward costs O(1) per sample: a new segment
+    is drawn once per period, never per frame. Equality and hashing use the five settings only.
 
     Examples
     --------
@@ -242,14 +338,8 @@ class NoiseChannel:
     phase_s: float = 0.0
     seed: int = 0
     method: Method = "rmd"
-    _cache: OrderedDict[int, tuple[NDArray[np.float64], float]] = field(
-        init=False, repr=False, compare=False, hash=False, default_factory=OrderedDict
-    )
     _stats: dict[str, int] = field(
         init=False, repr=False, compare=False, hash=False, default_factory=dict
-    )
-    _held_table: list[Any] = field(
-        init=False, repr=False, compare=False, hash=False, default_factory=list
     )
 
     def __post_init__(self) -> None:
@@ -270,6 +360,11 @@ class NoiseChannel:
         if self.method not in METHODS:
             raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {self.method!r}")
         self._stats["segments_generated"] = 0
+
+    @property
+    def key(self) -> _Key:
+        """What shapes the segments: (H, period, seed, method); equal keys share them."""
+        return (self.hurst, self.period_s, self.seed, self.method)
 
     @property
     def levels(self) -> int:
@@ -304,9 +399,9 @@ class NoiseChannel:
         start : float
             Index into `values` (fractional) of the instant the segment's cross-fade begins.
         """
-        cached = self._cache.get(k)
+        key = self.key
+        cached = SEGMENT_STORE.get(key, k)
         if cached is not None:
-            self._cache.move_to_end(k)
             return cached
         levels = self.levels
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k + 1,)))
@@ -322,12 +417,32 @@ class NoiseChannel:
         else:
             values /= _highpass_std(self.method, levels, self.hurst)
         values.setflags(write=False)
-        self._cache[k] = (values, start)
         self._stats["segments_generated"] += 1
-        capacity = max(8, min(CACHE_SEGMENTS, CACHE_BYTES // values.nbytes))
-        while len(self._cache) > capacity:
-            self._cache.popitem(last=False)
-        return values, start
+        return SEGMENT_STORE.put(key, k, (values, start))
+
+    def segment_range(self, t0_s: float, t1_s: float) -> range:
+        """The segments that samples at times in [`t0_s`, `t1_s`] read (two overlap anywhere)."""
+        t0 = max(0.0, check_finite(t0_s, "t0_s"))
+        t1 = max(t0, check_finite(t1_s, "t1_s"))
+        first = math.floor((t0 + self.phase_s) / self.period_s) - 1
+        last = math.floor((t1 + self.phase_s) / self.period_s)
+        return range(first, last + 1)
+
+    def is_ready(self, t0_s: float, t1_s: float) -> bool:
+        """True when sampling anywhere in [`t0_s`, `t1_s`] draws nothing new (all in the store)."""
+        key = self.key
+        return all((key, k) in SEGMENT_STORE for k in self.segment_range(t0_s, t1_s))
+
+    def prepare(self, t0_s: float, t1_s: float) -> int:
+        """Draw now, into the shared store, every segment that [`t0_s`, `t1_s`] needs.
+
+        Safe to call from another thread (the GUI warms a new channel this way while the old
+        one keeps playing). Returns how many segments were drawn.
+        """
+        before = self.segments_generated
+        for k in self.segment_range(t0_s, t1_s):
+            self.segment(k)
+        return self.segments_generated - before
 
     def gaussian(self, t: ArrayLike) -> NDArray[np.float64]:
         """The unbounded, unit-variance Gaussian signal G(t) before squashing."""
@@ -393,17 +508,19 @@ class NoiseChannel:
         Returns the table's first segment, the stacked segments (flattened), their starts and
         the row width.
 
-        The last table is kept: frame after frame asks for the same segments, and gathering
-        them again would copy every segment once per frame.
+        The newest table of each channel is kept (in the store): frame after frame asks for
+        the same segments, and gathering them again would copy every segment once per frame.
         """
-        held = self._held_table
-        if held and held[0] <= k_first and k_last <= held[1]:
+        key = self.key
+        held = SEGMENT_STORE.table(key)
+        if held is not None and held[0] <= k_first and k_last <= held[1]:
             return held[0], held[2], held[3], held[4]
         segments = [self.segment(j) for j in range(k_first, k_last + 1)]
         table = np.stack([values for values, _ in segments])
         starts = np.array([start for _, start in segments])
-        held[:] = [k_first, k_last, table.reshape(-1), starts, table.shape[1]]
-        return k_first, held[2], held[3], held[4]
+        entry = (k_first, k_last, table.reshape(-1), starts, table.shape[1])
+        SEGMENT_STORE.hold_table(key, entry)
+        return k_first, entry[2], entry[3], entry[4]
 
     def sample(self, t: ArrayLike) -> NDArray[np.float64]:
         """N(t) in (-1, 1) for any t >= 0 (scalar or array); the same shape as `t`."""
