@@ -27,7 +27,22 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``leafstudio`` and its subcommands."""
     parser = argparse.ArgumentParser(
         prog="leafstudio",
-        description="LeafStudio: a scanned leaf becomes a 3D leaf moving in the wind.",
+        usage="%(prog)s [FILE]\n       %(prog)s [-h] [--version] COMMAND ...",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="LeafStudio: a scanned leaf becomes a 3D leaf moving in the wind.\n"
+        "\n"
+        "With no arguments, leafstudio opens the application on the bundled sample leaf.\n"
+        "leafstudio FILE opens FILE in the application: a scan (an image of a leaf; the\n"
+        "leaf builds itself from it) or a saved .json leaf model.\n"
+        "\n"
+        "The commands below work headless (no display needed).",
+        epilog="examples:\n"
+        "  leafstudio                      open the application on the sample leaf\n"
+        "  leafstudio scan.jpg             open a scan in the application\n"
+        "  leafstudio leaf.json            open a saved leaf model in the application\n"
+        "  leafstudio digitize scan.jpg -o models --csv leaves.csv\n"
+        "  leafstudio render leaf.json -o leaf.mp4\n"
+        "  leafstudio COMMAND -h           help on one command",
     )
     parser.add_argument("--version", action="version", version=f"leafstudio {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -29,7 +29,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Final, Literal
 
-__all__ = ["resources_dir", "samples_dir", "ui_dir"]
+__all__ = ["is_bundled", "resources_dir", "samples_dir", "ui_dir"]
 
 _PACKAGE_DIR: Final[Path] = Path(__file__).resolve().parent
 _REPO_ROOT: Final[Path] = _PACKAGE_DIR.parent
@@ -141,3 +141,17 @@ def samples_dir() -> Path:
 
     """
     return _data_dir("samples")
+
+
+def is_bundled(path: Path | str) -> bool:
+    """True for a file that ships with LeafStudio (the samples, anything in the package).
+
+    Such a file is a template, never a user's document: the application saves an edited copy
+    elsewhere instead of overwriting it (an installed package is shared by every later run).
+    """
+    try:
+        resolved = Path(path).resolve()
+        roots = (samples_dir().resolve(), Path(__file__).resolve().parent)
+    except (OSError, RuntimeError):
+        return False
+    return any(resolved.is_relative_to(root) for root in roots)

@@ -13,6 +13,7 @@ from PySide6.QtCore import QCoreApplication, QEvent, Qt, QTimer
 from PySide6.QtGui import QSurfaceFormat
 from PySide6.QtWidgets import QApplication, QWidget
 
+from leafstudio.gui.display import display_problem
 from leafstudio.paths import samples_dir
 
 if TYPE_CHECKING:
@@ -72,12 +73,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0, or 2 for a usage error.
+        The exit status: 0, or 2 for a usage error or when there is no display to open
+        the window on (said in one line on stderr, before Qt is started: Qt would abort).
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) > 1 or any(a in ("-h", "--help") for a in args):
         print("usage: leafstudio [FILE]  (a leaf scan image or a .json leaf model)")
         return 0 if args and args[0] in ("-h", "--help") else 2
+    if QApplication.instance() is None:  # an existing one (a test, an embedder) has a display
+        problem = display_problem()
+        if problem is not None:
+            print(problem, file=sys.stderr)
+            return 2
     terminate = _TerminateOnSignal()  # from here on SIGTERM ends the app cleanly
     app = ensure_application([sys.argv[0] if sys.argv else "leafstudio", *args])
     terminate.attach(app)

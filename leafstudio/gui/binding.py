@@ -4,16 +4,24 @@ A control named ``spin_<suffix>``, ``slider_<suffix>`` or ``combo_<suffix>`` (th
 field path with ``.`` spelled ``__``, see :mod:`leafstudio.gui.fields`) edits that field of the
 :class:`~leafstudio.gui.document.LeafDocument` and follows it when it changes, with no
 hand-written slot per control.
+
+No value a user can type, paste or drag makes a slot raise: a value the control cannot hold is
+clamped into its range, one the model refuses (NaN, an out-of-range angle) leaves the model at
+its last valid value and is reported through :attr:`FieldBinding.rejected`.
 """
 
 from __future__ import annotations
 
-from PySide6.QtCore import QEvent, QObject, QSignalBlocker
+import math
+from typing import Any
+
+from PySide6.QtCore import QEvent, QObject, QSignalBlocker, Signal
 from PySide6.QtGui import QKeyEvent, QKeySequence
-from PySide6.QtWidgets import QComboBox, QDoubleSpinBox, QSlider, QSpinBox, QWidget
+from PySide6.QtWidgets import QAbstractSpinBox, QComboBox, QDoubleSpinBox, QSlider, QWidget
 
 from leafstudio.gui.document import ALL_FIELDS, LeafDocument, get_field
 from leafstudio.gui.fields import FIELDS, METHOD_CHOICES, SLIDER_STEPS, FieldSpec
+from leafstudio.gui.spinboxes import SeedSpinBox
 
 
 class _DocumentUndoFilter(QObject):
@@ -37,6 +45,15 @@ class _DocumentUndoFilter(QObject):
         return claims_undo
 
 
+def _finite(value: Any) -> float | None:
+    """`value` as a finite float, or None (NaN, infinities, not a number at all)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return number if math.isfinite(number) else None
+
+
 class FieldBinding(QObject):
     """Keeps one field's controls and the document in step, in both directions.
 
@@ -48,7 +65,14 @@ class FieldBinding(QObject):
         Where edits go and changes come from.
     root : QWidget
         The widget tree holding the controls, found by object name.
+
+    Signals
+    -------
+    rejected(str)
+        An edit the model refused, with the reason (the model kept its value).
     """
+
+    rejected = Signal(str)
 
     def __init__(self, spec: FieldSpec, document: LeafDocument, root: QWidget) -> None:
         super().__init__(root)
@@ -56,9 +80,9 @@ class FieldBinding(QObject):
         self._document = document
         suffix = spec.object_suffix
         self.slider = root.findChild(QSlider, f"slider_{suffix}")
-        self.spin: QDoubleSpinBox | QSpinBox | None = root.findChild(
+        self.spin: QDoubleSpinBox | SeedSpinBox | None = root.findChild(
             QDoubleSpinBox, f"spin_{suffix}"
-        ) or root.findChild(QSpinBox, f"spin_{suffix}")
+        ) or root.findChild(SeedSpinBox, f"spin_{suffix}")
         self.combo = root.findChild(QComboBox, f"combo_{suffix}")
         if self.spin is None and self.combo is None:
             raise LookupError(f"no control named spin_{suffix} or combo_{suffix} in the .ui")
@@ -76,6 +100,13 @@ class FieldBinding(QObject):
         document.params_changed.connect(self._on_params_changed)
         self.refresh()
 
+    @property
+    def control(self) -> QAbstractSpinBox | QComboBox:
+        """The control that holds the value (the spin box, or the combo box)."""
+        control = self.spin if self.spin is not None else self.combo
+        assert control is not None  # checked in __init__
+        return control
+
     # -- document -> controls ----------------------------------------------------------------
     def refresh(self) -> None:
         """Show the document's value (without echoing it back as an edit)."""
@@ -84,22 +115,28 @@ class FieldBinding(QObject):
             with QSignalBlocker(self.combo):
                 self.combo.setCurrentText(str(value))
             return
-        ui_value = float(value) * self.spec.scale
-        if isinstance(self.spin, QDoubleSpinBox):
+        if isinstance(self.spin, SeedSpinBox):
             with QSignalBlocker(self.spin):
-                self.spin.setValue(ui_value)
-        elif isinstance(self.spin, QSpinBox):
-            with QSignalBlocker(self.spin):
-                self.spin.setValue(round(ui_value))
-        self._sync_slider(ui_value)
+                self.spin.setValue(int(value))  # clamped to what the box can show
+            return
+        ui_value = _finite(value)
+        if ui_value is None or self.spin is None:
+            return  # the model holds only finite values; nothing sensible to show otherwise
+        ui_value *= self.spec.scale
+        with QSignalBlocker(self.spin):
+            self.spin.setValue(ui_value)  # a value beyond the box's range shows clamped
+        self._sync_slider(self.spin.value())
 
     def _sync_slider(self, ui_value: float) -> None:
         if self.slider is None:
             return
         span = self.spec.maximum - self.spec.minimum
-        position = round((ui_value - self.spec.minimum) / span * SLIDER_STEPS)
+        fraction = _finite((ui_value - self.spec.minimum) / span) if span else None
+        if fraction is None:
+            return
+        position = round(min(1.0, max(0.0, fraction)) * SLIDER_STEPS)
         with QSignalBlocker(self.slider):
-            self.slider.setValue(max(0, min(SLIDER_STEPS, position)))
+            self.slider.setValue(position)
 
     def _on_params_changed(self, field: str) -> None:
         if field in (ALL_FIELDS, self.spec.path):
@@ -108,32 +145,54 @@ class FieldBinding(QObject):
     # -- controls -> document ----------------------------------------------------------------
     def _on_slider(self, position: int) -> None:
         span = self.spec.maximum - self.spec.minimum
-        ui_value = self.spec.minimum + span * position / SLIDER_STEPS
+        fraction = min(1.0, max(0.0, position / SLIDER_STEPS))
         # The spin box rounds to its decimals and emits valueChanged -> _on_spin.
         if isinstance(self.spin, QDoubleSpinBox):
-            self.spin.setValue(ui_value)
-        elif isinstance(self.spin, QSpinBox):
-            self.spin.setValue(round(ui_value))
+            self.spin.setValue(self.spec.minimum + span * fraction)
 
-    def _on_spin(self, ui_value: float) -> None:
-        stored: float | int = ui_value / self.spec.scale
-        if self.spec.kind == "integer":
-            stored = round(ui_value)
-        self._commit(stored)
-        self._sync_slider(float(ui_value))
+    def _on_spin(self, ui_value: object) -> None:
+        if isinstance(self.spin, SeedSpinBox):
+            try:
+                seed = int(ui_value)  # type: ignore[call-overload]
+            except (TypeError, ValueError, OverflowError):
+                self._refuse(f"{ui_value!r} is not a whole number")
+                return
+            self._commit(max(self.spin.minimum(), min(self.spin.maximum(), seed)))
+            return
+        number = _finite(ui_value)
+        if number is None or self.spin is None:
+            self._refuse(f"{ui_value!r} is not a finite number")
+            return
+        number = min(self.spin.maximum(), max(self.spin.minimum(), number))
+        self._commit(number / self.spec.scale)
+        self._sync_slider(number)
 
     def _on_combo(self, text: str) -> None:
-        self._commit(text)
+        if text in METHOD_CHOICES:
+            self._commit(text)
+        else:
+            self._refuse(f"{text!r} is not one of {', '.join(METHOD_CHOICES)}")
 
     def _commit(self, value: object) -> None:
         try:
             self._document.set_param(self.spec.path, value)
-        except ValueError as error:
-            # Out of range for the model (e.g. an angle clamp): show the reason, keep the value.
-            target = self.spin or self.combo
-            if target is not None:
-                target.setToolTip(f"{self.spec.tooltip}\n\nRejected: {error}")
-            self.refresh()
+        except (ValueError, TypeError, OverflowError) as error:
+            # Out of range for the model (e.g. an angle clamp): say why, keep the model's value.
+            self._refuse(str(error))
+        else:
+            self.control.setToolTip(self.spec.tooltip)
+
+    def _refuse(self, reason: str) -> None:
+        message = f"{self.spec.name}: {reason}; kept {self._shown_value()}"
+        self.control.setToolTip(f"{self.spec.tooltip}\n\nRejected: {reason}")
+        self.refresh()
+        self.rejected.emit(message)
+
+    def _shown_value(self) -> str:
+        value = get_field(self._document.params, self.spec.path)
+        if isinstance(value, float):
+            return f"{value * self.spec.scale:.{max(self.spec.decimals, 2)}f}{self.spec.unit}"
+        return str(value)
 
 
 def bind_fields(

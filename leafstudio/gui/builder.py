@@ -9,7 +9,6 @@ from PySide6.QtCore import QObject, Signal
 from leafstudio.gui.tasks import BuiltScan, DigitizeSettings, ScanPreview, build_task
 from leafstudio.gui.worker import TaskRunner
 from leafstudio.model import LeafModel
-from leafstudio.motion import MotionParams
 
 __all__ = ["DigitizeSettings", "ScanBuilder", "is_leaf_model"]
 
@@ -26,7 +25,7 @@ class ScanBuilder(QObject):
     progress(float, str)
         Fraction done and the stage, from the newest build.
     built(object, str)
-        The LeafModel and the scan it came from.
+        The LeafModel and the scan it came from (made with :attr:`settings`).
     failed(str, str)
         The scan and the one-line reason.
     """
@@ -44,6 +43,8 @@ class ScanBuilder(QObject):
         self._runner.finished.connect(self._on_finished)
         self._runner.failed.connect(self.failed)
         self.settings = DigitizeSettings()
+        #: True when the newest build opens its scan as a new document (not a re-run).
+        self.new_document = False
         self._preview: tuple[str, ScanPreview] | None = None
 
     def preview_for(self, path: Path) -> ScanPreview | None:
@@ -64,15 +65,18 @@ class ScanBuilder(QObject):
         return self._runner.busy
 
     def build(
-        self,
-        path: Path,
-        settings: DigitizeSettings | None = None,
-        motion: MotionParams | None = None,
+        self, path: Path, settings: DigitizeSettings | None = None, *, new_document: bool = False
     ) -> None:
-        """Start building the leaf in `path` (results arrive through the signals)."""
+        """Start building the leaf in `path` (results arrive through the signals).
+
+        The digitizer makes geometry only: the motion parameters stay the window's.
+        `new_document` says the scan is being opened (not digitized again); it is kept in
+        :attr:`new_document` for whoever takes the result.
+        """
         if settings is not None:
             self.settings = settings
-        self._runner.run(str(path), build_task, Path(path), self.settings, motion)
+        self.new_document = new_document
+        self._runner.run(str(path), build_task, Path(path), self.settings)
 
     def wait(self, msecs: int = -1) -> bool:
         """Block until every build has finished (for shutdown and tests)."""

@@ -1,7 +1,20 @@
-"""The application's state: the current leaf, its motion parameters, its file and undo stack.
+"""The application's state: the leaf's geometry, its wind, how it was digitized, file and undo.
 
-Panels edit the document; views redraw from its signals. Widgets never talk to each other
-(ARCHITECTURE.md, "state -> event -> view").
+One source of truth, three parts kept apart (ARCHITECTURE.md, "state -> event -> view"):
+
+* the **leaf** (geometry, texture, measurements: what the digitizer made or a file held), with a
+  generation number that grows whenever a different leaf arrives;
+* the **motion parameters** (paper eq. 9-13), edited through the undo stack;
+* the **digitize settings** of the leaf's scan (resolution, scale, tolerance, the picked
+  leaf), also edited through the undo stack: a change asks for the scan to be digitized again
+  (:attr:`LeafDocument.digitize_requested`), and the leaf that comes back replaces the
+  geometry only.
+
+A :class:`LeafModel` is composed from the first two only to save or export it
+(:meth:`LeafDocument.compose`). A leaf that arrives from the digitizer never touches the
+motion parameters or the undo history: edits made while a scan is digitized are kept. Panels
+edit the document; views redraw from its signals and follow :attr:`LeafDocument.generation`,
+never object identity. No getter changes anything.
 """
 
 from __future__ import annotations
@@ -14,6 +27,8 @@ from typing import Any
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
+from leafstudio.gui.fields import FIELDS
+from leafstudio.gui.tasks import DigitizeSettings
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionParams
 from leafstudio.motion.params import MAX_ANGLE_RAD, MAX_SHIFT_CM
@@ -33,6 +48,12 @@ PATH_SEPARATOR = "."
 
 #: The field name :attr:`LeafDocument.params_changed` carries when many fields changed.
 ALL_FIELDS = ""
+
+#: What an undo step of each field is called ("Undo Change Wx swing").
+FIELD_NAMES: dict[str, str] = {spec.path: spec.name for spec in FIELDS}
+
+#: Undo steps kept (each holds two MotionParams or two DigitizeSettings: a few hundred bytes).
+UNDO_LIMIT = 1000
 
 
 def get_field(params: MotionParams, path: str) -> Any:
@@ -81,82 +102,140 @@ def scale_wind(params: MotionParams, factor: float) -> MotionParams:
     return params.with_changes(**changes)
 
 
-class _ParamsCommand(QUndoCommand):
-    """One parameter edit; consecutive edits of the same field merge into one undo step."""
+class _MergingCommand(QUndoCommand):
+    """An edit from `before` to `after`; consecutive edits with one merge key are one step."""
 
-    _ids: dict[str, int] = {}  # noqa: RUF012 - shared registry of merge ids per field
+    _ids: dict[str, int] = {}  # noqa: RUF012 - shared registry of merge ids per key
 
-    def __init__(
-        self,
-        document: LeafDocument,
-        before: MotionParams,
-        after: MotionParams,
-        field: str,
-        merge_key: str | None = None,
-    ) -> None:
-        super().__init__(f"Change {field or 'parameters'}")
-        self._document = document
-        self._before = before
-        self._after = after
-        self._field = field
-        self._merge_key = field if merge_key is None else merge_key
+    def __init__(self, text: str, before: Any, after: Any, merge_key: str) -> None:
+        super().__init__(text)
+        self.before = before
+        self.after = after
+        self._merge_key = merge_key
 
     def id(self) -> int:
         if not self._merge_key:
             return -1
-        return self._ids.setdefault(self._merge_key, len(self._ids) + 1)
+        return self._ids.setdefault(f"{type(self).__name__}:{self._merge_key}", len(self._ids) + 1)
 
     def mergeWith(self, other: QUndoCommand) -> bool:
-        if not isinstance(other, _ParamsCommand) or other._merge_key != self._merge_key:
+        if type(other) is not type(self) or not isinstance(other, _MergingCommand):
             return False
-        self._after = other._after
+        if other._merge_key != self._merge_key:
+            return False
+        self.after = other.after
         return True
 
+
+class _ParamsCommand(_MergingCommand):
+    """One motion-parameter edit (it holds two MotionParams: settings, no signals)."""
+
+    def __init__(
+        self,
+        document: LeafDocument,
+        text: str,
+        before: MotionParams,
+        after: MotionParams,
+        field: str,
+        merge_key: str,
+    ) -> None:
+        super().__init__(text, before, after, merge_key)
+        self._document = document
+        self._field = field
+
     def redo(self) -> None:
-        self._document._apply(self._after, self._field)
+        self._document._apply_params(self.after, self._field)
 
     def undo(self) -> None:
-        self._document._apply(self._before, self._field)
+        self._document._apply_params(self.before, self._field)
+
+
+class _SettingsCommand(_MergingCommand):
+    """A change of how the scan is digitized (resolution, scale, tolerance, picked leaf).
+
+    Applying it asks for the scan to be digitized again with the settings. It belongs to one
+    scan: after another scan was opened, undoing it changes nothing and it leaves the stack.
+    """
+
+    def __init__(
+        self,
+        document: LeafDocument,
+        text: str,
+        before: DigitizeSettings,
+        after: DigitizeSettings,
+        scan: Path,
+    ) -> None:
+        super().__init__(text, before, after, "")
+        self._document = document
+        self._scan = scan
+
+    def _go(self, settings: DigitizeSettings) -> None:
+        if self._document.scan != self._scan:
+            self.setObsolete(True)  # another scan's settings: nothing to do here any more
+            return
+        self._document._apply_settings(settings, rebuild=True)
+
+    def redo(self) -> None:
+        self._go(self.after)
+
+    def undo(self) -> None:
+        self._go(self.before)
 
 
 class LeafDocument(QObject):
-    """The current leaf model, its motion parameters, file path, dirty flag and undo stack.
+    """The current leaf, its motion parameters, digitize settings, file, dirty flag and undo.
 
     Signals
     -------
-    model_changed()
-        A different leaf (opened, built or reset); the parameters changed with it.
+    leaf_changed()
+        A different leaf (opened, digitized, digitized again): :attr:`generation` grew.
     params_changed(str)
         Motion parameters changed; carries the field path, or "" when several did.
+    settings_changed()
+        The digitize settings changed (shown by the scan panel).
+    digitize_requested(object, object)
+        The scan (Path) should be digitized with these settings (DigitizeSettings): a
+        settings edit, its undo or redo.
     dirty_changed(bool)
         The document gained or lost unsaved changes.
     path_changed()
         The file the document is saved to changed.
     """
 
-    model_changed = Signal()
+    leaf_changed = Signal()
     params_changed = Signal(str)
+    settings_changed = Signal()
+    digitize_requested = Signal(object, object)
     dirty_changed = Signal(bool)
     path_changed = Signal()
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
-        self._model: LeafModel | None = None
+        self._leaf: LeafModel | None = None
+        self._generation = 0
         self._params = MotionParams()
+        self._settings = DigitizeSettings()
+        self._scan: Path | None = None
         self._path: Path | None = None
+        self._read_only = False
         self._built_dirty = False
         self.undo_stack = QUndoStack(self)
+        self.undo_stack.setUndoLimit(UNDO_LIMIT)
         self.undo_stack.cleanChanged.connect(self._on_clean_changed)
 
     # -- reading -----------------------------------------------------------------------------
     @property
-    def model(self) -> LeafModel | None:
-        """The current leaf, with the document's motion parameters (None before one is open)."""
-        if self._model is None:
-            return None
-        if self._model.motion != self._params:
-            self._model = dataclasses.replace(self._model, motion=self._params)
-        return self._model
+    def leaf(self) -> LeafModel | None:
+        """The leaf's geometry, texture and measurements; None before one is open.
+
+        Its ``motion`` is not read: the parameters are :attr:`params`.
+        """
+        return self._leaf
+
+    @property
+    def generation(self) -> int:
+        """Grows by one whenever a different leaf arrives (views compare it, not objects)."""
+        return self._generation
 
     @property
     def params(self) -> MotionParams:
@@ -164,41 +243,117 @@ class LeafDocument(QObject):
         return self._params
 
     @property
+    def settings(self) -> DigitizeSettings:
+        """How the leaf's scan is (to be) digitized."""
+        return self._settings
+
+    @property
+    def scan(self) -> Path | None:
+        """The scan file the leaf was digitized from, when it is known."""
+        return self._scan
+
+    @property
     def path(self) -> Path | None:
         """The leaf-model JSON file the document was opened from or saved to."""
         return self._path
+
+    @property
+    def read_only(self) -> bool:
+        """True when :attr:`path` must not be written; saving then asks for a new file.
+
+        The bundled sample, a packaged or a read-only file.
+        """
+        return self._read_only
 
     @property
     def dirty(self) -> bool:
         """True when there are changes not yet saved."""
         return self._built_dirty or not self.undo_stack.isClean()
 
-    # -- editing -----------------------------------------------------------------------------
-    def set_model(self, model: LeafModel, path: Path | None = None, *, dirty: bool = False) -> None:
-        """Replace the leaf (and its parameters); clears the undo history.
+    def compose(self) -> LeafModel | None:
+        """The leaf with the current motion parameters, as a new LeafModel (to save, export).
+
+        Returns None before a leaf is open. The document is not changed.
+        """
+        if self._leaf is None:
+            return None
+        return dataclasses.replace(self._leaf, motion=self._params)
+
+    # -- whole documents ---------------------------------------------------------------------
+    def open_model(
+        self,
+        model: LeafModel,
+        path: Path | None = None,
+        *,
+        scan: Path | None = None,
+        read_only: bool = False,
+    ) -> None:
+        """Start a new document from a saved leaf model: its leaf and its parameters.
+
+        The undo history is cleared (it was another document's).
 
         Parameters
         ----------
         model : LeafModel
-            The new leaf; its ``motion`` becomes the document's parameters.
+            The leaf; its ``motion`` becomes the document's parameters.
         path : Path, optional
-            The leaf-model file it came from (None for a leaf just built from a scan).
-        dirty : bool
-            True for a leaf not saved anywhere yet (e.g. built from a scan).
+            The leaf-model file it came from.
+        scan : Path, optional
+            The scan it was digitized from, when that file exists.
+        read_only : bool
+            True for a file Save must not overwrite (the bundled sample).
         """
         was_dirty = self.dirty
-        self._model = model
+        self._leaf = model
+        self._generation += 1
         self._params = model.motion
+        self._settings = DigitizeSettings()
+        self._scan = scan
         self._path = path
-        self._built_dirty = dirty
+        self._read_only = read_only
+        self._built_dirty = False
         self.undo_stack.clear()
         self.undo_stack.setClean()
         self.path_changed.emit()
-        self.model_changed.emit()
+        self.settings_changed.emit()
+        self.leaf_changed.emit()
         self.params_changed.emit(ALL_FIELDS)
         if was_dirty != self.dirty:
             self.dirty_changed.emit(self.dirty)
 
+    def set_leaf(
+        self,
+        leaf: LeafModel,
+        scan: Path,
+        settings: DigitizeSettings,
+        *,
+        new_document: bool = False,
+    ) -> None:
+        """Show a leaf the digitizer made from `scan` with `settings`.
+
+        The motion parameters and the undo history stay as they are. A scan just opened
+        (`new_document`, or another scan than the current one) starts a new, unsaved
+        document (no file yet); a leaf of the same scan digitized again replaces the geometry
+        of this one.
+        """
+        was_dirty = self.dirty
+        new_scan = new_document or self._scan is None or Path(scan) != self._scan
+        self._leaf = leaf
+        self._generation += 1
+        if new_scan:
+            self._scan = Path(scan)
+            self._path = None
+            self._read_only = False
+            self._built_dirty = True
+            self.path_changed.emit()
+        if settings != self._settings:
+            self._settings = settings
+            self.settings_changed.emit()
+        self.leaf_changed.emit()
+        if was_dirty != self.dirty:
+            self.dirty_changed.emit(self.dirty)
+
+    # -- editing -----------------------------------------------------------------------------
     def set_param(self, path: str, value: Any) -> None:
         """Set one field (e.g. ``"channel_x.hurst"``) through the undo stack.
 
@@ -209,7 +364,8 @@ class LeafDocument(QObject):
         """
         after = set_field(self._params, path, value)
         if after != self._params:
-            self.undo_stack.push(_ParamsCommand(self, self._params, after, path))
+            text = f"Change {FIELD_NAMES.get(path, path)}"
+            self.undo_stack.push(_ParamsCommand(self, text, self._params, after, path, path))
 
     def set_params(
         self, params: MotionParams, text: str = "Change parameters", merge_key: str = ""
@@ -218,19 +374,39 @@ class LeafDocument(QObject):
 
         Consecutive calls with the same non-empty `merge_key` merge into one undo step.
         """
+        if not isinstance(params, MotionParams):
+            raise ValueError(f"params: must be MotionParams, got {params!r}")
         if params != self._params:
-            command = _ParamsCommand(self, self._params, params, ALL_FIELDS, merge_key)
-            command.setText(text)
+            command = _ParamsCommand(self, text, self._params, params, ALL_FIELDS, merge_key)
             self.undo_stack.push(command)
 
     def scale_wind(self, factor: float) -> None:
         """Multiply every amplitude W, D by `factor` (one undo step)."""
-        self.set_params(scale_wind(self._params, factor), "Wind strength", "wind_strength")
+        self.set_params(scale_wind(self._params, factor), "Change wind strength", "wind_strength")
+
+    def set_settings(self, settings: DigitizeSettings, text: str = "Change digitizing") -> bool:
+        """Digitize the scan again with `settings`, as one undo step.
+
+        Returns False (and changes nothing) when there is no scan or nothing changed.
+        """
+        if self._scan is None or settings == self._settings:
+            return False
+        before = self._settings
+        self.undo_stack.push(_SettingsCommand(self, text, before, settings, self._scan))
+        return True
+
+    def request_digitize(self) -> bool:
+        """Digitize the scan again with the current settings (not an edit); False with no scan."""
+        if self._scan is None:
+            return False
+        self.digitize_requested.emit(self._scan, self._settings)
+        return True
 
     def mark_saved(self, path: Path) -> None:
-        """Record that the document was written to `path`."""
+        """Record that the document was written to `path` (a file of the user's)."""
         was_dirty = self.dirty
         self._path = path
+        self._read_only = False
         self._built_dirty = False
         self.undo_stack.setClean()
         self.path_changed.emit()
@@ -238,9 +414,15 @@ class LeafDocument(QObject):
             self.dirty_changed.emit(self.dirty)
 
     # -- internals ---------------------------------------------------------------------------
-    def _apply(self, params: MotionParams, field: str) -> None:
+    def _apply_params(self, params: MotionParams, field: str) -> None:
         self._params = params
         self.params_changed.emit(field)
+
+    def _apply_settings(self, settings: DigitizeSettings, *, rebuild: bool) -> None:
+        self._settings = settings
+        self.settings_changed.emit()
+        if rebuild and self._scan is not None:
+            self.digitize_requested.emit(self._scan, settings)
 
     def _on_clean_changed(self, _clean: bool) -> None:
         self.dirty_changed.emit(self.dirty)

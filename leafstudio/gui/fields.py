@@ -35,6 +35,8 @@ class FieldSpec:
         The paper's equation the field enters.
     kind : str
         ``"number"`` (slider + spin box), ``"integer"`` (spin box) or ``"choice"`` (combo).
+    channel : str
+        The noise channel's short name (``"Nx"``) for a channel setting, else "".
     """
 
     path: str
@@ -47,6 +49,12 @@ class FieldSpec:
     decimals: int
     tooltip: str
     kind: str = "number"
+    channel: str = ""
+
+    @property
+    def name(self) -> str:
+        """The field as the user calls it, e.g. ``"Wx swing"`` or ``"Nx H"`` (undo texts)."""
+        return f"{self.channel} {self.label}" if self.channel else self.label
 
     @property
     def object_suffix(self) -> str:
@@ -146,6 +154,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             2,
             f"Hurst exponent of {name}: fBm with spectrum 1/f^(2H+1); larger H is smoother "
             "(section 2.1; enters eq. (9)-(13) through the channel).",
+            channel=name,
         ),
         FieldSpec(
             f"{channel}.period_s",
@@ -157,6 +166,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             0.1,
             1,
             f"Time scale of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
+            channel=name,
         ),
         FieldSpec(
             f"{channel}.phase_s",
@@ -168,6 +178,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             0.1,
             1,
             f"Time offset of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
+            channel=name,
         ),
         FieldSpec(
             f"{channel}.seed",
@@ -180,6 +191,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             0,
             f"Random seed of {name}: same seed, same wind (eq. (9)-(13)).",
             kind="integer",
+            channel=name,
         ),
         FieldSpec(
             f"{channel}.method",
@@ -193,6 +205,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             f"Generator of {name}: the paper's random midpoint displacement ('rmd'), exact "
             "Davies-Harte fBm or inverse-FFT spectral synthesis.",
             kind="choice",
+            channel=name,
         ),
     )
 

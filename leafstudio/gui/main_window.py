@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import copy
+import os
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings, Qt
+from PySide6.QtCore import QByteArray, QSettings, QStandardPaths, Qt
 from PySide6.QtGui import (
     QAction,
     QCloseEvent,
@@ -34,16 +35,17 @@ from PySide6.QtWidgets import (
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.params_panel import ParamsPanel
 from leafstudio.gui.scan_panel import ScanPanel
-from leafstudio.gui.signals_panel import HISTORY_S, SignalsPanel
-from leafstudio.gui.tasks import clip_task, still_task
+from leafstudio.gui.signals_panel import SignalsPanel
+from leafstudio.gui.tasks import DigitizeSettings, clip_task, still_task
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.gui.view3d import LeafView3D
 from leafstudio.gui.worker import TaskRunner
 from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
 from leafstudio.model import LeafModel
-from leafstudio.paths import resources_dir
+from leafstudio.paths import is_bundled, resources_dir
 
 #: Suffixes opened as leaf models; anything else is treated as a scan.
 MODEL_SUFFIXES = (".json",)
@@ -55,6 +57,32 @@ LAYOUT_VERSION = 1
 _SETTINGS_STATE = "main_window/state"
 _SETTINGS_GEOMETRY = "main_window/geometry"
 _SETTINGS_RECENT = "recent_files"
+#: Milliseconds a status-bar message stays.
+MESSAGE_MS = 6000
+
+
+def is_read_only(path: Path) -> bool:
+    """True when `path` must not be overwritten: a bundled file, or one without write permission.
+
+    The permission bits count even for a superuser, who could write anyway: a file the user
+    made read-only is treated as one.
+    """
+    if is_bundled(path):
+        return True
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return False  # not there (yet): saving creates it
+    return not (mode & stat.S_IWUSR) or not os.access(path, os.W_OK)
+
+
+def user_folder() -> Path:
+    """Where a new document is suggested to go: the user's Documents folder, or home."""
+    documents = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.DocumentsLocation)
+    for candidate in (Path(documents) if documents else None, Path.home()):
+        if candidate is not None and candidate.is_dir() and os.access(candidate, os.W_OK):
+            return candidate
+    return Path.cwd()
 
 
 class MainWindow(QMainWindow):
@@ -72,12 +100,13 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self.document = LeafDocument(self)
         self.clock = AnimationClock(self)
+        self.live = LiveMotion(self.document, self.clock, self)
         self.builder = ScanBuilder(self)
         self.exporter = TaskRunner(parent=self)  # stills and clips, in the worker process
 
-        self.view3d = LeafView3D(self.document, self.clock)
+        self.view3d = LeafView3D(self.document, self.live, self.clock)
         self.params_panel = ParamsPanel(self.document)
-        self.signals_panel = SignalsPanel(self.document, self.clock)
+        self.signals_panel = SignalsPanel(self.live, self.clock)
         self.scan_panel = ScanPanel(self.document, self.builder)
         # Menus, toolbar, docks and status bar come from ui/main_window.ui.
         self._form = load_ui("main_window.ui")
@@ -103,7 +132,9 @@ class MainWindow(QMainWindow):
 
         self.document.dirty_changed.connect(self._update_title)
         self.document.path_changed.connect(self._update_title)
-        self.document.model_changed.connect(self._update_title)
+        self.document.leaf_changed.connect(self._update_title)
+        self.document.digitize_requested.connect(self._digitize)
+        self.params_panel.rejected.connect(self._show_message)
         self.builder.started.connect(self._on_build_started)
         self.builder.progress.connect(self._on_build_progress)
         self.builder.built.connect(self._on_built)
@@ -304,21 +335,43 @@ class MainWindow(QMainWindow):
         """Load a leaf-model JSON file; a bad file is reported and the current leaf kept."""
         if not self.maybe_discard():
             return False
+        path = Path(path)
         try:
             model = load_leaf(path)
         except (LeafModelError, OSError, ValueError) as error:
             self.show_error(path, str(error))
             return False
-        self.document.set_model(model, Path(path))
-        self._add_recent(Path(path))
+        self.document.open_model(
+            model, path, scan=self._scan_of(model, path), read_only=is_read_only(path)
+        )
+        self._add_recent(path)
         return True
 
+    @staticmethod
+    def _scan_of(model: LeafModel, path: Path) -> Path | None:
+        """The scan a saved model was made from (relative paths are to the model's folder)."""
+        if model.source.path is None:
+            return None
+        scan = Path(model.source.path)
+        if not scan.is_absolute():
+            scan = path.parent / scan
+        return scan if scan.is_file() else None
+
     def open_scan(self, path: Path) -> bool:
-        """Digitize a scan in the worker; the leaf arrives later (see :attr:`builder`)."""
+        """Digitize a scan in the worker; the leaf arrives later (see :attr:`builder`).
+
+        The current leaf, its wind and the undo history stay until the new leaf arrives (and
+        the wind and history stay after: edits made meanwhile are kept).
+        """
         if not self.maybe_discard():
             return False
-        self.builder.build(Path(path), self.scan_panel.settings(), self.document.params)
+        self.builder.build(Path(path), self.scan_panel.settings_for_new_scan(), new_document=True)
         return True
+
+    def _digitize(self, scan: object, settings: object) -> None:
+        """Digitize the document's scan again (a settings edit, its undo or redo)."""
+        if isinstance(scan, Path) and isinstance(settings, DigitizeSettings):
+            self.builder.build(scan, settings)
 
     def _open_scan_dialog(self) -> None:
         name, _ = QFileDialog.getOpenFileName(self, "Open scan", "", SCAN_FILTER)
@@ -341,21 +394,31 @@ class MainWindow(QMainWindow):
 
     def _on_build_started(self, path: str) -> None:
         self._show_progress(f"Digitizing {Path(path).name}…")
+        self.view3d.set_status(f"Digitizing {Path(path).name}…")
 
     def _on_build_progress(self, fraction: float, stage: str) -> None:
         self.progress.setValue(round(100 * fraction))
         self.progress_label.setText(stage)
+        if self.builder.busy and self.view3d.status_label.isVisible():
+            self.view3d.set_status(f"{stage} {round(100 * fraction)} %")
 
     def _on_built(self, model: object, path: str) -> None:
         self._hide_progress()
+        self.view3d.set_status("")
         if isinstance(model, LeafModel):
-            self.document.set_model(model, None, dirty=True)
-            self._add_recent(Path(path))
-            self.statusBar().showMessage(f"Digitized {Path(path).name}", 5000)
+            new_scan = self.builder.new_document or self.document.scan != Path(path)
+            self.document.set_leaf(model, Path(path), self.builder.settings, new_document=new_scan)
+            if new_scan:
+                self._add_recent(Path(path))
+            self._show_message(f"Digitized {Path(path).name}")
 
     def _on_build_failed(self, path: str, message: str) -> None:
         self._hide_progress()
+        self.view3d.set_status("")
         self.show_error(Path(path), message)
+
+    def _show_message(self, text: str) -> None:
+        self.statusBar().showMessage(text, MESSAGE_MS)
 
     def show_error(self, path: Path, message: str) -> None:
         """Tell the user a file could not be used (naming it and the problem)."""
@@ -363,24 +426,57 @@ class MainWindow(QMainWindow):
 
     # -- saving ------------------------------------------------------------------------------
     def save(self) -> bool:
-        """Save to the current file, or ask for one."""
-        if self.document.path is None:
+        """Save to the current file; ask for one when there is none or it is read-only.
+
+        The bundled sample, a packaged file or a read-only one is never overwritten: it
+        behaves like a new document (Save goes to Save As).
+        """
+        path = self.document.path
+        if path is None or self.document.read_only or is_read_only(path):
             return self.save_as()
-        return self.save_to(self.document.path)
+        return self.save_to(path)
+
+    def suggested_save_path(self) -> Path:
+        """Where Save As proposes to save: the user's folder, named after the leaf."""
+        path, scan = self.document.path, self.document.scan
+        if path is not None:
+            stem = path.stem
+        elif scan is not None:
+            stem = f"{scan.stem}_leaf"
+        else:
+            stem = "leaf"
+        if path is not None and not self.document.read_only and not is_read_only(path):
+            return path
+        if scan is not None and not is_bundled(scan) and os.access(scan.parent, os.W_OK):
+            folder = scan.parent
+        else:
+            folder = user_folder()
+        return folder / f"{stem}.json"
+
+    def ask_save_path(self, suggested: Path) -> Path | None:
+        """The file dialog of Save As, starting at `suggested`; None when cancelled."""
+        name, _ = QFileDialog.getSaveFileName(
+            self, "Save leaf model", str(suggested), MODEL_FILTER
+        )
+        return Path(name) if name else None
 
     def save_as(self) -> bool:
-        """Ask for a file and save there."""
-        name, _ = QFileDialog.getSaveFileName(self, "Save leaf model", "", MODEL_FILTER)
-        if not name:
+        """Ask for a file (a name in the user's folder is suggested) and save there."""
+        chosen = self.ask_save_path(self.suggested_save_path())
+        if chosen is None:
             return False
-        path = Path(name)
-        if not path.suffix:
-            path = path.with_suffix(".json")
+        path = chosen if chosen.suffix else chosen.with_suffix(".json")
+        if is_read_only(path):
+            QMessageBox.warning(
+                self, "LeafStudio", f"Could not save {path}:\n\nthe file is read-only or "
+                "part of LeafStudio; choose another name."
+            )
+            return False
         return self.save_to(path)
 
     def save_to(self, path: Path) -> bool:
         """Write the leaf model (with the current parameters) to `path`."""
-        model = self.document.model
+        model = self.document.compose()
         if model is None:
             return False
         try:
@@ -400,7 +496,7 @@ class MainWindow(QMainWindow):
 
     def export_to(self, path: Path, seconds: float = 10.0, fps: float = 30.0) -> bool:
         """Export the leaf with its motion baked as keyframes (binary glTF)."""
-        model = self.document.model
+        model = self.document.compose()
         if model is None:
             return False
         try:
@@ -417,10 +513,10 @@ class MainWindow(QMainWindow):
 
         Returns False when there is no leaf; the result arrives through :attr:`exporter`.
         """
-        model = self.document.model
+        model = self.document.compose()
         if model is None:
             return False
-        camera = copy.deepcopy(self.view3d.camera)
+        camera = self.view3d.export_camera(size)
         self.exporter.run(
             str(path), still_task, model, Path(path), self.clock.time_s, size, camera, 4
         )
@@ -434,10 +530,10 @@ class MainWindow(QMainWindow):
         size: tuple[int, int] = (1280, 720),
     ) -> bool:
         """Render `seconds` of the motion from t = 0 to an MP4 or GIF, in the worker."""
-        model = self.document.model
+        model = self.document.compose()
         if model is None:
             return False
-        camera = copy.deepcopy(self.view3d.camera)
+        camera = self.view3d.export_camera(size)
         self.exporter.run(str(path), clip_task, model, Path(path), seconds, fps, size, camera, 4)
         return True
 
@@ -519,6 +615,8 @@ class MainWindow(QMainWindow):
     def _update_title(self, *_args: object) -> None:
         path = self.document.path
         name = path.name if path is not None else "untitled"
+        if path is not None and self.document.read_only:
+            name += " (read-only: Save makes a copy)"
         self.setWindowTitle(f"{name}[*] — LeafStudio")
         self.setWindowModified(self.document.dirty)
 

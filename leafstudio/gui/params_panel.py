@@ -6,7 +6,7 @@ to the document by object name (:func:`leafstudio.gui.binding.bind_fields`).
 
 from __future__ import annotations
 
-from PySide6.QtCore import QSignalBlocker
+from PySide6.QtCore import QSignalBlocker, Signal
 from PySide6.QtWidgets import (
     QComboBox,
     QInputDialog,
@@ -41,7 +41,14 @@ class ParamsPanel(QWidget):
         The state the panel edits.
     parent : QWidget, optional
         Qt parent.
+
+    Signals
+    -------
+    rejected(str)
+        An edit the model refused, with the field, the reason and the value kept.
     """
+
+    rejected = Signal(str)
 
     def __init__(self, document: LeafDocument, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -56,6 +63,8 @@ class ParamsPanel(QWidget):
         layout.addWidget(scroll)
 
         self.bindings: dict[str, FieldBinding] = bind_fields(self.form, document)
+        for binding in self.bindings.values():
+            binding.rejected.connect(self.rejected)
         self.combo_preset = _child(self.form, QComboBox, "combo_preset")
         self.slider_wind_strength = _child(self.form, QSlider, "slider_wind_strength")
         self.spin_wind_strength = _child(self.form, QSpinBox, "spin_wind_strength")
@@ -66,7 +75,7 @@ class ParamsPanel(QWidget):
         _child(self.form, QToolButton, "button_delete_preset").clicked.connect(self._delete_preset)
         self.slider_wind_strength.valueChanged.connect(self.spin_wind_strength.setValue)
         self.spin_wind_strength.valueChanged.connect(self._on_wind_strength)
-        document.model_changed.connect(self._reset_wind_strength)
+        document.leaf_changed.connect(self._reset_wind_strength)
 
     # -- presets -----------------------------------------------------------------------------
     def _fill_presets(self, select: str = _CUSTOM) -> None:
@@ -89,7 +98,7 @@ class ParamsPanel(QWidget):
             When there is no such preset.
         """
         params = BUILTIN_PRESETS.get(name) or user_presets()[name]
-        self._document.set_params(params, f"Preset {name}")
+        self._document.set_params(params, f"Apply preset {name}")
         self._reset_wind_strength()
 
     def _on_preset_activated(self, index: int) -> None:

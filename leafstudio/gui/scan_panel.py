@@ -1,24 +1,26 @@
 """The scan panel: the scan with what the digitizer found drawn over it, settings, measurements.
 
 Contour, polygon vertices, petiole centreline, junction and tip come from
-``model.landmarks`` (image pixels, (row, col)); the digitize settings re-run the build in the
-worker (:class:`~leafstudio.gui.builder.ScanBuilder`).
+``model.landmarks`` (image pixels, (row, col)). The digitize settings shown are the document's;
+a change (or a picked leaf) is an undo step of the document that asks for the scan to be
+digitized again (:attr:`LeafDocument.digitize_requested`). While a scan is being digitized the
+panel shows its preview, made on a thread.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
 from numpy.typing import NDArray
-from PySide6.QtCore import QPointF, Qt, QTimer
+from PySide6.QtCore import QPointF, QSignalBlocker, Qt, QTimer
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QApplication,
     QCheckBox,
-    QDoubleSpinBox,
     QLabel,
     QPushButton,
     QTableWidget,
@@ -27,9 +29,11 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from leafstudio._pools import LazyPool
 from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
 from leafstudio.gui.document import LeafDocument
-from leafstudio.gui.tasks import PREVIEW_MAX_PX, scan_preview
+from leafstudio.gui.spinboxes import AutoSpinBox
+from leafstudio.gui.tasks import PREVIEW_MAX_PX, ScanPreview, scan_preview
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.model import LeafModel
 
@@ -37,6 +41,21 @@ from leafstudio.model import LeafModel
 REBUILD_DELAY_MS = 400
 #: Largest side of the scan shown (bigger scans are shown reduced).
 MAX_DISPLAY_PX = PREVIEW_MAX_PX
+#: Milliseconds between looks at a preview being made.
+PREVIEW_POLL_MS = 30
+#: CM per inch, for the resolution the digitizer's scale amounts to.
+CM_PER_INCH = 2.54
+
+#: One thread that makes previews of scans being digitized (PIL releases the GIL).
+_preview_pool = LazyPool(1, "leafstudio-preview")
+
+#: What each setting's undo step is called.
+SETTING_NAMES = {
+    "dpi": "Resolution",
+    "px_per_cm": "Scale",
+    "tolerance_mm": "Tolerance",
+    "full_resolution": "Full resolution",
+}
 
 
 def _xy(points_rc: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -52,6 +71,18 @@ def _closed(points_rc: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _auto(value: float) -> float | None:
     return None if value <= 0 else value
+
+
+def settings_text(before: DigitizeSettings, after: DigitizeSettings) -> str:
+    """The undo text of a settings change: "Pick leaf", "Change Scale", ..."""
+    if before.pick != after.pick:
+        return "Pick leaf"
+    changed = [
+        name
+        for field, name in SETTING_NAMES.items()
+        if getattr(before, field) != getattr(after, field)
+    ]
+    return f"Change {' and '.join(changed) or 'digitizing'}"
 
 
 class ScanPanel(QWidget):
@@ -76,6 +107,10 @@ class ScanPanel(QWidget):
         self._builder = builder
         self._shown_scan: str | None = None
         self._picking = False
+        self._preview_job: tuple[str, Future[ScanPreview]] | None = None
+        self._preview_timer = QTimer(self)
+        self._preview_timer.setInterval(PREVIEW_POLL_MS)
+        self._preview_timer.timeout.connect(self._check_preview)
 
         # The layout is ui/scan_panel.ui; the overlays are pyqtgraph items added here.
         self.form = load_ui("scan_panel.ui")
@@ -98,19 +133,22 @@ class ScanPanel(QWidget):
         self.plot.addItem(self.points)
         self.plot.scene().sigMouseClicked.connect(self._on_click)
 
-        self.spin_dpi = child(self.form, QDoubleSpinBox, "spin_dpi")
-        self.spin_px_per_cm = child(self.form, QDoubleSpinBox, "spin_px_per_cm")
-        self.spin_tolerance = child(self.form, QDoubleSpinBox, "spin_tolerance")
+        self.spin_dpi = child(self.form, AutoSpinBox, "spin_dpi")
+        self.spin_px_per_cm = child(self.form, AutoSpinBox, "spin_px_per_cm")
+        self.spin_tolerance = child(self.form, AutoSpinBox, "spin_tolerance")
+        # The first step up from "auto" starts at what the digitizer found, not at 1.
+        self.spin_px_per_cm.auto_value = self._found_px_per_cm
+        self.spin_dpi.auto_value = self._found_dpi
         self.check_full_resolution = child(self.form, QCheckBox, "check_full_resolution")
         self.button_pick = child(self.form, QPushButton, "button_pick")
         self.button_pick.toggled.connect(self._set_picking)
         self.button_rebuild = child(self.form, QPushButton, "button_rebuild")
-        self.button_rebuild.clicked.connect(self.rebuild)
+        self.button_rebuild.clicked.connect(lambda _checked=False: self.rebuild())
         # A changed setting re-runs the digitizer by itself, once the user stops changing it.
         self._rebuild_timer = QTimer(self)
         self._rebuild_timer.setSingleShot(True)
         self._rebuild_timer.setInterval(REBUILD_DELAY_MS)
-        self._rebuild_timer.timeout.connect(self._rebuild_if_changed)
+        self._rebuild_timer.timeout.connect(self._commit_settings)
         for spin in (self.spin_dpi, self.spin_px_per_cm, self.spin_tolerance):
             spin.setKeyboardTracking(False)  # valueChanged on Enter, focus-out or a step
             spin.valueChanged.connect(self._rebuild_timer.start)
@@ -125,25 +163,87 @@ class ScanPanel(QWidget):
             layout_main.setStretch(0, 3)
             layout_main.setStretch(layout_main.count() - 1, 1)
 
-        document.model_changed.connect(self._on_model_changed)
-        self._on_model_changed()
+        document.leaf_changed.connect(self._on_leaf_changed)
+        document.settings_changed.connect(self._show_settings)
+        builder.started.connect(self._on_build_started)
+        builder.failed.connect(self._on_build_failed)
+        self._on_leaf_changed()
+        self._show_settings()
 
     # -- document -> view --------------------------------------------------------------------
-    def _on_model_changed(self) -> None:
-        model = self._document.model
+    def _on_leaf_changed(self) -> None:
+        model = self._document.leaf
         self._show_scan(model)
         self._show_landmarks(model)
         self._show_measurements(model)
 
+    def _show_settings(self) -> None:
+        """Show the document's digitize settings (without echoing them back as an edit)."""
+        settings = self._document.settings
+        values = (
+            (self.spin_dpi, settings.dpi),
+            (self.spin_px_per_cm, settings.px_per_cm),
+            (self.spin_tolerance, settings.tolerance_mm),
+        )
+        for spin, value in values:
+            with QSignalBlocker(spin):
+                spin.setValue(0.0 if value is None else value)
+        with QSignalBlocker(self.check_full_resolution):
+            self.check_full_resolution.setChecked(settings.full_resolution)
+
+    def _found_px_per_cm(self) -> float | None:
+        leaf = self._document.leaf
+        return None if leaf is None else leaf.scale.px_per_cm
+
+    def _found_dpi(self) -> float | None:
+        px_per_cm = self._found_px_per_cm()
+        return None if px_per_cm is None else px_per_cm * CM_PER_INCH
+
     def scan_path(self) -> Path | None:
-        """The current model's scan file, when it exists on disk."""
-        model = self._document.model
-        if model is None or model.source.path is None:
-            return None
-        path = Path(model.source.path)
-        if not path.is_absolute() and self._document.path is not None:
-            path = self._document.path.parent / path
-        return path if path.is_file() else None
+        """The document's scan file, when it exists on disk."""
+        scan = self._document.scan
+        return scan if scan is not None and scan.is_file() else None
+
+    def _on_build_started(self, path: str) -> None:
+        """Show the scan being digitized (a new one: its preview, made on a thread)."""
+        if path == self._shown_scan:
+            self.status.setText(f"{Path(path).name}: digitizing…")
+            return
+        self.status.setText(f"{Path(path).name}: digitizing…")
+        preview = self._builder.preview_for(Path(path))
+        if preview is not None:
+            self._set_preview(path, preview)
+            return
+        self._preview_job = (path, _preview_pool().submit(scan_preview, Path(path)))
+        self._preview_timer.start()
+
+    def _check_preview(self) -> None:
+        if self._preview_job is None:
+            self._preview_timer.stop()
+            return
+        path, future = self._preview_job
+        if not future.done():
+            return
+        self._preview_job = None
+        self._preview_timer.stop()
+        if future.exception() is None and self._builder.busy:
+            self._set_preview(path, future.result())
+            for item in (self.contour, self.polygon, self.petiole):
+                item.setData([], [])  # the previous leaf's marks do not belong on this scan
+            self.points.setData([])
+            self.table.setRowCount(0)
+
+    def _on_build_failed(self, _path: str, _message: str) -> None:
+        self._preview_job = None
+        self._on_leaf_changed()  # back to the leaf that stays (and its scan, if it was left)
+
+    def _set_preview(self, key: str, preview: ScanPreview) -> None:
+        rows, cols = preview.full_shape
+        self.image.setImage(preview.rgb, autoLevels=False, levels=(0, 255))
+        # The landmarks are in full-resolution pixels: stretch the preview over that frame.
+        self.image.setRect(0.0, 0.0, float(cols), float(rows))
+        self._shown_scan = key
+        self.plot.enableAutoRange()
 
     def _show_scan(self, model: LeafModel | None) -> None:
         path = self.scan_path()
@@ -163,10 +263,7 @@ class ScanPanel(QWidget):
                 self.image.clear()
                 self.status.setText(f"{path.name}: {error}")
                 return
-        rows, cols = preview.full_shape
-        self.image.setImage(preview.rgb, autoLevels=False, levels=(0, 255))
-        # The landmarks are in full-resolution pixels: stretch the preview over that frame.
-        self.image.setRect(0.0, 0.0, float(cols), float(rows))
+        self._set_preview(key or "", preview)
         self.status.setText(path.name)
 
     def _show_landmarks(self, model: LeafModel | None) -> None:
@@ -190,7 +287,7 @@ class ScanPanel(QWidget):
 
     def measurement_rows(self) -> list[tuple[str, str]]:
         """(name, value with unit) of the current model's measurements."""
-        model = self._document.model
+        model = self._document.leaf
         if model is None:
             return []
         m = model.measurements
@@ -223,31 +320,43 @@ class ScanPanel(QWidget):
 
     # -- settings -> digitizer ---------------------------------------------------------------
     def settings(self) -> DigitizeSettings:
-        """The digitize settings shown (0 reads as automatic)."""
+        """The digitize settings shown (0 reads as automatic), with the document's pick."""
         return DigitizeSettings(
             dpi=_auto(self.spin_dpi.value()),
             px_per_cm=_auto(self.spin_px_per_cm.value()),
             tolerance_mm=_auto(self.spin_tolerance.value()),
-            pick=self._builder.settings.pick,
+            pick=self._document.settings.pick,
             full_resolution=self.check_full_resolution.isChecked(),
         )
 
+    def settings_for_new_scan(self) -> DigitizeSettings:
+        """The settings shown, for a scan opened now (no leaf picked in it yet)."""
+        return dataclasses.replace(self.settings(), pick=None)
+
     def rebuild(self, pick: tuple[float, float] | None = None) -> bool:
-        """Re-run the digitizer on the current scan with the settings; False with no scan."""
-        path = self.scan_path()
-        if path is None:
+        """Digitize the scan again: with a picked point (an undo step), or as it is set.
+
+        Returns False when there is no scan.
+        """
+        if self.scan_path() is None:
             self.status.setText("no scan to digitize")
             return False
-        settings = self.settings()
-        if pick is not None:
-            settings = dataclasses.replace(settings, pick=pick)
-        self._shown_scan = None
-        self._builder.build(path, settings, self._document.params)
+        if pick is None:
+            if not self._commit_settings():
+                self._document.request_digitize()
+            return True
+        before = self._document.settings
+        after = dataclasses.replace(self.settings(), pick=pick)
+        self._document.set_settings(after, settings_text(before, after))
         return True
 
-    def _rebuild_if_changed(self) -> None:
-        if self.settings() != self._builder.settings and self.scan_path() is not None:
-            self.rebuild()
+    def _commit_settings(self) -> bool:
+        """Make the settings shown the document's (one undo step); False if nothing changed."""
+        self._rebuild_timer.stop()
+        if self.scan_path() is None:
+            return False
+        before, after = self._document.settings, self.settings()
+        return self._document.set_settings(after, settings_text(before, after))
 
     def cancel_pending(self) -> None:
         """Forget a re-run scheduled by a settings change (the window is closing)."""

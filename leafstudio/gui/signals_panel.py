@@ -5,11 +5,16 @@ pyqtgraph habits (``examples/scrollingPlots.py``): every curve is created once a
 (-10 s .. 0) and their y ranges are fixed by the motion's maxima, so no axis is re-laid out
 per frame (in pyqtgraph that costs more than the curves). The spectra (Welch over the last
 minute) are refreshed twice a second, not every frame.
+
+The plots follow :class:`~leafstudio.gui.live_motion.LiveMotion` (the wind once its noise is
+ready), and refill their minute of history at most once per :data:`REFILL_MS` while a slider is
+dragged: the last value always gets its refill.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pyqtgraph as pg
@@ -18,7 +23,7 @@ from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from leafstudio.gui.clock import AnimationClock
-from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.motion import MotionParams, leaf_pose
 from leafstudio.noise import slope_of_spectrum, welch_spectrum
@@ -27,10 +32,10 @@ from leafstudio.noise import slope_of_spectrum, welch_spectrum
 SAMPLE_HZ = 50.0
 #: Seconds shown by the scrolling plots.
 WINDOW_S = 10.0
-#: Seconds of history the spectra are estimated from.
-HISTORY_S = 60.0
 #: Milliseconds between spectrum updates.
 SPECTRUM_MS = 500
+#: Shortest time between two refills of the history while parameters change, milliseconds.
+REFILL_MS = 120
 
 #: Row names of :class:`SignalHistory`'s buffer: the noises and the pose angles (degrees).
 SERIES = ("Nx", "Ny", "NR", "x", "y", "R")
@@ -126,8 +131,8 @@ class SignalsPanel(QWidget):
 
     Parameters
     ----------
-    document : LeafDocument
-        Supplies the motion parameters.
+    live : LiveMotion
+        Supplies the motion parameters (those the 3D view draws).
     clock : AnimationClock
         The animation time the plots follow.
     parent : QWidget, optional
@@ -135,12 +140,17 @@ class SignalsPanel(QWidget):
     """
 
     def __init__(
-        self, document: LeafDocument, clock: AnimationClock, parent: QWidget | None = None
+        self, live: LiveMotion, clock: AnimationClock, parent: QWidget | None = None
     ) -> None:
         super().__init__(parent)
         self.setObjectName("signals_panel")
-        self._document = document
+        self._live = live
         self._clock = clock
+        self.refills = 0
+        self._last_refill_s = -math.inf
+        self._refill_timer = QTimer(self)
+        self._refill_timer.setSingleShot(True)
+        self._refill_timer.timeout.connect(self.refill)
         self.history = SignalHistory()
         self.form = load_ui("signals_panel.ui")  # the layout; the plots are added here
         layout = QVBoxLayout(self)
@@ -182,14 +192,26 @@ class SignalsPanel(QWidget):
         self._spectrum_timer.timeout.connect(self.update_spectra)
         self._spectrum_timer.start()
 
-        document.params_changed.connect(self._on_params_changed)
+        live.changed.connect(self._on_params_changed)
         clock.ticked.connect(self._on_tick)
-        self._on_params_changed("")
+        self.refill()
 
     def _on_params_changed(self, _field: str) -> None:
-        params = self._document.params
+        params = self._live.params
         if params == self.history.params and self.history.size > 0:
             return  # a new leaf with the same wind (a scan just digitized): nothing to redo
+        wait_s = self._last_refill_s + REFILL_MS / 1000.0 - time.perf_counter()
+        if wait_s <= 0 and not self._refill_timer.isActive():
+            self.refill()
+        elif not self._refill_timer.isActive():
+            self._refill_timer.start(max(1, math.ceil(wait_s * 1000)))
+
+    def refill(self) -> None:
+        """Fill the history again with the shown parameters (at most every REFILL_MS)."""
+        self._refill_timer.stop()
+        self._last_refill_s = time.perf_counter()
+        self.refills += 1
+        params = self._live.params
         self.history.reset(params, self._clock.time_s)
         self.pose_plot.setYRange(-pose_limit_deg(params), pose_limit_deg(params), padding=0.05)
         self._redraw()
@@ -208,7 +230,7 @@ class SignalsPanel(QWidget):
     def update_spectra(self) -> None:
         """Welch spectra of Nx, Ny, NR over the history, with the fitted slope in the legend."""
         _times, data = self.history.ordered()
-        params = self._document.params
+        params = self.history.params
         for i, channel_name in enumerate(_CHANNELS):
             hurst = getattr(params, channel_name).hurst
             signal = data[i]

@@ -16,7 +16,6 @@ from PIL import Image, ImageOps
 
 from leafstudio.digitize.build import build_leaf
 from leafstudio.model import LeafModel
-from leafstudio.motion import MotionParams
 
 Report = Callable[[float, str], None]
 
@@ -95,13 +94,12 @@ class DigitizeSettings:
     full_resolution: bool = False
 
 
-def build_task(
-    report: Report, path: Path, settings: DigitizeSettings, motion: MotionParams | None
-) -> BuiltScan:
+def build_task(report: Report, path: Path, settings: DigitizeSettings) -> BuiltScan:
     """Digitize the scan at `path` (:func:`leafstudio.digitize.build.build_leaf`).
 
-    The scan's display preview is made here too, so the GUI thread does not decode a large
-    scan when the leaf arrives.
+    Geometry only: the leaf's motion parameters are the window's, never sent here. The scan's
+    display preview is made here too, so the GUI thread does not decode a large scan when the
+    leaf arrives.
     """
     model = build_leaf(
         path,
@@ -109,7 +107,6 @@ def build_task(
         px_per_cm=settings.px_per_cm,
         pick=settings.pick,
         tolerance_mm=settings.tolerance_mm,
-        motion=motion,
         progress=report,
         full_resolution=settings.full_resolution,
     )

@@ -1,4 +1,4 @@
-"""Loading the Qt Designer files of ``ui/`` at runtime (QUiLoader), pyqtgraph widgets included."""
+"""Loading the Qt Designer files of ``ui/`` at runtime (QUiLoader), custom widgets included."""
 
 from __future__ import annotations
 
@@ -9,10 +9,17 @@ from PySide6.QtCore import QFile, QIODevice
 from PySide6.QtUiTools import QUiLoader
 from PySide6.QtWidgets import QWidget
 
+from leafstudio.gui.spinboxes import AutoSpinBox, SeedSpinBox
 from leafstudio.paths import ui_dir
 
-#: pyqtgraph widgets the .ui files may use as promoted widgets (header ``pyqtgraph``).
-CUSTOM_WIDGETS: tuple[type[QWidget], ...] = (pg.PlotWidget, pg.GraphicsLayoutWidget)
+#: Widgets the .ui files may use as promoted widgets: pyqtgraph's (header ``pyqtgraph``) and
+#: the spin boxes of :mod:`leafstudio.gui.spinboxes` (header ``leafstudio.gui.spinboxes``).
+CUSTOM_WIDGETS: tuple[type[QWidget], ...] = (
+    pg.PlotWidget,
+    pg.GraphicsLayoutWidget,
+    SeedSpinBox,
+    AutoSpinBox,
+)
 
 _W = TypeVar("_W", bound=QWidget)
 

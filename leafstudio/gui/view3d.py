@@ -2,9 +2,10 @@
 
 Qt's widget framebuffer is not FBO 0: each frame wraps it with
 ``ctx.detect_framebuffer(self.defaultFramebufferObject())`` (ARCHITECTURE.md, habit 5). The
-view follows the shared :class:`~leafstudio.gui.clock.AnimationClock` and redraws from the
-document. In split mode it shows the same wind with and without helix coupling (a = 0) side
-by side, the paper's Fig. 2.
+view follows the shared :class:`~leafstudio.gui.clock.AnimationClock`, draws the document's
+leaf (by its generation number, never by object identity) and the wind of
+:class:`~leafstudio.gui.live_motion.LiveMotion`. In split mode it shows the same wind with and
+without helix coupling (a = 0) side by side, the paper's Fig. 2, each half labelled.
 """
 
 from __future__ import annotations
@@ -15,13 +16,14 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 from PySide6.QtCore import QPointF, Qt, Signal
-from PySide6.QtGui import QMouseEvent, QWheelEvent
+from PySide6.QtGui import QMouseEvent, QResizeEvent, QWheelEvent
 from PySide6.QtOpenGLWidgets import QOpenGLWidget
-from PySide6.QtWidgets import QWidget
+from PySide6.QtWidgets import QLabel, QWidget
 
 from leafstudio._pools import LazyPool
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.live_motion import LiveMotion
 from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
 from leafstudio.render import LeafRenderer
@@ -41,6 +43,20 @@ def _view_texture(rgba: NDArray[np.uint8]) -> NDArray[np.uint8]:
 #: One thread that prepares textures of arriving leaves.
 _texture_pool = LazyPool(1, "leafstudio-texture")
 
+_LABEL_STYLE = (
+    "QLabel { background: rgba(255, 255, 255, 200); color: #203020; border-radius: 4px;"
+    " padding: 3px 8px; font-weight: bold; }"
+)
+
+
+def _overlay_label(parent: QWidget, name: str) -> QLabel:
+    label = QLabel(parent)
+    label.setObjectName(name)
+    label.setStyleSheet(_LABEL_STYLE)
+    label.setAttribute(Qt.WidgetAttribute.WA_TransparentForMouseEvents)
+    label.hide()
+    return label
+
 
 class LeafView3D(QOpenGLWidget):
     """Animated 3D view of the document's leaf; mouse: left orbit, right/middle pan, wheel zoom.
@@ -48,7 +64,9 @@ class LeafView3D(QOpenGLWidget):
     Parameters
     ----------
     document : LeafDocument
-        The leaf and its motion parameters.
+        The leaf.
+    live : LiveMotion
+        The motion parameters to draw.
     clock : AnimationClock
         The animation time.
     parent : QWidget, optional
@@ -63,27 +81,39 @@ class LeafView3D(QOpenGLWidget):
     frame_drawn = Signal(float)
 
     def __init__(
-        self, document: LeafDocument, clock: AnimationClock, parent: QWidget | None = None
+        self,
+        document: LeafDocument,
+        live: LiveMotion,
+        clock: AnimationClock,
+        parent: QWidget | None = None,
     ) -> None:
         super().__init__(parent)
         self.setObjectName("view3d")
         self.setMinimumSize(200, 150)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
         self._document = document
+        self._live = live
         self._clock = clock
         self._split = False
         self.ctx: moderngl.Context | None = None
         self.renderer: LeafRenderer | None = None
         self.renderer_name = "none"
         self.camera = OrbitCamera()
-        self._model_dirty = True
-        self._pending: tuple[LeafModel, Future[NDArray[np.uint8]]] | None = None
+        #: The document generation whose leaf the renderer holds (-1: none yet).
+        self.drawn_generation = -1
+        self._pending: tuple[int, LeafModel, Future[NDArray[np.uint8]]] | None = None
         self._frames_before_swap = 0
         self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
         self.frames_drawn = 0
-        document.model_changed.connect(self._on_model_changed)
-        document.params_changed.connect(self._on_params_changed)
+        # The two halves of the helix comparison, and a line while a scan is digitized.
+        self.split_labels = (
+            _overlay_label(self, "label_split_left"),
+            _overlay_label(self, "label_split_right"),
+        )
+        self.status_label = _overlay_label(self, "label_view_status")
+        document.leaf_changed.connect(self._on_leaf_changed)
+        live.changed.connect(self._on_params_changed)
         clock.ticked.connect(self._on_tick)
 
     # -- public ------------------------------------------------------------------------------
@@ -95,35 +125,77 @@ class LeafView3D(QOpenGLWidget):
     def set_split(self, split: bool) -> None:
         """Show the paper's Fig. 2 comparison (a as set | a = 0) or a single view."""
         self._split = bool(split)
+        self._update_split_labels()
         self._frame()
         self.update()
+
+    def set_status(self, text: str) -> None:
+        """Show `text` over the view (e.g. "Digitizing oak.jpg… 40 %"); "" hides it."""
+        self.status_label.setText(text)
+        self.status_label.setVisible(bool(text))
+        self._place_labels()
+
+    def _update_split_labels(self) -> None:
+        a = self._live.params.helix_coupling
+        left, right = self.split_labels
+        left.setText(f"a = {a:.2f} (helix coupling)")
+        right.setText("a = 0 (no coupling)")
+        for label in self.split_labels:
+            label.setVisible(self._split)
+        self._place_labels()
+
+    def _place_labels(self) -> None:
+        margin = 8
+        half = self.width() // 2
+        for index, label in enumerate(self.split_labels):
+            label.adjustSize()
+            label.move(index * half + (half - label.width()) // 2, margin)
+        self.status_label.adjustSize()
+        self.status_label.move(
+            (self.width() - self.status_label.width()) // 2,
+            self.height() - self.status_label.height() - margin,
+        )
+
+    def resizeEvent(self, event: QResizeEvent) -> None:
+        """Keep the overlay labels in place."""
+        super().resizeEvent(event)
+        self._place_labels()
 
     def reset_camera(self) -> None:
         """Frame the leaf again."""
         self._frame()
         self.update()
 
+    def export_camera(self, size: tuple[int, int]) -> OrbitCamera:
+        """The camera an export of `size` (width, height) uses: what the view shows now.
+
+        Its framing is the view's (one half of it in split mode), widened only where the
+        export is narrower than the view, so nothing seen in the view is cut off.
+        """
+        return self.camera.seen_at(self._aspect(), max(1, size[0]) / max(1, size[1]))
+
     def _aspect(self) -> float:
         width = max(1, self.width() // (2 if self._split else 1))
         return width / max(1, self.height())
 
     def _frame(self) -> None:
-        model = self._document.model
+        model = self._document.leaf
         if model is not None:
             self.camera.frame_model(model, aspect=self._aspect())
         else:
             self.camera.reset()
 
     # -- document / clock --------------------------------------------------------------------
-    def _on_model_changed(self) -> None:
-        model = self._document.model
-        if model is None or self.renderer is None:
-            self._model_dirty = True
-            self.reset_camera()
+    def _on_leaf_changed(self) -> None:
+        leaf = self._document.leaf
+        if leaf is None or self.renderer is None:
+            self.update()  # paintGL takes the document's leaf up when it can
             return
         # Reduce the new leaf's texture on a thread (PIL releases the GIL) and keep drawing
         # the previous leaf meanwhile: a big scan's leaf then arrives without a stalled frame.
-        self._pending = (model, _texture_pool().submit(_view_texture, model.texture_rgba))
+        generation = self._document.generation
+        future = _texture_pool().submit(_view_texture, leaf.texture_rgba)
+        self._pending = (generation, leaf, future)
         # ... and for one frame at least: the panels redraw for the new leaf now, so its
         # upload goes in the frame after, not in the same stall.
         self._frames_before_swap = 1
@@ -131,27 +203,38 @@ class LeafView3D(QOpenGLWidget):
 
     def _swap_in_pending(self) -> None:
         """Upload the arriving leaf once its texture is ready (at once if nothing is drawn)."""
-        if self._pending is None or self.renderer is None:
+        if self.renderer is None:
             return
-        model, texture = self._pending
+        if self._pending is None:
+            caught_up = self.drawn_generation == self._document.generation
+            if not caught_up and self._document.leaf is not None:
+                self._on_leaf_changed()  # never left behind: catch up with the document
+            if self._pending is None:
+                return
+        generation, leaf, texture = self._pending
+        if generation != self._document.generation:
+            self._pending = None  # superseded: the newer leaf is taken up next frame
+            self.update()
+            return
         nothing_drawn = self.renderer.model is None
         if not nothing_drawn and (self._frames_before_swap > 0 or not texture.done()):
             self._frames_before_swap -= 1
             self.update()  # look again next frame
             return
         self._pending = None
-        if model is self._document.model:
-            self.renderer.set_model(model, texture_rgba=texture.result())
-            self._model_dirty = False
-            self._frame()
+        self.renderer.set_model(leaf, texture_rgba=texture.result())
+        self.drawn_generation = generation
+        self._frame()
 
     def settle(self) -> None:
         """Finish switching to the document's leaf now (tests, screenshots)."""
         if self._pending is not None:
-            self._pending[1].result()
+            self._pending[2].result()
         self.update()
 
     def _on_params_changed(self, _field: str) -> None:
+        if self._split:
+            self._update_split_labels()
         self.update()
 
     def _on_tick(self, _time_s: float) -> None:
@@ -166,7 +249,7 @@ class LeafView3D(QOpenGLWidget):
         # would cost software GL a visible stall when a big scan's leaf arrives.
         self.renderer.settings.max_texture_px = VIEW_TEXTURE_PX
         self.renderer_name = "leafstudio.render"
-        self._model_dirty = True
+        self.drawn_generation = -1
         self._frame()
         self.context().aboutToBeDestroyed.connect(self._release_gl)
 
@@ -175,9 +258,6 @@ class LeafView3D(QOpenGLWidget):
         if self.ctx is None or self.renderer is None:
             return
         self._swap_in_pending()
-        if self._model_dirty:
-            self.renderer.set_model(self._document.model)
-            self._model_dirty = False
         fbo = self.ctx.detect_framebuffer(self.defaultFramebufferObject())
         fbo.use()
         width = round(self.width() * self.devicePixelRatioF())
@@ -185,8 +265,8 @@ class LeafView3D(QOpenGLWidget):
         fbo.viewport = (0, 0, width, height)
         fbo.clear(*BACKGROUND_RGB, 1.0, depth=1.0)
         time_s = self._clock.time_s
-        params = self._document.params
-        if self._document.model is not None:
+        params = self._live.params
+        if self.renderer.model is not None:
             if self._split:
                 half = width // 2
                 views = [

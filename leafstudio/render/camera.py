@@ -266,6 +266,22 @@ class OrbitCamera:
         other._radius_cm = self._radius_cm
         return other
 
+    def seen_at(self, view_aspect: float, aspect: float) -> OrbitCamera:
+        """A copy showing in a frame of width/height `aspect` all this one shows at `view_aspect`.
+
+        What you see in the view is what an export of another shape gets. A wider frame keeps
+        the vertical field of view (it shows a little more at the sides);
+        a narrower one widens it until the view's horizontal extent fits.
+        """
+        if not (view_aspect > 0.0 and aspect > 0.0):
+            raise ValueError(f"aspects must be > 0, got {view_aspect!r} and {aspect!r}")
+        other = self.copy()
+        if aspect < view_aspect:
+            tan_x = math.tan(math.radians(self.fov_y_deg) / 2.0) * view_aspect
+            fov = math.degrees(2.0 * math.atan(tan_x / aspect))
+            other.fov_y_deg = min(fov, 170.0)
+        return other
+
     # -- interaction ----------------------------------------------------------------------
 
     def orbit(self, d_yaw_deg: float, d_pitch_deg: float) -> None:

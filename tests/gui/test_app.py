@@ -96,7 +96,7 @@ def slider(win: MainWindow, suffix: str) -> QSlider:
 
 
 def test_starts_with_the_sample_and_draws_the_leaf(window: MainWindow) -> None:
-    assert window.document.model is not None
+    assert window.document.leaf is not None
     assert window.document.path == SAMPLE_MODEL
     assert not window.document.dirty
     assert window.view3d.renderer_name == "leafstudio.render"
@@ -108,12 +108,12 @@ def test_starts_with_the_sample_and_draws_the_leaf(window: MainWindow) -> None:
 
 
 def test_open_scan_builds_the_leaf_in_the_worker(qtbot: QtBot, window: MainWindow) -> None:
-    before = window.document.model
+    before = window.document.leaf
     frames_before = window.view3d.frames_drawn
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         assert window.open_scan(SAMPLE_SCAN)  # the menu's Open Scan… calls this
         assert window.builder.busy
-    assert window.document.model is not before
+    assert window.document.leaf is not before
     assert window.document.dirty  # built, not saved yet
     assert window.document.path is None
     assert not window.progress.isVisible()
@@ -245,12 +245,12 @@ def test_save_reopen_compare(tmp_path: Path, window: MainWindow) -> None:
     assert window.save_to(target)
     assert not window.document.dirty
     saved_params = window.document.params
-    saved_vertices = window.document.model.mesh.vertices_cm  # type: ignore[union-attr]
+    saved_vertices = window.document.leaf.mesh.vertices_cm  # type: ignore[union-attr]
     assert window.open_model(SAMPLE_MODEL)
     assert window.document.params != saved_params
     assert window.open_model(target)
     assert window.document.params == saved_params
-    np.testing.assert_allclose(window.document.model.mesh.vertices_cm, saved_vertices)  # type: ignore[union-attr]
+    np.testing.assert_allclose(window.document.leaf.mesh.vertices_cm, saved_vertices)  # type: ignore[union-attr]
     assert load_leaf(target).motion == saved_params
     assert str(target) in window.recent_files()
 
@@ -271,26 +271,26 @@ def test_bad_model_file_keeps_the_current_leaf(
 ) -> None:
     window.document.set_param("helix_coupling", 1.5)
     window.document.mark_saved(SAMPLE_MODEL)  # no prompt: we test the error path
-    model = window.document.model
+    model = window.document.leaf
     bad = tmp_path / "broken.json"
     bad.write_text('{"format": "leafstudio-leaf", "version": 1, "outline_cm": [1, 2')
     assert not window.open_model(bad)
     assert len(warnings.calls) == 1
     assert "broken.json" in warnings.calls[0]
-    assert window.document.model is model
+    assert window.document.leaf is model
     assert window.document.params.helix_coupling == pytest.approx(1.5)
 
 
 def test_bad_scan_reports_and_keeps_the_leaf(
     qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
 ) -> None:
-    model = window.document.model
+    model = window.document.leaf
     bad = tmp_path / "not_a_scan.png"
     bad.write_bytes(b"this is not an image")
     with qtbot.waitSignal(window.builder.failed, timeout=30_000):
         window.open_scan(bad)
     assert warnings.calls and "not_a_scan.png" in warnings.calls[-1]
-    assert window.document.model is model
+    assert window.document.leaf is model
 
 
 def _bad_scan(kind: str, folder: Path) -> Path:
@@ -322,13 +322,13 @@ def test_bad_scan_keeps_the_leaf_and_its_unsaved_edits(
     reason: str,
 ) -> None:
     window.document.set_param("helix_coupling", 1.25)  # an unsaved edit
-    model = window.document.model
+    model = window.document.leaf
     bad = _bad_scan(kind, tmp_path)
     with qtbot.waitSignal(window.builder.failed, timeout=30_000):
         window.open_scan(bad)  # "Discard?" is answered yes: the new leaf never comes
     assert warnings.calls and bad.name in warnings.calls[-1]
     assert reason in warnings.calls[-1]  # says what is wrong
-    assert window.document.model is model
+    assert window.document.leaf is model
     assert window.document.dirty
     assert window.document.params.helix_coupling == pytest.approx(1.25)
 
@@ -371,7 +371,7 @@ def test_drag_and_drop_a_model(
 
 
 def test_drag_and_drop_a_scan(qtbot: QtBot, window: MainWindow) -> None:
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         drop(window, SAMPLE_SCAN)
     assert window.document.path is None and window.document.dirty
 
@@ -440,24 +440,27 @@ def test_layout_is_remembered(qtbot: QtBot, window: MainWindow) -> None:
 
 def test_document_signals(qtbot: QtBot) -> None:
     doc = LeafDocument()
-    doc.set_model(load_leaf(SAMPLE_MODEL), SAMPLE_MODEL)
+    doc.open_model(load_leaf(SAMPLE_MODEL), SAMPLE_MODEL)
     with qtbot.waitSignal(doc.params_changed) as blocker:
         doc.set_param("channel_roll.phase_s", 4.0)
     assert blocker.args == ["channel_roll.phase_s"]
     with pytest.raises(ValueError, match="hurst"):
         doc.set_param("channel_x.hurst", 1.5)
-    assert doc.model is not None and doc.model.motion.channel_roll.phase_s == 4.0
+    composed = doc.compose()
+    assert composed is not None and composed.motion.channel_roll.phase_s == 4.0
+    assert composed is not doc.compose()  # composed afresh: reading changes nothing
+    assert doc.leaf is not None and doc.leaf.motion.channel_roll.phase_s != 4.0
 
 
 def test_open_scan_menu_action(
     qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, window: MainWindow
 ) -> None:
     monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *_a, **_k: (str(SAMPLE_SCAN), ""))
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         window.action_open_scan.trigger()
-    assert window.document.model is not None
-    assert window.document.model.source.path is not None
-    assert Path(window.document.model.source.path).name == SAMPLE_SCAN.name
+    assert window.document.leaf is not None
+    assert window.document.leaf.source.path is not None
+    assert Path(window.document.leaf.source.path).name == SAMPLE_SCAN.name
     assert window.scan_panel.contour.getData()[0] is not None
 
 
@@ -481,16 +484,16 @@ def test_the_scan_fills_its_panel_once_the_window_is_laid_out(
 
 
 def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) -> None:
-    vertices_before = len(window.document.model.landmarks.polygon_px)  # type: ignore[union-attr]
+    vertices_before = len(window.document.leaf.landmarks.polygon_px)  # type: ignore[union-attr]
     started: list[str] = []
     window.builder.started.connect(started.append)
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         window.scan_panel.spin_tolerance.setValue(2.0)  # coarse outline: fewer vertices
-    assert len(window.document.model.landmarks.polygon_px) < vertices_before  # type: ignore[union-attr]
+    assert len(window.document.leaf.landmarks.polygon_px) < vertices_before  # type: ignore[union-attr]
     assert window.builder.settings.tolerance_mm == pytest.approx(2.0)
     qtbot.wait(2 * REBUILD_DELAY_MS)
     assert len(started) == 1  # one change, one re-run
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         assert window.scan_panel.rebuild()  # the button does it on demand
 
 
@@ -498,7 +501,7 @@ def test_the_full_resolution_switch_rebuilds_with_it(qtbot: QtBot, window: MainW
     started: list[str] = []
     window.builder.started.connect(started.append)
     assert not window.builder.settings.full_resolution
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         window.scan_panel.check_full_resolution.setChecked(True)
     assert window.builder.settings.full_resolution
     qtbot.wait(2 * REBUILD_DELAY_MS)
@@ -559,12 +562,12 @@ def test_export_clip_writes_every_frame(qtbot: QtBot, tmp_path: Path, window: Ma
 def test_export_to_a_missing_folder_reports_and_keeps_the_leaf(
     qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
 ) -> None:
-    model = window.document.model
+    model = window.document.leaf
     target = tmp_path / "no such folder" / "still.png"
     with qtbot.waitSignal(window.exporter.failed, timeout=60_000):
         window.export_still_to(target, (64, 64))
     assert warnings.calls and "still.png" in warnings.calls[-1]
-    assert window.document.model is model
+    assert window.document.leaf is model
     assert not target.exists()
 
 
@@ -594,9 +597,9 @@ def test_click_picks_the_leaf_under_the_cursor(
     scan = tmp_path / "two_leaves.png"
     big_px, small_px = _two_leaf_scan(scan)
     window.document.mark_saved(SAMPLE_MODEL)
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         window.open_scan(scan)
-    by_default = window.document.model
+    by_default = window.document.leaf
     assert by_default is not None  # the largest leaf
     width = Image.open(scan).size[0]
     assert by_default.landmarks.tip_px[1] < width / 2
@@ -610,9 +613,9 @@ def test_click_picks_the_leaf_under_the_cursor(
     target = QPointF(width // 2 + float(np.median(cols)), float(np.median(rows)))
     scene = panel.plot.getViewBox().mapViewToScene(target)
     where = panel.plot.mapFromScene(scene)
-    with qtbot.waitSignal(window.document.model_changed, timeout=60_000):
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         qtbot.mouseClick(panel.plot.viewport(), Qt.MouseButton.LeftButton, pos=where)
-    picked = window.document.model
+    picked = window.document.leaf
     assert picked is not None and picked is not by_default
     assert picked.landmarks.tip_px[1] > width / 2  # the right-hand leaf
     assert not panel.button_pick.isChecked()  # one click, one pick

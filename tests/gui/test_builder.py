@@ -64,8 +64,8 @@ def test_the_task_passes_full_resolution_on(
     write_scan(truth, path, dpi=300)
     own = build_leaf(path)
     monkeypatch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
-    full = build_task(_silent, path, DigitizeSettings(full_resolution=True), None)
-    worked = build_task(_silent, path, DigitizeSettings(), None)
+    full = build_task(_silent, path, DigitizeSettings(full_resolution=True))
+    worked = build_task(_silent, path, DigitizeSettings())
     assert full.model.measurements == own.measurements
     assert worked.model.measurements != own.measurements
 

@@ -1,0 +1,159 @@
+"""The motion the views draw: the document's parameters, once their wind noise is ready.
+
+A new H, period, seed or method needs new noise: a normalisation for the new H (up to half a
+second at long periods) and fresh fBm segments for the minute of history the plots show. Made
+on the GUI thread, that stalls the animation at every step of a slider drag. Here the new
+channels are prepared on a background thread (:meth:`NoiseChannel.prepare` fills the shared,
+thread-safe segment store) while the views keep drawing the previous wind; when the noise is
+ready, :attr:`LiveMotion.params` switches and :attr:`LiveMotion.changed` fires. An amplitude
+change (Wx, a, ...) needs no new noise and switches at once. During playback the segments a
+few seconds ahead are prepared the same way, so the GUI thread never draws noise itself.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Future
+
+from PySide6.QtCore import QObject, QTimer, Signal
+
+from leafstudio._pools import LazyPool
+from leafstudio.gui.clock import AnimationClock
+from leafstudio.gui.document import ALL_FIELDS, LeafDocument
+from leafstudio.motion import MotionParams
+from leafstudio.noise import NoiseChannel
+
+#: Seconds of past signal the views read (the signals panel's spectra use a minute).
+HISTORY_S = 60.0
+#: Seconds ahead of the clock prepared with new noise, and kept prepared while playing.
+LOOKAHEAD_S = 10.0
+#: Milliseconds between looks at a running preparation.
+POLL_MS = 15
+#: Milliseconds between checks that the noise ahead of the clock is ready.
+PREFETCH_MS = 500
+
+#: The one background thread that prepares noise.
+_noise_pool = LazyPool(1, "leafstudio-noise")
+
+
+def channels(params: MotionParams) -> tuple[NoiseChannel, NoiseChannel, NoiseChannel]:
+    """The three noise channels Nx, Ny, NR of `params`."""
+    return params.channel_x, params.channel_y, params.channel_roll
+
+
+def noise_ready(params: MotionParams, t0_s: float, t1_s: float) -> bool:
+    """True when sampling `params` anywhere in [`t0_s`, `t1_s`] draws no new noise."""
+    return all(channel.is_ready(t0_s, t1_s) for channel in channels(params))
+
+
+def prepare_noise(params: MotionParams, t0_s: float, t1_s: float) -> int:
+    """Draw every segment `params` needs in [`t0_s`, `t1_s`] (any thread); how many were new."""
+    return sum(channel.prepare(t0_s, t1_s) for channel in channels(params))
+
+
+class LiveMotion(QObject):
+    """The motion parameters the 3D view and the plots show: the document's, once ready.
+
+    Parameters
+    ----------
+    document : LeafDocument
+        The truth: its parameters are what is saved; these follow them.
+    clock : AnimationClock
+        The animation time (what "ready" is measured around).
+    parent : QObject, optional
+        Qt parent.
+
+    Signals
+    -------
+    changed(str)
+        :attr:`params` changed; the field path of the edit, or "" for several.
+    """
+
+    changed = Signal(str)
+
+    def __init__(
+        self, document: LeafDocument, clock: AnimationClock, parent: QObject | None = None
+    ) -> None:
+        super().__init__(parent)
+        self._document = document
+        self._clock = clock
+        self._params = document.params
+        self._fields: set[str] = set()
+        self._job: tuple[MotionParams, Future[int]] | None = None
+        self._poll = QTimer(self)
+        self._poll.setInterval(POLL_MS)
+        self._poll.timeout.connect(self._check)
+        self._prefetch = QTimer(self)
+        self._prefetch.setInterval(PREFETCH_MS)
+        self._prefetch.timeout.connect(self._keep_ahead)
+        self._prefetch.start()
+        document.params_changed.connect(self._on_params_changed)
+
+    @property
+    def params(self) -> MotionParams:
+        """What the views draw now."""
+        return self._params
+
+    @property
+    def pending(self) -> bool:
+        """True while the document's parameters are not shown yet (their noise is prepared)."""
+        return self._params != self._document.params
+
+    def settle(self, timeout_s: float = 60.0) -> None:
+        """Prepare and show the document's parameters now, waiting for the noise (tests)."""
+        if self._job is not None:
+            self._job[1].result(timeout=timeout_s)
+        target = self._document.params
+        t = self._clock.time_s
+        prepare_noise(target, t - HISTORY_S, t + LOOKAHEAD_S)
+        self._check()
+        if self._params != target:
+            self._show(target)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _window(self) -> tuple[float, float]:
+        t = self._clock.time_s
+        return max(0.0, t - HISTORY_S), t + LOOKAHEAD_S
+
+    def _on_params_changed(self, field: str) -> None:
+        self._fields.add(field)
+        if self._job is None:
+            self._advance()
+
+    def _advance(self) -> None:
+        """Show the document's parameters if their noise is ready, else start preparing it."""
+        target = self._document.params
+        if target == self._params:
+            self._fields.clear()
+            return
+        t0, t1 = self._window()
+        if noise_ready(target, t0, t1):
+            self._show(target)
+        else:
+            self._start(target, t0, t1)
+
+    def _start(self, target: MotionParams, t0_s: float, t1_s: float) -> None:
+        self._job = (target, _noise_pool().submit(prepare_noise, target, t0_s, t1_s))
+        self._poll.start()
+
+    def _check(self) -> None:
+        if self._job is None or not self._job[1].done():
+            return
+        _target, future = self._job
+        self._job = None
+        self._poll.stop()
+        future.exception()  # a failed preparation only means the GUI thread draws the noise
+        self._advance()
+
+    def _show(self, params: MotionParams) -> None:
+        self._params = params
+        fields, self._fields = self._fields, set()
+        field = fields.pop() if len(fields) == 1 else ALL_FIELDS
+        self.changed.emit(field)
+
+    def _keep_ahead(self) -> None:
+        """While playing, prepare the noise of the next seconds before the clock needs it."""
+        if self._job is not None:
+            return
+        t = self._clock.time_s
+        if not noise_ready(self._params, t, t + LOOKAHEAD_S):
+            self._start(self._params, t, t + 2 * LOOKAHEAD_S)
