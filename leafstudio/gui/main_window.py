@@ -32,6 +32,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from leafstudio.gui.about import install_help_menu
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
@@ -59,6 +60,14 @@ _SETTINGS_GEOMETRY = "main_window/geometry"
 _SETTINGS_RECENT = "recent_files"
 #: Milliseconds a status-bar message stays.
 MESSAGE_MS = 6000
+#: What the digitizer's stages (``build_leaf``'s progress) say to the user: what is done, and
+#: what comes next.
+STAGE_TEXT = {
+    "read": "scan read; finding the leaf",
+    "segmented": "leaf found; tracing its outline and petiole",
+    "model": "leaf traced; cutting its texture",
+    "built": "done",
+}
 
 
 def is_read_only(path: Path) -> bool:
@@ -258,6 +267,7 @@ class MainWindow(QMainWindow):
                 self.action_redo,
             ]
         )
+        install_help_menu(self)
 
     def _build_toolbar(self) -> None:
         bar = self.findChild(QToolBar, "toolbar_animation")
@@ -394,13 +404,16 @@ class MainWindow(QMainWindow):
 
     def _on_build_started(self, path: str) -> None:
         self._show_progress(f"Digitizing {Path(path).name}…")
-        self.view3d.set_status(f"Digitizing {Path(path).name}…")
+        self.progress_label.setToolTip(path)
+        self.view3d.set_status(f"Digitizing {Path(path).name}: reading the scan…")
 
     def _on_build_progress(self, fraction: float, stage: str) -> None:
         self.progress.setValue(round(100 * fraction))
-        self.progress_label.setText(stage)
+        text = STAGE_TEXT.get(stage, stage)
+        self.progress_label.setText(text)
         if self.builder.busy and self.view3d.status_label.isVisible():
-            self.view3d.set_status(f"{stage} {round(100 * fraction)} %")
+            name = Path(self.progress_label.toolTip() or "scan").name
+            self.view3d.set_status(f"Digitizing {name}: {text} ({round(100 * fraction)} %)")
 
     def _on_built(self, model: object, path: str) -> None:
         self._hide_progress()
