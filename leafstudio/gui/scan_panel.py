@@ -158,10 +158,15 @@ class ScanPanel(QWidget):
         copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
         copy.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
         copy.activated.connect(self.copy_measurements)
+        # Compact rows, so the measurements show whole beside the scan (else they scroll).
+        rows = self.table.verticalHeader()
+        rows.setDefaultSectionSize(self.table.fontMetrics().height() + 6)
+        rows.setMinimumSectionSize(self.table.fontMetrics().height() + 2)
+        self.table.horizontalHeader().setStretchLastSection(True)
         layout_main = self.form.layout()
-        if isinstance(layout_main, QVBoxLayout):  # the scan gets the room, the table the rest
-            layout_main.setStretch(0, 3)
-            layout_main.setStretch(layout_main.count() - 1, 1)
+        if isinstance(layout_main, QVBoxLayout):  # the scan and the table share the room
+            layout_main.setStretch(0, 5)
+            layout_main.setStretch(layout_main.count() - 1, 4)
 
         document.leaf_changed.connect(self._on_leaf_changed)
         document.settings_changed.connect(self._show_settings)

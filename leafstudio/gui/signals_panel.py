@@ -170,10 +170,20 @@ class SignalsPanel(QWidget):
             plot.hideButtons()
             plot.setMenuEnabled(False)
         self.noise_plot.setYRange(-1.0, 1.0, padding=0.05)
+        # Short plots: a few labelled ticks only, so the labels never run into each other.
+        self.noise_plot.getAxis("left").setTicks([[(-1.0, "-1"), (0.0, "0"), (1.0, "1")], []])
         self.pose_plot.setLabel("bottom", "time before now", units="s")
         self.spectrum_plot.setLogMode(x=True, y=True)
         self.spectrum_plot.setLabel("bottom", "f", units="Hz")
-        self.spectrum_legend = self.spectrum_plot.addLegend(offset=(-5, 5), brush=(0, 0, 0, 170))
+        # Decades only on the log frequency axis (pyqtgraph labels every minor tick at width).
+        decades = [(math.log10(f), f"{f:g}") for f in (0.001, 0.01, 0.1, 1.0, 10.0, 100.0)]
+        self.spectrum_plot.getAxis("bottom").setTicks([decades, []])
+        # Bottom left: the spectra fall from the top left, so the corner is free.
+        self.spectrum_legend = self.spectrum_plot.addLegend(offset=(5, -5), brush=(0, 0, 0, 170))
+        self.legends = {
+            "noise": self.noise_plot.addLegend(offset=(-5, 1), brush=(0, 0, 0, 150), colCount=3),
+            "pose": self.pose_plot.addLegend(offset=(-5, 1), brush=(0, 0, 0, 150), colCount=3),
+        }
 
         self.curves: dict[str, pg.PlotDataItem] = {}
         for i, name in enumerate(SERIES):
