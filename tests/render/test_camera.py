@@ -160,3 +160,36 @@ def test_framing_from_the_hull_keeps_every_envelope_point_in_view(
     xy = cam.project(full, (600, 400))
     assert xy[:, 0].min() >= 0 and xy[:, 0].max() <= 600
     assert xy[:, 1].min() >= 0 and xy[:, 1].max() <= 400
+
+
+@pytest.mark.parametrize(
+    ("view_size", "export_size"),
+    [((930, 560), (1920, 1080)), ((930, 560), (1080, 1080)), ((465, 560), (1280, 720))],
+)
+def test_an_export_of_another_shape_shows_everything_the_view_shows(
+    model: LeafModel, view_size: tuple[int, int], export_size: tuple[int, int]
+) -> None:
+    view = OrbitCamera().frame_model(model, aspect=view_size[0] / view_size[1])
+    view.orbit(20.0, -10.0)
+    view.zoom(1.3)
+    export = view.seen_at(view_size[0] / view_size[1], export_size[0] / export_size[1])
+    # Points on the view's frame edges (and inside it), placed in the world at the target depth.
+    right, up, _ = view.basis()
+    half_h = math.tan(math.radians(view.fov_y_deg) / 2) * view.distance_cm
+    half_w = half_h * view_size[0] / view_size[1]
+    grid = [(sx, sy) for sx in (-1.0, -0.5, 0.0, 0.5, 1.0) for sy in (-1.0, 0.0, 1.0)]
+    points = np.array([view.target_cm + sx * half_w * right + sy * half_h * up for sx, sy in grid])
+    seen = view.project(points, view_size)
+    assert seen[:, 0].min() == pytest.approx(0.0, abs=1.0)  # they span the view's frame
+    assert seen[:, 0].max() == pytest.approx(view_size[0], abs=1.0)
+    shot = export.project(points, export_size)
+    w, h = export_size
+    assert np.all((shot[:, 0] > -1.0) & (shot[:, 0] < w + 1.0))
+    assert np.all((shot[:, 1] > -1.0) & (shot[:, 1] < h + 1.0))
+    # The same view direction and centre: only the field of view may widen.
+    np.testing.assert_allclose(export.eye_cm, view.eye_cm)
+    assert export.fov_y_deg >= view.fov_y_deg
+    # And no wider than needed: one axis of the view's frame touches the export's edges.
+    touches_x = np.ptp(shot[:, 0]) == pytest.approx(w, rel=1e-3)
+    touches_y = np.ptp(shot[:, 1]) == pytest.approx(h, rel=1e-3)
+    assert touches_x or touches_y
