@@ -186,7 +186,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             "",
             1.0,
             0.0,
-            999_999.0,
+            float(2**63 - 1),
             1.0,
             0,
             f"Random seed of {name}: same seed, same wind (eq. (9)-(13)).",

@@ -119,14 +119,19 @@ class LiveMotion(QObject):
         if self._job is None:
             self._advance()
 
-    def _advance(self) -> None:
-        """Show the document's parameters if their noise is ready, else start preparing it."""
+    def _advance(self, prepared: MotionParams | None = None) -> None:
+        """Show the document's parameters if their noise is ready, else start preparing it.
+
+        `prepared` is what the job that just ended prepared: when that was the target and its
+        noise is still not all there (the clock ran past the window, or the store let some
+        go), the target is shown anyway rather than prepared again and again.
+        """
         target = self._document.params
         if target == self._params:
             self._fields.clear()
             return
         t0, t1 = self._window()
-        if noise_ready(target, t0, t1):
+        if target == prepared or noise_ready(target, t0, t1):
             self._show(target)
         else:
             self._start(target, t0, t1)
@@ -138,11 +143,11 @@ class LiveMotion(QObject):
     def _check(self) -> None:
         if self._job is None or not self._job[1].done():
             return
-        _target, future = self._job
+        prepared, future = self._job
         self._job = None
         self._poll.stop()
         future.exception()  # a failed preparation only means the GUI thread draws the noise
-        self._advance()
+        self._advance(prepared)
 
     def _show(self, params: MotionParams) -> None:
         self._params = params

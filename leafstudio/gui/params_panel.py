@@ -69,6 +69,7 @@ class ParamsPanel(QWidget):
         self.slider_wind_strength = _child(self.form, QSlider, "slider_wind_strength")
         self.spin_wind_strength = _child(self.form, QSpinBox, "spin_wind_strength")
         self._wind_percent = 100
+        self._scaling = False  # True while the wind-strength box itself changes the params
         self._fill_presets()
         self.combo_preset.activated.connect(self._on_preset_activated)
         _child(self.form, QToolButton, "button_save_preset").clicked.connect(self._save_preset)
@@ -76,6 +77,9 @@ class ParamsPanel(QWidget):
         self.slider_wind_strength.valueChanged.connect(self.spin_wind_strength.setValue)
         self.spin_wind_strength.valueChanged.connect(self._on_wind_strength)
         document.leaf_changed.connect(self._reset_wind_strength)
+        # Any other change of the amplitudes (an edit, undo, redo) re-bases the strength at
+        # 100 %: its next move scales what is there now, by the factor the box says.
+        document.params_changed.connect(self._on_params_changed)
 
     # -- presets -----------------------------------------------------------------------------
     def _fill_presets(self, select: str = _CUSTOM) -> None:
@@ -130,7 +134,15 @@ class ParamsPanel(QWidget):
         if percent != self._wind_percent and self._wind_percent > 0:
             factor = percent / self._wind_percent
             self._wind_percent = percent
-            self._document.scale_wind(factor)
+            self._scaling = True
+            try:
+                self._document.scale_wind(factor)
+            finally:
+                self._scaling = False
+
+    def _on_params_changed(self, _field: str) -> None:
+        if not self._scaling and self._wind_percent != 100:
+            self._reset_wind_strength()
 
     def _reset_wind_strength(self) -> None:
         self._wind_percent = 100

@@ -73,13 +73,20 @@ SQUASH = 1.5
 MIN_POINTS_PER_S = 1024
 #: Bytes of generated segments kept by the process-wide store, all channels together (a segment
 #: is 6 * 2**L bytes: 48 KiB at L = 13, 1.5 MiB at L = 18).
-CACHE_BYTES = 128 * 1024 * 1024
+CACHE_BYTES = 48 * 1024 * 1024
 #: Gathered segment tables kept (one per channel settings, the newest few).
 CACHE_TABLES = 8
 #: Segments one vectorised run of :meth:`NoiseChannel.gaussian` gathers from, at most.
 _RUN_SEGMENTS = 32
 #: Largest period accepted, in seconds (an hour).
 MAX_PERIOD_S = 3600.0
+#: Smallest period accepted, in seconds: a minute of signal then needs 600 segments (14 MB a
+#: channel; the three fit the shared store together); shorter periods would churn the store
+#: on every look at the history.
+MIN_PERIOD_S = 0.1
+#: Largest phase accepted, in seconds (an hour): far beyond, ``t + phase`` loses the fractions
+#: of a second that the animation needs.
+MAX_PHASE_S = 3600.0
 
 
 def segment_levels(period_s: float) -> int:
@@ -310,9 +317,10 @@ class NoiseChannel:
     hurst : float
         Hurst exponent H, 0 < H < 1: larger is smoother, calmer motion (paper section 3 (1)).
     period_s : float
-        Time scale in seconds: one generated fBm segment spans `period_s` (0 < period <= 3600).
+        Time scale in seconds: one generated fBm segment spans `period_s`
+        (0.1 <= period <= 3600).
     phase_s : float
-        Time offset in seconds (>= 0): ``N(t) = noise((t + phase_s) / period_s)``.
+        Time offset in seconds (0 <= phase <= 3600): ``N(t) = noise((t + phase_s) / period_s)``.
     seed : int
         Seed of the channel's random stream (>= 0). Same seed, same signal, on every run.
     method : {"rmd", "exact", "spectral"}
@@ -345,12 +353,14 @@ class NoiseChannel:
     def __post_init__(self) -> None:
         object.__setattr__(self, "hurst", check_hurst(self.hurst, "hurst"))
         period = check_positive(self.period_s, "period_s")
-        if period > MAX_PERIOD_S:
-            raise ValueError(f"period_s: must be <= {MAX_PERIOD_S:g}, got {period!r}")
+        if not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
+            raise ValueError(
+                f"period_s: must be in [{MIN_PERIOD_S:g}, {MAX_PERIOD_S:g}], got {period!r}"
+            )
         object.__setattr__(self, "period_s", period)
         phase = check_finite(self.phase_s, "phase_s")
-        if phase < 0.0:
-            raise ValueError(f"phase_s: must be >= 0, got {phase!r}")
+        if not 0.0 <= phase <= MAX_PHASE_S:
+            raise ValueError(f"phase_s: must be in [0, {MAX_PHASE_S:g}], got {phase!r}")
         object.__setattr__(self, "phase_s", phase)
         if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
             raise ValueError(f"seed: must be an integer, got {self.seed!r}")

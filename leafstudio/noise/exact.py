@@ -45,7 +45,7 @@ def fgn_autocovariance(n: int, hurst: float) -> NDArray[np.float64]:
     return 0.5 * ((k + 1.0) ** two_h - 2.0 * k**two_h + np.abs(k - 1.0) ** two_h)
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=4)
 def _spectral_amplitudes(n: int, hurst: float) -> NDArray[np.float64]:
     """Half-spectrum amplitudes that turn white complex noise into fGn of length `n`.
 

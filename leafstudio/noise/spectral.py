@@ -14,7 +14,7 @@ from leafstudio._checks import check_count, check_finite
 MAX_SAMPLES = 1 << 26
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=4)
 def _amplitudes(n: int, beta: float) -> NDArray[np.float64]:
     """Per-bin amplitudes ``f**(-beta/2)``, scaled so the synthesised signal has unit variance."""
     bins = n // 2 + 1

@@ -183,7 +183,11 @@ def test_equality_and_replace_use_the_settings() -> None:
         ({"period_s": 0.0}, "period_s"),
         ({"period_s": float("inf")}, "period_s"),
         ({"period_s": 1e6}, "period_s"),
+        ({"period_s": 1e-300}, "period_s"),  # would need 1e302 segments a minute
+        ({"period_s": 0.005}, "period_s"),  # a minute of it would overflow the segment store
         ({"phase_s": -1.0}, "phase_s"),
+        ({"phase_s": 1e308}, "phase_s"),  # t + phase would lose the time (and overflow)
+        ({"phase_s": 3600.5}, "phase_s"),
         ({"phase_s": float("nan")}, "phase_s"),
         ({"seed": -1}, "seed"),
         ({"seed": 1.5}, "seed"),

@@ -340,3 +340,36 @@ def test_a_packaged_copy_of_the_sample_counts_as_read_only(tmp_path: Path) -> No
     assert not is_read_only(mine)
     mine.chmod(0o444)
     assert is_read_only(mine)
+
+
+def test_the_wind_strength_box_rebases_after_an_undo(window: MainWindow) -> None:
+    panel = window.params_panel
+    dx = window.document.params.max_shift_x_cm
+    panel.spin_wind_strength.setValue(10)
+    assert window.document.params.max_shift_x_cm == pytest.approx(dx * 0.1)
+    window.action_undo.trigger()
+    assert window.document.params.max_shift_x_cm == pytest.approx(dx)
+    assert panel.spin_wind_strength.value() == 100  # it shows what now is, not the undone 10
+    panel.spin_wind_strength.setValue(300)
+    assert window.document.params.max_shift_x_cm == pytest.approx(dx * 3.0)  # not 30x
+
+
+def test_a_shift_the_model_holds_is_shown_as_it_is(window: MainWindow) -> None:
+    window.document.set_param("max_shift_x_cm", 75.0)  # beyond the slider's useful range
+    assert _spin(window, "max_shift_x_cm").value() == pytest.approx(75.0)
+    slider = window.params_panel.bindings["max_shift_x_cm"].slider
+    assert slider is not None and slider.value() == slider.maximum()
+    _spin(window, "max_shift_x_cm").setValue(20.0)  # and the user can bring it back
+    assert window.document.params.max_shift_x_cm == pytest.approx(20.0)
+
+
+def test_the_shortest_period_is_prepared_and_shown(qtbot: QtBot, window: MainWindow) -> None:
+    from leafstudio.noise.channel import MIN_PERIOD_S
+
+    window.document.set_param("channel_x.period_s", MIN_PERIOD_S)  # 600 segments a minute
+    qtbot.waitUntil(lambda: not window.live.pending, timeout=60_000)
+    assert window.live.params.channel_x.period_s == MIN_PERIOD_S
+    with pytest.raises(ValueError, match="period_s"):
+        window.document.set_param("channel_x.period_s", MIN_PERIOD_S / 10)
+    with pytest.raises(ValueError, match="phase_s"):
+        window.document.set_param("channel_x.phase_s", 1e308)
