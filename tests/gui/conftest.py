@@ -22,12 +22,14 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from PySide6.QtCore import QCoreApplication, QSettings, Qt
 from PySide6.QtGui import QSurfaceFormat
-from PySide6.QtWidgets import QApplication
+from PySide6.QtWidgets import QApplication, QMessageBox
 from pytest_xvfb import Xvfb
+from pytestqt.qtbot import QtBot
 
 GL_VERSION = (3, 3)
 REQUIRE_GL_ENV = "LEAFSTUDIO_REQUIRE_GL"
@@ -137,3 +139,50 @@ def _isolated_qsettings(
     QCoreApplication.setOrganizationName(organization)
     QCoreApplication.setOrganizationDomain(domain)
     QCoreApplication.setApplicationName(application)
+
+
+class Recorder:
+    """Stands in for QMessageBox's static functions: records, never blocks."""
+
+    def __init__(self, answer: QMessageBox.StandardButton) -> None:
+        self.calls: list[str] = []
+        self.answer = answer
+
+    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
+        self.calls.append(text)
+        return self.answer
+
+
+@pytest.fixture
+def warnings(monkeypatch: pytest.MonkeyPatch) -> Recorder:
+    """QMessageBox.warning, recorded (answered Ok)."""
+    recorder = Recorder(QMessageBox.StandardButton.Ok)
+    monkeypatch.setattr(QMessageBox, "warning", recorder)
+    return recorder
+
+
+@pytest.fixture
+def questions(monkeypatch: pytest.MonkeyPatch) -> Recorder:
+    """QMessageBox.question, recorded (answered Discard)."""
+    recorder = Recorder(QMessageBox.StandardButton.Discard)
+    monkeypatch.setattr(QMessageBox, "question", recorder)
+    return recorder
+
+
+@pytest.fixture
+def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[Any]:
+    """The main window on the bundled sample, shown, its first frame drawn."""
+    from leafstudio.gui.main_window import MainWindow
+    from leafstudio.paths import samples_dir
+
+    win = MainWindow()
+    qtbot.addWidget(win)
+    assert win.open_path(samples_dir() / "cornus_sample_leaf.json")
+    win.show()
+    qtbot.waitExposed(win)
+    qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)
+    yield win
+    win.builder.wait(30_000)
+    win.clock.pause()
+    questions.answer = QMessageBox.StandardButton.Discard  # close without blocking
+    win.close()

@@ -6,11 +6,12 @@ import tomllib
 import warnings as warnings_module
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from PySide6.QtCore import Qt, QUrl
 from PySide6.QtGui import QAction, QDesktopServices, QKeySequence
-from PySide6.QtWidgets import QApplication, QLabel, QMenu, QMessageBox
+from PySide6.QtWidgets import QApplication, QLabel, QMenu
 from pytestqt.qtbot import QtBot
 
 import leafstudio
@@ -30,17 +31,6 @@ SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 REPO_ROOT = Path(leafstudio.__file__).resolve().parent.parent
 PAPER_TITLE = "Research on natural movement simulation of leaf based on noise"
 
-
-class Recorder:
-    """Stands in for QMessageBox's static functions: records, never blocks."""
-
-    def __init__(self, answer: QMessageBox.StandardButton) -> None:
-        self.calls: list[str] = []
-        self.answer = answer
-
-    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
-        self.calls.append(text)
-        return self.answer
 
 
 class UrlRecorder:
@@ -62,22 +52,9 @@ def opened(monkeypatch: pytest.MonkeyPatch) -> UrlRecorder:
 
 
 @pytest.fixture
-def window(
-    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, opened: UrlRecorder
-) -> Iterator[MainWindow]:
-    warnings = Recorder(QMessageBox.StandardButton.Ok)
-    questions = Recorder(QMessageBox.StandardButton.Discard)
-    monkeypatch.setattr(QMessageBox, "warning", warnings)
-    monkeypatch.setattr(QMessageBox, "question", questions)
-    win = MainWindow()
-    qtbot.addWidget(win)
-    assert win.open_path(SAMPLE_MODEL)
-    win.show()
-    qtbot.waitExposed(win)
-    yield win
-    win.builder.wait(30_000)
-    win.clock.pause()
-    win.close()
+def window(window: Any, warnings: Any, opened: UrlRecorder) -> Iterator[Any]:
+    """The shared window (tests/gui/conftest.py), with no browser opened and no warning."""
+    yield window
     assert warnings.calls == []
 
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import warnings as warnings_module
-from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -31,45 +31,9 @@ SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
 
-class Recorder:
-    """Stands in for QMessageBox's static functions: records, never blocks."""
-
-    def __init__(self, answer: QMessageBox.StandardButton) -> None:
-        self.calls: list[str] = []
-        self.answer = answer
-
-    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
-        self.calls.append(text)
-        return self.answer
 
 
-@pytest.fixture
-def warnings(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Ok)
-    monkeypatch.setattr(QMessageBox, "warning", recorder)
-    return recorder
 
-
-@pytest.fixture
-def questions(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Discard)
-    monkeypatch.setattr(QMessageBox, "question", recorder)
-    return recorder
-
-
-@pytest.fixture
-def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[MainWindow]:
-    win = MainWindow()
-    qtbot.addWidget(win)
-    assert win.open_path(SAMPLE_MODEL)
-    win.show()
-    qtbot.waitExposed(win)
-    qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)
-    yield win
-    win.builder.wait(30_000)
-    win.clock.pause()
-    questions.answer = QMessageBox.StandardButton.Discard  # close without blocking
-    win.close()
 
 
 def rgb(image: QImage) -> npt.NDArray[np.uint8]:
@@ -255,7 +219,7 @@ def test_save_reopen_compare(tmp_path: Path, window: MainWindow) -> None:
     assert str(target) in window.recent_files()
 
 
-def test_unsaved_changes_prompt(questions: Recorder, window: MainWindow) -> None:
+def test_unsaved_changes_prompt(questions: Any, window: MainWindow) -> None:
     window.document.set_param("helix_coupling", 2.0)
     questions.answer = QMessageBox.StandardButton.Cancel
     assert not window.open_model(SAMPLE_MODEL)
@@ -267,7 +231,7 @@ def test_unsaved_changes_prompt(questions: Recorder, window: MainWindow) -> None
 
 
 def test_bad_model_file_keeps_the_current_leaf(
-    tmp_path: Path, warnings: Recorder, window: MainWindow
+    tmp_path: Path, warnings: Any, window: MainWindow
 ) -> None:
     window.document.set_param("helix_coupling", 1.5)
     window.document.mark_saved(SAMPLE_MODEL)  # no prompt: we test the error path
@@ -282,7 +246,7 @@ def test_bad_model_file_keeps_the_current_leaf(
 
 
 def test_bad_scan_reports_and_keeps_the_leaf(
-    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+    qtbot: QtBot, tmp_path: Path, warnings: Any, window: MainWindow
 ) -> None:
     model = window.document.leaf
     bad = tmp_path / "not_a_scan.png"
@@ -315,8 +279,8 @@ def _bad_scan(kind: str, folder: Path) -> Path:
 def test_bad_scan_keeps_the_leaf_and_its_unsaved_edits(
     qtbot: QtBot,
     tmp_path: Path,
-    warnings: Recorder,
-    questions: Recorder,
+    warnings: Any,
+    questions: Any,
     window: MainWindow,
     kind: str,
     reason: str,
@@ -360,7 +324,7 @@ def drop(window: MainWindow, path: Path) -> QDropEvent:
 
 
 def test_drag_and_drop_a_model(
-    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+    qtbot: QtBot, tmp_path: Path, warnings: Any, window: MainWindow
 ) -> None:
     copy = tmp_path / "dropped.json"
     save_leaf(load_leaf(SAMPLE_MODEL), copy)
@@ -509,7 +473,7 @@ def test_the_full_resolution_switch_rebuilds_with_it(qtbot: QtBot, window: MainW
 
 
 def test_main_opens_the_sample(
-    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, questions: Recorder
+    qtbot: QtBot, monkeypatch: pytest.MonkeyPatch, questions: Any
 ) -> None:
     seen: list[MainWindow] = []
     # main() ends in QApplication.exec(); run it as a local event loop instead, because
@@ -560,7 +524,7 @@ def test_export_clip_writes_every_frame(qtbot: QtBot, tmp_path: Path, window: Ma
 
 
 def test_export_to_a_missing_folder_reports_and_keeps_the_leaf(
-    qtbot: QtBot, tmp_path: Path, warnings: Recorder, window: MainWindow
+    qtbot: QtBot, tmp_path: Path, warnings: Any, window: MainWindow
 ) -> None:
     model = window.document.leaf
     target = tmp_path / "no such folder" / "still.png"

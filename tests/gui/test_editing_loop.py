@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 import shutil
 import warnings as warnings_module
-from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtTest import QTest
-from PySide6.QtWidgets import QApplication, QMessageBox
+from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
 from leafstudio.gui.live_motion import HISTORY_S, noise_ready
@@ -27,30 +27,7 @@ SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
 
-class Recorder:
-    """Stands in for QMessageBox's static functions: records, never blocks."""
 
-    def __init__(self, answer: QMessageBox.StandardButton) -> None:
-        self.calls: list[str] = []
-        self.answer = answer
-
-    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
-        self.calls.append(text)
-        return self.answer
-
-
-@pytest.fixture
-def warnings(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Ok)
-    monkeypatch.setattr(QMessageBox, "warning", recorder)
-    return recorder
-
-
-@pytest.fixture
-def questions(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Discard)
-    monkeypatch.setattr(QMessageBox, "question", recorder)
-    return recorder
 
 
 def _close(win: MainWindow) -> None:
@@ -59,16 +36,6 @@ def _close(win: MainWindow) -> None:
     win.close_without_asking()
 
 
-@pytest.fixture
-def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[MainWindow]:
-    win = MainWindow()
-    qtbot.addWidget(win)
-    assert win.open_path(SAMPLE_MODEL)
-    win.show()
-    qtbot.waitExposed(win)
-    qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)
-    yield win
-    _close(win)
 
 
 def _spin(win: MainWindow, path: str):  # type: ignore[no-untyped-def]
@@ -312,7 +279,7 @@ def test_all_measurements_are_visible_at_the_default_size(window: MainWindow) ->
 
 
 def test_digitizing_on_a_fresh_start_shows_the_scan_and_a_state(
-    qtbot: QtBot, warnings: Recorder, questions: Recorder
+    qtbot: QtBot, warnings: Any, questions: Any
 ) -> None:
     win = MainWindow()
     qtbot.addWidget(win)

@@ -22,12 +22,13 @@ import time
 import traceback
 import warnings as warnings_module
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from types import TracebackType
+from typing import Any
 
 import pytest
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QApplication, QDoubleSpinBox, QMessageBox, QWidget
+from PySide6.QtWidgets import QApplication, QDoubleSpinBox, QWidget
 from pytestqt.qtbot import QtBot
 
 from leafstudio.gui.binding import FieldBinding
@@ -142,45 +143,9 @@ DIRECT_VALUES: tuple[object, ...] = (
 )
 
 
-class Recorder:
-    """Stands in for QMessageBox's static functions: records, never blocks."""
-
-    def __init__(self, answer: QMessageBox.StandardButton) -> None:
-        self.calls: list[str] = []
-        self.answer = answer
-
-    def __call__(self, _parent: object, _title: str, text: str, *_args: object) -> object:
-        self.calls.append(text)
-        return self.answer
 
 
-@pytest.fixture
-def warnings(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Ok)
-    monkeypatch.setattr(QMessageBox, "warning", recorder)
-    return recorder
 
-
-@pytest.fixture
-def questions(monkeypatch: pytest.MonkeyPatch) -> Recorder:
-    recorder = Recorder(QMessageBox.StandardButton.Discard)
-    monkeypatch.setattr(QMessageBox, "question", recorder)
-    return recorder
-
-
-@pytest.fixture
-def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[MainWindow]:
-    win = MainWindow()
-    qtbot.addWidget(win)
-    assert win.open_path(SAMPLE_MODEL)
-    win.show()
-    qtbot.waitExposed(win)
-    qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)
-    yield win
-    win.builder.wait(30_000)
-    win.clock.pause()
-    questions.answer = QMessageBox.StandardButton.Discard  # close without blocking
-    win.close()
 
 
 # -- what must hold after every edit -----------------------------------------------------------
@@ -498,7 +463,7 @@ class Script:
 # -- the test ------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_thousands_of_random_edits_raise_nothing_and_leak_nothing(
-    qtbot: QtBot, window: MainWindow, warnings: Recorder
+    qtbot: QtBot, window: MainWindow, warnings: Any
 ) -> None:
     rng = random.Random(SEED)
     script = Script(qtbot, window, rng)
