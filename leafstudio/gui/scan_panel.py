@@ -21,6 +21,7 @@ from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QApplication,
     QCheckBox,
+    QHeaderView,
     QLabel,
     QPushButton,
     QTableWidget,
@@ -162,7 +163,9 @@ class ScanPanel(QWidget):
         rows = self.table.verticalHeader()
         rows.setDefaultSectionSize(self.table.fontMetrics().height() + 6)
         rows.setMinimumSectionSize(self.table.fontMetrics().height() + 2)
-        self.table.horizontalHeader().setStretchLastSection(True)
+        header = self.table.horizontalHeader()
+        header.setSectionResizeMode(0, QHeaderView.ResizeMode.ResizeToContents)
+        header.setStretchLastSection(True)
         layout_main = self.form.layout()
         if isinstance(layout_main, QVBoxLayout):  # the scan and the table share the room
             layout_main.setStretch(0, 5)
@@ -254,6 +257,8 @@ class ScanPanel(QWidget):
         path = self.scan_path()
         key = str(path) if path is not None else None
         if key == self._shown_scan:
+            if path is not None:
+                self.status.setText(path.name)  # no longer "digitizing…"
             return
         self._shown_scan = key
         if path is None:

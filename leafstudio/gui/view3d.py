@@ -151,9 +151,11 @@ class LeafView3D(QOpenGLWidget):
             label.adjustSize()
             label.move(index * half + (half - label.width()) // 2, margin)
         self.status_label.adjustSize()
+        empty = self.renderer is None or self.renderer.model is None
+        bottom = self.height() - self.status_label.height() - margin
         self.status_label.move(
             (self.width() - self.status_label.width()) // 2,
-            self.height() - self.status_label.height() - margin,
+            (self.height() - self.status_label.height()) // 2 if empty else bottom,
         )
 
     def resizeEvent(self, event: QResizeEvent) -> None:

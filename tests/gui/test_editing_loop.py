@@ -293,6 +293,7 @@ def test_digitizing_on_a_fresh_start_shows_the_scan_and_a_state(
         assert "Digitizing" in win.view3d.status_label.text()
         assert "digitizing" in win.scan_panel.status.text()
     assert not win.view3d.status_label.isVisible()
+    assert win.scan_panel.status.text() == SAMPLE_SCAN.name  # no longer "digitizing…"
     assert win.scan_panel.image.image is not None
     assert len(set(stages)) >= 2  # the progress says where it is, in steps
     _close(win)
