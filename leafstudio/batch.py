@@ -7,6 +7,7 @@ on stderr; the rest of the batch is still processed, and the exit code is 2 at t
 from __future__ import annotations
 
 import csv
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -87,6 +88,28 @@ def _built(
     ]
 
 
+def check_options(dpi: float | None, px_per_cm: float | None, tolerance_mm: float | None) -> None:
+    """Check the numeric options of a batch once, before any scan is read.
+
+    Parameters
+    ----------
+    dpi, px_per_cm : float or None
+        The scale the user gave: finite and > 0 (None: found from the scan).
+    tolerance_mm : float or None
+        Outline simplification tolerance: finite and >= 0 (None: the default).
+
+    Raises
+    ------
+    ValueError
+        A one-line message naming the option (``--dpi``, ``--px-per-cm``, ``--tolerance-mm``).
+    """
+    for option, value in (("--dpi", dpi), ("--px-per-cm", px_per_cm)):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{option}: must be a finite number > 0, got {value!r}")
+    if tolerance_mm is not None and not (math.isfinite(tolerance_mm) and tolerance_mm >= 0.0):
+        raise ValueError(f"--tolerance-mm: must be a finite number >= 0, got {tolerance_mm!r}")
+
+
 def run_digitize(
     scans: Sequence[str],
     *,
@@ -99,8 +122,17 @@ def run_digitize(
     full_resolution: bool = False,
     stderr: TextIO | None = None,
 ) -> int:
-    """Digitize `scans`; return 0, or 2 when any of them failed."""
+    """Digitize `scans`; return 0, or 2 when any of them failed.
+
+    A bad option (:func:`check_options`) is reported once, as one line on `stderr`, before
+    any scan is read or any folder made; the return code is then 2.
+    """
     err = sys.stderr if stderr is None else stderr
+    try:
+        check_options(dpi, px_per_cm, tolerance_mm)
+    except ValueError as error:
+        print(f"leafstudio digitize: {error}", file=err)
+        return 2
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, str]] = []

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 import numpy as np
 
@@ -19,13 +19,31 @@ from leafstudio import __version__
 from leafstudio.motion import MotionParams, leaf_pose
 from leafstudio.noise import METHODS, NoiseChannel
 
-#: Longest clip the ``motion`` subcommand prints, in frames.
-MAX_FRAMES = 10_000_000
+#: Most rows the ``motion`` subcommand prints (an hour at 277 fps; about 10 s and 0.5 GB).
+#: Its span is at most :data:`leafstudio.render_cli.MAX_SECONDS` (an hour) too.
+MAX_FRAMES = 1_000_000
+#: Largest ``--seed`` of ``motion``: the roll channel gets seed + 2, below 2**63.
+MAX_SEED = 2**63 - 3
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit code 2.
+
+    ``PROG: error: MESSAGE (see PROG -h)``, without the usage block argparse prints first;
+    its subcommands' parsers are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print `message` as one line on stderr and exit with code 2."""
+        text = " ".join(message.split())
+        if len(text) > 300:
+            text = text[:300] + "..."
+        self.exit(2, f"{self.prog}: error: {text} (see {self.prog} -h)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``leafstudio`` and its subcommands."""
-    parser = argparse.ArgumentParser(
+    parser: argparse.ArgumentParser = _OneLineParser(
         prog="leafstudio",
         usage="%(prog)s [FILE]\n       %(prog)s [-h] [--version] COMMAND ...",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -45,14 +63,16 @@ def build_parser() -> argparse.ArgumentParser:
         "  leafstudio COMMAND -h           help on one command",
     )
     parser.add_argument("--version", action="version", version=f"leafstudio {__version__}")
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", prog="leafstudio")
 
     motion = commands.add_parser(
         "motion",
         help="print a leaf's pose over time as CSV (paper eq. 9-13)",
         description="Print x, y, R (degrees), Sx, Sy (cm) and Nx, Ny, NR per frame as CSV.",
     )
-    motion.add_argument("--seconds", type=float, default=10.0, help="clip length (default 10)")
+    motion.add_argument(
+        "--seconds", type=float, default=10.0, help="clip length, at most 3600 (default 10)"
+    )
     motion.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     motion.add_argument(
         "--hurst", type=float, help="H of all three channels (default: per channel)"
@@ -66,9 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     digitize = commands.add_parser(
         "digitize",
         help="build leaf models from scans and write their measurements as CSV",
-        description="Build a leaf model from each scan (JSON plus texture PNG per leaf) and "
-        "one CSV row of measurements per leaf. Files that fail are reported and skipped; "
-        "the exit code is then 2.",
+        description="Build a leaf model from each scan (one self-contained JSON per leaf, "
+        "texture embedded) and one CSV row of measurements per leaf. Files that fail are "
+        "reported and skipped; the exit code is then 2.",
     )
     digitize.add_argument("scans", nargs="+", metavar="SCAN", help="image files")
     digitize.add_argument("-o", "--out-dir", default=".", help="folder for the models (default .)")
@@ -92,7 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     export.add_argument("model", metavar="LEAF.json", help="a leaf model file")
     export.add_argument("-o", "--out", required=True, metavar="LEAF.glb", help="the .glb to write")
-    export.add_argument("--seconds", type=float, default=10.0, help="animation length (default 10)")
+    export.add_argument(
+        "--seconds", type=float, default=10.0, help="animation length, at most 3600 (default 10)"
+    )
     export.add_argument("--fps", type=float, default=30.0, help="keyframes per second (default 30)")
 
     from leafstudio.render_cli import add_render_parser
@@ -102,9 +124,13 @@ def build_parser() -> argparse.ArgumentParser:
     sheet = commands.add_parser(
         "sheet",
         help="write a contact sheet (PNG) of the digitizer's overlays for many scans",
+        description="Digitize each scan and write one image of the overlays, a tile per scan. "
+        "Scans that fail are reported on stderr and get a grey tile; the exit code is then 2.",
     )
     sheet.add_argument("scans", nargs="+", metavar="SCAN", help="image files")
-    sheet.add_argument("-o", "--out", required=True, help="the PNG to write")
+    sheet.add_argument(
+        "-o", "--out", required=True, help="the image to write (.png, .jpg, .tif, .bmp, .webp)"
+    )
     return parser
 
 
@@ -124,13 +150,13 @@ def _motion_params(args: argparse.Namespace) -> MotionParams:
 
 
 def _run_motion(args: argparse.Namespace) -> int:
-    if not (math.isfinite(args.seconds) and args.seconds > 0):
-        raise ValueError(f"--seconds: must be > 0, got {args.seconds}")
-    if not (math.isfinite(args.fps) and args.fps > 0):
-        raise ValueError(f"--fps: must be > 0, got {args.fps}")
-    frames = math.floor(args.seconds * args.fps) + 1
-    if frames > MAX_FRAMES:
-        raise ValueError(f"--seconds x --fps: at most {MAX_FRAMES} frames, got {frames}")
+    from leafstudio.render_cli import check_seconds_fps
+
+    frames = check_seconds_fps(args.seconds, args.fps, MAX_FRAMES, endpoint=True)
+    if args.seed is not None and not 0 <= args.seed <= MAX_SEED:
+        digits = str(args.seed)
+        shown = digits if len(digits) <= 40 else f"a {len(digits)}-digit number"
+        raise ValueError(f"--seed: must be in [0, 2**63 - 3], got {shown}")
     params = _motion_params(args)
     t = np.arange(frames) / args.fps
     pose = leaf_pose(params, t)
@@ -189,7 +215,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         if args.command == "export":
             from leafstudio.io import export_gltf, load_leaf
+            from leafstudio.io.gltf import MAX_KEYFRAMES
+            from leafstudio.render_cli import check_seconds_fps
 
+            check_seconds_fps(args.seconds, args.fps, MAX_KEYFRAMES, endpoint=True)
             export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
             print(f"wrote {args.out}")
             return 0
@@ -202,10 +231,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "sheet":
             from leafstudio.digitize.overlay import contact_sheet
 
-            for line in contact_sheet(args.scans, args.out):
-                print(line)
+            lines = contact_sheet(args.scans, args.out)
+            for line in lines:
+                if line.ok:
+                    print(line.text)
+                else:
+                    print(f"leafstudio sheet: {line.text}", file=sys.stderr)
+            failed = sum(not line.ok for line in lines)
+            if failed:
+                print(
+                    f"leafstudio sheet: wrote {args.out}; {failed} of {len(lines)} scans failed",
+                    file=sys.stderr,
+                )
+                return 2
             return 0
-    except (ValueError, OSError) as error:
+    except (ValueError, OSError, OverflowError, MemoryError) as error:
         print(f"leafstudio {args.command}: {error}", file=sys.stderr)
         return 2
     parser.error(f"unknown command {args.command!r}")

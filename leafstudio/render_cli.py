@@ -8,6 +8,11 @@ A ``.png`` is the leaf at time ``--t``; ``.mp4`` and ``.gif`` are ``--seconds`` 
 motion (paper eq. 9-13) at ``--fps``, with a progress bar on stderr. The same model (its
 motion seeds) and options give the same bytes. :func:`run_render` does the work;
 :func:`add_render_parser` describes the options for ``leafstudio.cli``.
+
+Times are bounded for every command that animates (``render``, ``export``, ``motion``):
+``--seconds`` and ``--t`` are at most :data:`MAX_SECONDS` (an hour, as a noise channel's
+phase and period), so neither the frame count nor the span of time a command works through
+can grow without bound; :func:`check_seconds_fps` gives the one-line message.
 """
 
 from __future__ import annotations
@@ -20,7 +25,19 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-__all__ = ["add_render_parser", "parse_size", "run_render"]
+__all__ = [
+    "MAX_SECONDS",
+    "add_render_parser",
+    "check_seconds_fps",
+    "check_time",
+    "parse_size",
+    "run_render",
+]
+
+#: Longest span of time a command animates or samples, in seconds (an hour, the longest
+#: period and phase of a noise channel). It bounds the work of a clip whatever its frame rate:
+#: every segment of noise over the span is drawn, however sparse the frames.
+MAX_SECONDS = 3600.0
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -49,6 +66,77 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _shown(value: float) -> str:
+    """`value` for a message: ``repr`` of a float, at most 40 characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+def check_seconds_fps(
+    seconds: float, fps: float, max_frames: int, *, endpoint: bool = False
+) -> int:
+    """Check a command's ``--seconds`` and ``--fps``; return its number of frames.
+
+    Parameters
+    ----------
+    seconds : float
+        Span of time, finite, > 0 and at most :data:`MAX_SECONDS`.
+    fps : float
+        Frames (keyframes, rows) per second, finite and > 0.
+    max_frames : int
+        Most frames the command makes.
+    endpoint : bool, keyword-only
+        True when the frames are ``i / fps`` for ``i = 0 .. floor(seconds * fps)`` (both ends,
+        as ``motion`` and ``export``); False for ``round(seconds * fps)`` frames, at least one
+        (a clip of ``render``).
+
+    Returns
+    -------
+    int
+        The number of frames, 1 to `max_frames`.
+
+    Raises
+    ------
+    ValueError
+        A one-line message naming ``--seconds`` or ``--fps``.
+
+    Examples
+    --------
+    >>> check_seconds_fps(2.0, 30.0, 1000), check_seconds_fps(2.0, 30.0, 1000, endpoint=True)
+    (60, 61)
+    """
+    seconds_f, fps_f = float(seconds), float(fps)
+    if not (math.isfinite(seconds_f) and seconds_f > 0.0):
+        raise ValueError(f"--seconds: must be > 0 and finite, got {_shown(seconds_f)}")
+    if seconds_f > MAX_SECONDS:
+        raise ValueError(f"--seconds: at most {MAX_SECONDS:g} s (an hour), got {_shown(seconds_f)}")
+    if not (math.isfinite(fps_f) and fps_f > 0.0):
+        raise ValueError(f"--fps: must be > 0 and finite, got {_shown(fps_f)}")
+    product = seconds_f * fps_f
+    if math.isfinite(product):
+        frames = math.floor(product) + 1 if endpoint else max(1, round(product))
+        if frames <= max_frames:
+            return frames
+    raise ValueError(
+        f"--seconds x --fps: at most {max_frames} frames, "
+        f"got {_shown(seconds_f)} s x {_shown(fps_f)} fps"
+    )
+
+
+def check_time(t: float) -> float:
+    """Check a still's ``--t``: finite, in [0, :data:`MAX_SECONDS`]; return it as a float.
+
+    Raises
+    ------
+    ValueError
+        A one-line message naming ``--t``.
+    """
+    t_f = float(t)
+    if not (math.isfinite(t_f) and 0.0 <= t_f <= MAX_SECONDS):
+        raise ValueError(f"--t: must be finite and in [0, {MAX_SECONDS:g}] s, got {_shown(t_f)}")
+    return t_f
+
+
 def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``render`` subcommand to `commands` (``parser.add_subparsers()``)."""
     render = commands.add_parser(
@@ -60,10 +148,14 @@ def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentPars
     )
     render.add_argument("model", metavar="LEAF.json", help="a leaf model file")
     render.add_argument("-o", "--out", required=True, metavar="OUT", help=".png, .mp4 or .gif")
-    render.add_argument("--seconds", type=float, default=5.0, help="clip length (default 5)")
+    render.add_argument(
+        "--seconds", type=float, default=5.0, help="clip length, at most 3600 (default 5)"
+    )
     render.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     render.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT (default 1280x720)")
-    render.add_argument("--t", type=float, default=0.0, help="time of a still, s (default 0)")
+    render.add_argument(
+        "--t", type=float, default=0.0, help="time of a still, 0 to 3600 s (default 0)"
+    )
 
 
 class _ProgressBar:
@@ -109,11 +201,11 @@ def run_render(
     out : path-like
         ``.png`` (a still at `t`), ``.mp4`` or ``.gif`` (a clip).
     seconds, fps : float, keyword-only
-        Clip length and frame rate (clips only).
+        Clip length (at most :data:`MAX_SECONDS`) and frame rate (clips only).
     size : str, keyword-only
         ``"WIDTHxHEIGHT"``.
     t : float, keyword-only
-        Time of the still, in seconds (>= 0).
+        Time of the still, in seconds (0 to :data:`MAX_SECONDS`).
     stderr : text stream, keyword-only
         Where errors and the progress bar go (default ``sys.stderr``).
 
@@ -130,7 +222,12 @@ def run_render(
     suffix = target.suffix.lower()
 
     from leafstudio.io import LeafModelError, load_leaf
-    from leafstudio.render.offscreen import CLIP_SUFFIXES, STILL_SUFFIXES, clip_times_s
+    from leafstudio.render.offscreen import (
+        CLIP_SUFFIXES,
+        MAX_CLIP_FRAMES,
+        STILL_SUFFIXES,
+        clip_times_s,
+    )
 
     try:
         dims = parse_size(size)
@@ -140,9 +237,10 @@ def run_render(
                 f"{target.name}: unknown output type {suffix or '(none)'!r}: use {known}"
             )
         if suffix in CLIP_SUFFIXES:
-            clip_times_s(seconds, fps)  # validates both
-        elif not (math.isfinite(t) and t >= 0.0):
-            raise ValueError(f"--t: must be finite and >= 0, got {t!r}")
+            check_seconds_fps(seconds, fps, MAX_CLIP_FRAMES)
+            clip_times_s(seconds, fps)  # the renderer's own rules too
+        else:
+            check_time(t)
         folder = target.parent if str(target.parent) else Path(".")
         if not folder.is_dir():
             raise ValueError(f"{target}: folder {folder} does not exist")

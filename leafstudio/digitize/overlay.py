@@ -10,6 +10,7 @@ import math
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -27,6 +28,54 @@ MIDRIB: Colour = (0, 220, 255)
 JUNCTION: Colour = (255, 230, 0)
 TIP: Colour = (255, 30, 30)
 BASE: Colour = (40, 90, 255)
+
+#: Image types a contact sheet is written as (by OpenCV), by suffix.
+SHEET_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp")
+
+
+class SheetLine(NamedTuple):
+    """One scan's line in the report of :func:`contact_sheet`.
+
+    Attributes
+    ----------
+    text : str
+        What was found (``NAME: 1 leaf(s); ...``), or the error, naming the scan as given.
+    ok : bool
+        False when the scan could not be digitized (its tile is grey).
+    """
+
+    text: str
+    ok: bool
+
+
+def check_sheet_path(out_path: str | os.PathLike[str]) -> Path:
+    """Check that a contact sheet can be written at `out_path`, before any scan is read.
+
+    Parameters
+    ----------
+    out_path : path-like
+        The image to write: one of :data:`SHEET_SUFFIXES`, in a folder that exists.
+
+    Returns
+    -------
+    Path
+        `out_path` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown suffix or a missing folder, naming `out_path`.
+    """
+    target = Path(out_path)
+    suffix = target.suffix.lower()
+    if suffix not in SHEET_SUFFIXES:
+        raise ValueError(
+            f"{target}: unknown output type {suffix or '(none)'!r}: use {', '.join(SHEET_SUFFIXES)}"
+        )
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"{target}: folder {folder} does not exist")
+    return target
 
 
 def _xy(points_rc: NDArray[np.float64], scale: float) -> NDArray[np.int32]:
@@ -74,14 +123,36 @@ def contact_sheet(
     tile_px: int = 420,
     columns: int = 5,
     progress: Callable[[int, int, str], None] | None = None,
-) -> list[str]:
-    """Digitize every scan and write one PNG of their overlays, one tile per scan.
+) -> list[SheetLine]:
+    """Digitize every scan and write one image of their overlays, one tile per scan.
 
-    Returns one line per scan: what was found, or the error (such a tile is left grey with the
-    message). Images that fail never stop the sheet.
+    Parameters
+    ----------
+    paths : sequence of path-like
+        The scans.
+    out_path : path-like
+        The sheet to write (:func:`check_sheet_path`: checked before any scan is read).
+    tile_px, columns : int, keyword-only
+        Side of a tile in pixels; tiles per row.
+    progress : callable, keyword-only, optional
+        Called as ``progress(done, total, name)`` after each scan.
+
+    Returns
+    -------
+    list of SheetLine
+        One per scan: what was found, or the error naming the scan (such a tile is left grey
+        with "no model"). Scans that fail never stop the sheet.
+
+    Raises
+    ------
+    ValueError
+        For an output path that cannot be written (:func:`check_sheet_path`).
+    OSError
+        When writing the sheet fails.
     """
+    target = check_sheet_path(out_path)
     tiles: list[NDArray[np.uint8]] = []
-    lines: list[str] = []
+    lines: list[SheetLine] = []
     for i, path in enumerate(paths):
         name = Path(path).name
         tile = np.full((tile_px, tile_px, 3), 60, np.uint8)
@@ -93,13 +164,15 @@ def contact_sheet(
             top, left = 26 + (tile_px - 30 - h) // 2, (tile_px - w) // 2
             tile[top : top + h, left : left + w] = overlay
             m = models[0].measurements
-            summary = (
-                f"{len(models)} leaf(s); largest {m.tissue_area:.4g} {m.unit}^2, "
+            line = SheetLine(
+                f"{name}: {len(models)} leaf(s); largest {m.tissue_area:.4g} {m.unit}^2, "
                 f"petiole {'yes' if models[0].petiole.present else 'no'}, "
-                f"scale {models[0].scale.source}"
+                f"scale {models[0].scale.source}",
+                True,
             )
-        except (ValueError, OSError) as error:
-            summary = f"error: {error}"
+        except (ValueError, OSError, MemoryError) as error:
+            message = (str(error) or type(error).__name__).splitlines()[0]
+            line = SheetLine(message if name in message else f"{path}: {message}", False)
             cv2.putText(
                 tile,
                 "no model",
@@ -111,7 +184,7 @@ def contact_sheet(
             )
         cv2.putText(tile, name[:48], (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1)
         tiles.append(tile)
-        lines.append(f"{name}: {summary}")
+        lines.append(line)
         if progress is not None:
             progress(i + 1, len(paths), name)
     rows = max(1, math.ceil(len(tiles) / columns))
@@ -119,6 +192,6 @@ def contact_sheet(
     for i, tile in enumerate(tiles):
         r, c = divmod(i, columns)
         sheet[r * tile_px : (r + 1) * tile_px, c * tile_px : (c + 1) * tile_px] = tile
-    if not cv2.imwrite(str(out_path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"{out_path}: could not write the contact sheet")
+    if not cv2.imwrite(str(target), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"{target}: could not write the contact sheet")
     return lines

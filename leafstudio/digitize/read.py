@@ -20,8 +20,13 @@ import hashlib
 import io
 import os
 import re
+import stat
 import struct
+import sys
+import tempfile
+import threading
 import warnings
+import zlib
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
@@ -35,6 +40,7 @@ from numpy.typing import NDArray
 from PIL import ExifTags, Image, ImageFile, UnidentifiedImageError
 
 __all__ = [
+    "MAX_FILE_BYTES",
     "MAX_PIXELS",
     "Scan",
     "ScanError",
@@ -49,6 +55,12 @@ __all__ = [
 #: Pillow's own guard (twice ``PIL.Image.MAX_IMAGE_PIXELS``, ~179 Mpx by default) is left as
 #: it is and may refuse a file earlier; both report the same kind of :class:`ScanError`.
 MAX_PIXELS: Final[int] = 200_000_000
+
+#: Largest scan file read, in bytes (1 GiB: a 200 Mpx 8-bit RGB image stored raw is 600 MB).
+#: A larger file is refused from its size before any of it is read, and no more than this
+#: plus one byte is ever read from a file (so ``/dev/zero``-like sources cannot exhaust
+#: memory). Only regular files are read: FIFOs, devices and sockets are refused at once.
+MAX_FILE_BYTES: Final[int] = 1 << 30
 
 #: The EXIF tag that says which way up the picture is (TIFF/EXIF tag 274).
 _ORIENTATION_TAG: Final[int] = 0x0112
@@ -295,7 +307,8 @@ def _decode_reduced(
         mono if grey else (colour & ~cv2.IMREAD_COLOR) | cv2.IMREAD_COLOR_RGB
     )
     try:
-        decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+        with _QUIET:
+            decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
     except cv2.error:
         return None
     height, width = shape
@@ -315,18 +328,69 @@ def _decode_reduced(
 
 
 def _read_bytes(path: Path) -> bytes:
-    """The file's bytes, or a ScanError saying why there are none."""
-    if not path.exists():
-        raise ScanError(f"{path}: no such file")
-    if path.is_dir():
-        raise ScanError(f"{path}: is a folder, not an image file")
+    """The file's bytes, or a ScanError saying why there are none.
+
+    Only a regular file is read (a FIFO, a device, a socket is refused at once, before it is
+    opened for reading, and the open itself does not wait for a FIFO's writer), and at most
+    :data:`MAX_FILE_BYTES` of it: a larger file is refused from its size, and no more than
+    ``MAX_FILE_BYTES + 1`` bytes are ever read, even from a file that grows meanwhile.
+    """
     try:
-        data = path.read_bytes()
+        info = os.stat(path)
+    except FileNotFoundError as exc:
+        raise ScanError(f"{path}: no such file") from exc
     except OSError as exc:
         raise ScanError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    if stat.S_ISDIR(info.st_mode):
+        raise ScanError(f"{path}: is a folder, not an image file")
+    if not stat.S_ISREG(info.st_mode):
+        raise ScanError(f"{path}: is a {_file_kind(info.st_mode)}, not a regular image file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise ScanError(f"{path}: file too large ({_size(info.st_size)}; {_limit()})")
+    try:
+        # O_NONBLOCK: should the path have become a FIFO since the stat, open() must not wait.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except OSError as exc:
+        raise ScanError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    try:
+        opened = os.fstat(fd)
+        if not stat.S_ISREG(opened.st_mode):  # swapped between the stat and the open
+            raise ScanError(f"{path}: is a {_file_kind(opened.st_mode)}, not a regular image file")
+        with os.fdopen(fd, "rb", closefd=False) as file:
+            data = file.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ScanError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    finally:
+        os.close(fd)
+    if len(data) > MAX_FILE_BYTES:
+        raise ScanError(f"{path}: file too large (over {_size(MAX_FILE_BYTES)}; {_limit()})")
     if not data:
         raise ScanError(f"{path}: empty file (0 bytes)")
     return data
+
+
+def _file_kind(mode: int) -> str:
+    """What a non-regular file is, in words."""
+    if stat.S_ISFIFO(mode):
+        return "FIFO (named pipe)"
+    if stat.S_ISCHR(mode):
+        return "character device"
+    if stat.S_ISBLK(mode):
+        return "block device"
+    if stat.S_ISSOCK(mode):
+        return "socket"
+    return "special file"
+
+
+def _size(n_bytes: int) -> str:
+    """A byte count in words: ``"1.5 GiB"``, ``"12.0 MiB"``."""
+    if n_bytes >= 1 << 30:
+        return f"{n_bytes / (1 << 30):.1f} GiB"
+    return f"{n_bytes / (1 << 20):.1f} MiB"
+
+
+def _limit() -> str:
+    return f"scan files up to {_size(MAX_FILE_BYTES)} are read"
 
 
 def _scan_from_bytes(data: bytes, path: Path) -> Scan:
@@ -363,8 +427,11 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
             f"the limit is {MAX_PIXELS / 1e6:.0f} Mpx)"
         )
     depth = _bit_depth(image)  # before load(), which drops the tile list it reads
+    if fmt == "PNG":
+        _check_png_complete(data, path)
     fast = _decode_jpeg_fast(image, data, depth)
     if fast is not None:
+        _check_jpeg_complete(fast, image, data, path)
         return _scan(fast, image, data, path, depth)
     try:
         image.load()  # inside try: truncated or corrupt data must fail here, not later
@@ -384,7 +451,183 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
             raise
         except (OSError, ValueError) as exc:
             raise ScanError(f"{path}: cannot convert {image.mode} image to RGB ({exc})") from exc
+    if fmt == "JPEG":
+        _check_jpeg_complete(rgb, image, data, path)
     return _scan(rgb, image, data, path, depth)
+
+
+# --------------------------------------------------------------------------------------------
+# Truncated data behind a valid header
+
+#: Bytes (no 0xFF among them, so no marker) put before a JPEG's end-of-image marker to tell
+#: a complete stream (they are skipped as extraneous) from one that ends early (they are
+#: decoded as the missing picture data, and change the pixels).
+_JPEG_FILLER: Final[bytes] = bytes((i * 37 + 11) % 255 for i in range(4096))
+
+#: Markers without a length field: TEM, RST0..RST7, SOI, EOI.
+_STANDALONE: Final[frozenset[int]] = frozenset({0x01, *range(0xD0, 0xDA)})
+
+
+def _check_jpeg_complete(
+    rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path
+) -> None:
+    """Refuse a JPEG whose picture data ends before the picture does.
+
+    libjpeg decodes a stream closed early by an end-of-image marker without an error: the
+    missing blocks come out flat grey (128) in a sequential file, blurred in a progressive
+    one, and the decoder only prints a warning. For a sequential RGB or grey file that is
+    looked into only when the last pixels are exactly 128 grey (which a complete scan's
+    almost never are); progressive and other files are always looked into. The look: the
+    file is decoded again with :data:`_JPEG_FILLER` put before its end-of-image marker; a
+    complete stream skips those bytes, a short one decodes them, and its pixels change.
+
+    Raises
+    ------
+    ScanError
+        The data ends early (the message says "truncated or corrupt").
+    """
+    progressive = bool(image.info.get("progressive") or image.info.get("progression"))
+    if not progressive and image.mode in ("RGB", "L") and not _grey_corner(rgb):
+        return
+    end = _jpeg_end(data)
+    if end is None:
+        return  # no end-of-image marker after the scans: Pillow has judged it already
+    if _decode_plain(data) != _decode_plain(data[:end] + _JPEG_FILLER + data[end:]):
+        raise ScanError(
+            f"{path}: truncated or corrupt JPEG data (the picture's data ends before the "
+            "picture does; the rest would come out grey or blurred)"
+        )
+
+
+def _grey_corner(rgb: NDArray[np.uint8]) -> bool:
+    """Whether the last decoded pixels (bottom-right 2 x 2, as stored) are exactly grey 128."""
+    return bool(np.all(rgb[-2:, -2:] == 128))
+
+
+def _decode_plain(data: bytes) -> bytes | None:
+    """Pillow's pixels of ``data`` (Pillow's libjpeg prints no warnings), None if it fails."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as image:
+                image.load()
+                return image.tobytes()
+    except Exception:
+        return None
+
+
+def _jpeg_end(data: bytes) -> int | None:
+    """Offset of the end-of-image marker that closes the main picture's scans, or None.
+
+    Walks the marker segments from the start (so a thumbnail inside APP1 is skipped by its
+    length) and the entropy-coded data of each scan (where 0xFF is followed by 0x00, an RST
+    marker or more 0xFF fill); None when the stream is not well-formed enough to tell.
+    """
+    if not data.startswith(b"\xff\xd8"):
+        return None
+    pos, size, scanned = 2, len(data), False
+    while pos + 1 < size:
+        if data[pos] != 0xFF:
+            if not scanned:
+                return None
+            pos = data.find(b"\xff", pos)  # entropy-coded data (or junk) up to a marker
+            if pos < 0:
+                return None
+            continue
+        marker = data[pos + 1]
+        if marker == 0xFF:  # fill byte
+            pos += 1
+            continue
+        if marker == 0xD9:
+            return pos if scanned else None
+        if marker == 0x00 or marker in _STANDALONE:
+            pos += 2  # stuffed byte or restart marker inside a scan
+            continue
+        if pos + 4 > size:
+            return None
+        length = int.from_bytes(data[pos + 2 : pos + 4], "big")
+        if length < 2:
+            return None
+        pos += 2 + length
+        if marker == 0xDA:
+            scanned = True
+    return None
+
+
+def _check_png_complete(data: bytes, path: Path) -> None:
+    """Refuse a PNG whose image data holds fewer rows than its header says.
+
+    Pillow fills the rows a short zlib stream lacks with black without an error. The IDAT
+    chunks are inflated here (into nothing: only the length is counted, and at most the
+    header's size plus one chunk is inflated) and checked against the header's size.
+
+    Raises
+    ------
+    ScanError
+        The data is shorter than the header says ("truncated or corrupt") or is not a valid
+        zlib stream ("corrupt").
+    """
+    header = _png_header(data)
+    if header is None:
+        return  # not plain enough to check here; Pillow's own checks apply
+    width, height, expected, chunks = header
+    inflater = zlib.decompressobj()
+    produced = 0
+    try:
+        for chunk in chunks:
+            buffer: bytes | memoryview = chunk
+            while buffer and produced <= expected:
+                produced += len(inflater.decompress(buffer, 1 << 20))
+                buffer = inflater.unconsumed_tail
+            if produced > expected or inflater.eof:
+                break
+        else:
+            produced += len(inflater.flush())
+    except zlib.error as exc:
+        raise ScanError(f"{path}: corrupt PNG image data ({_one_line(exc)})") from exc
+    if produced < expected:
+        raise ScanError(
+            f"{path}: truncated or corrupt PNG (its header says {width} x {height} px, its "
+            f"image data holds {100 * produced / expected:.0f} % of that)"
+        )
+
+
+def _png_header(data: bytes) -> tuple[int, int, int, list[memoryview]] | None:
+    """``(width, height, raw bytes expected, IDAT payloads)`` of a plain PNG, else None."""
+    if not data.startswith(b"\x89PNG\r\n\x1a\n") or data[12:16] != b"IHDR" or len(data) < 33:
+        return None
+    width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", data[16:29])
+    channels = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}.get(colour)
+    if channels is None or depth not in (1, 2, 4, 8, 16) or width == 0 or height == 0:
+        return None
+    if width * height > MAX_PIXELS:
+        return None  # refused as too large elsewhere
+
+    def raw(w: int, h: int) -> int:
+        return 0 if w == 0 or h == 0 else h * (1 + (w * channels * depth + 7) // 8)
+
+    if interlace == 0:
+        expected = raw(width, height)
+    elif interlace == 1:  # Adam7: seven reduced images, each row with its filter byte
+        passes = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4),
+                  (1, 0, 2, 2), (0, 1, 1, 2))  # fmt: skip
+        expected = sum(
+            raw(-(-(width - x) // dx), -(-(height - y) // dy)) for x, y, dx, dy in passes
+        )
+    else:
+        return None
+    view = memoryview(data)
+    chunks: list[memoryview] = []
+    pos = 8
+    while pos + 8 <= len(data):
+        length = int.from_bytes(data[pos : pos + 4], "big")
+        kind = data[pos + 4 : pos + 8]
+        if kind == b"IDAT":
+            chunks.append(view[pos + 8 : min(pos + 8 + length, len(data))])
+        elif kind in (b"IEND", b"fcTL", b"fdAT"):
+            break  # (an APNG's later frames are not the picture read)
+        pos += 12 + length
+    return width, height, expected, chunks
 
 
 def _scan(rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path, depth: int) -> Scan:
@@ -424,13 +667,90 @@ def _decode_jpeg_fast(image: Image.Image, data: bytes, depth: int) -> NDArray[np
     flags = cv2.IMREAD_IGNORE_ORIENTATION | (
         cv2.IMREAD_COLOR_RGB if image.mode == "RGB" else cv2.IMREAD_GRAYSCALE
     )
-    decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+    with _QUIET:
+        decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
     if decoded is None or decoded.shape[:2] != (image.height, image.width):
         return None
     array = np.asarray(decoded, dtype=np.uint8)
     if array.ndim == 2:
         array = np.asarray(cv2.cvtColor(array, cv2.COLOR_GRAY2RGB), dtype=np.uint8)
     return array
+
+
+class _QuietLibjpeg:
+    """While any thread is inside, file descriptor 2 goes to a temporary file.
+
+    OpenCV's libjpeg prints its warnings ("Corrupt JPEG data: ...", "Premature end of JPEG
+    file") straight to the process's stderr; the reader turns what they mean into its own
+    message instead (:func:`_check_jpeg_complete`). When the last thread leaves, stderr is
+    put back and whatever else was written meanwhile (by other threads) is passed on;
+    libjpeg's lines are dropped. Re-entrant across threads (a reference count), so two
+    decodes still overlap.
+    """
+
+    #: How libjpeg's warning and trace lines begin.
+    _LIBJPEG = re.compile(
+        rb"(Corrupt JPEG data|Premature end of JPEG file|Invalid SOS parameters|"
+        rb"Inconsistent progression sequence|Warning: unknown JFIF revision|"
+        rb"Application transferred too|Unsupported marker type|Invalid JPEG file structure)"
+    )
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._saved: int | None = None
+        self._sink: Any = None
+
+    def __enter__(self) -> None:
+        with self._lock:
+            if self._depth == 0:
+                self._redirect()
+            self._depth += 1
+
+    def __exit__(self, *_: object) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self._restore()
+
+    def _redirect(self) -> None:
+        try:
+            with contextlib.suppress(Exception):
+                sys.stderr.flush()
+            sink = tempfile.TemporaryFile()  # noqa: SIM115 - kept open until _restore
+            try:
+                saved = os.dup(2)
+                os.dup2(sink.fileno(), 2)
+            except OSError:
+                sink.close()
+                raise
+        except OSError:  # no stderr to redirect (or no temp dir): decode as before
+            return
+        self._saved, self._sink = saved, sink
+
+    def _restore(self) -> None:
+        saved, sink = self._saved, self._sink
+        self._saved = self._sink = None
+        if saved is None or sink is None:
+            return
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        try:
+            os.dup2(saved, 2)
+        finally:
+            os.close(saved)
+        with sink:
+            sink.seek(0)
+            text = sink.read(1 << 20)
+        kept = b"".join(
+            line for line in text.splitlines(keepends=True) if not self._LIBJPEG.match(line)
+        )
+        if kept:
+            with contextlib.suppress(OSError):
+                os.write(2, kept)
+
+
+_QUIET: Final = _QuietLibjpeg()
 
 
 _SIGNATURES: Final[tuple[tuple[bytes, str], ...]] = (

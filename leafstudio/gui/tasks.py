@@ -5,6 +5,7 @@ Each task takes ``report(fraction, stage)`` first, then its arguments, all pickl
 
 from __future__ import annotations
 
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,8 +47,11 @@ def scan_preview(path: Path, max_px: int = PREVIEW_MAX_PX) -> ScanPreview:
     Raises
     ------
     OSError
-        When the file cannot be read as an image.
+        When the file cannot be read as an image, or is not a regular file (a FIFO would
+        block the open forever).
     """
+    if not stat.S_ISREG(path.stat().st_mode):
+        raise OSError("not a regular image file (a FIFO, device or socket)")
     with Image.open(path) as img:
         transposed = img.getexif().get(0x0112, 1) in (5, 6, 7, 8)  # EXIF rotates by 90 degrees
         cols, rows = img.size

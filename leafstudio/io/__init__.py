@@ -1,4 +1,4 @@
-"""Leaf model files: JSON save/load (format version 1) and glTF export.
+"""Leaf model files: JSON save/load (format version 2; version 1 still loads) and glTF export.
 
 Imports no Qt, GL or OpenCV (checked by import-linter).
 """

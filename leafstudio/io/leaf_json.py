@@ -1,25 +1,34 @@
-"""The leaf model file, version 1: JSON beside a PNG texture (or with it embedded).
+"""The leaf model file, version 2: one self-contained JSON (version-1 two-file models load too).
 
 ``docs/leaf-model.md`` documents the format; ``leaf-model.schema.json`` beside this module is
-its JSON Schema. Three promises:
+its JSON Schema. The promises:
 
+- **One file, replaced atomically.** By default the texture is embedded in the JSON as a PNG
+  data URI (glTF's embedded form); the document goes to a temporary file in the same folder,
+  is flushed, fsynced and renamed over the old one. A reader, a second writer or a crash at any
+  moment sees the old complete model or the new one, never a mixture.
+- **Nothing is deleted.** An external texture (``texture="external"``, for very large ones) is
+  written under a content-hash name, ``NAME.texture-<16 hex of its sha256>.png``, is never
+  overwritten (an existing file of that name is reused only when it holds exactly those bytes)
+  and is never deleted; no save deletes any file except the hidden temporary files of earlier
+  killed saves to the same name (``.NAME.<host>-<pid>.<random>.lstmp``).
 - **Round trip.** ``save -> load -> save`` writes byte-identical JSON (floats in their shortest
-  round-tripping form, a fixed key order and layout).
-- **Atomic, texture included.** The texture is written first, under a name derived from its
-  content (``NAME.<12 hex of sha256>.png``), then the JSON goes to a temporary file in the same
-  folder, is flushed and fsynced and renamed over the old one; only then are textures no longer
-  referenced removed. A crash at any moment leaves the previous model loadable, never a
-  half-written file.
-- **Loading checks everything** and raises :class:`LeafModelError` naming the file and the
-  JSON path of the field: ``leaf.json: motion.x.hurst: must be in (0, 1), got 1.5``.
+  round-tripping form, a fixed key order and layout), and every model that loads can be saved.
+- **Loading checks everything, bounded** and raises :class:`LeafModelError` naming the file and
+  the JSON path of the field: ``leaf.json: motion.x.hurst: must be in (0, 1), got 1.5``. Only
+  regular files are opened, the file and the texture are size-capped, a texture's size is read
+  from its PNG header and refused above :data:`MAX_TEXTURE_SIDE_PX` /
+  :data:`MAX_TEXTURE_PIXELS` before any decoding, and duplicate keys are errors.
 
 Unknown keys are errors (a misspelt key must not be silently ignored), except inside the
-top-level ``"extras"`` object, which is free-form, kept on load and written back unchanged.
+top-level ``"extras"`` object, which is free-form JSON (finite numbers, nested at most
+:data:`MAX_EXTRAS_DEPTH` deep), kept on load and written back unchanged.
 """
 
 from __future__ import annotations
 
 import base64
+import binascii
 import contextlib
 import hashlib
 import io
@@ -27,17 +36,19 @@ import json
 import math
 import os
 import re
+import stat
+import struct
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
 from leafstudio import __version__
-from leafstudio.io._atomic import atomic_write
+from leafstudio.io._atomic import atomic_write, write_new
 from leafstudio.model import (
     LaminaMesh,
     Landmarks,
@@ -52,11 +63,26 @@ from leafstudio.motion import MotionParams
 from leafstudio.noise import METHODS, NoiseChannel
 
 FORMAT = "leafstudio.leaf"
-VERSION = 1
+#: The version :func:`save_leaf` writes.
+VERSION = 2
+#: The versions :func:`load_leaf` reads.
+READABLE_VERSIONS = (1, 2)
 #: Files larger than this are refused before parsing (a leaf model is a few MB at most).
 MAX_FILE_BYTES = 256 * 1024 * 1024
-#: Largest texture side accepted, in pixels.
+#: External texture files larger than this are refused before reading.
+MAX_TEXTURE_FILE_BYTES = 256 * 1024 * 1024
+#: Largest texture side accepted, in pixels (read from the PNG header, before decoding).
 MAX_TEXTURE_SIDE_PX = 16384
+#: Largest texture accepted, in pixels (2**28: 1 GiB as RGBA), checked like the side.
+MAX_TEXTURE_PIXELS = 2**28
+#: How deep ``extras`` may nest (objects and lists), so that what loads can be saved.
+MAX_EXTRAS_DEPTH = 64
+#: The prefix of an embedded texture's data URI.
+DATA_URI_PREFIX = "data:image/png;base64,"
+#: How an external texture file is named: ``NAME.texture-<16 hex of the PNG's sha256>.png``.
+TEXTURE_NAME = "{stem}.texture-{digest}.png"
+
+TextureMode = Literal["embedded", "external"]
 
 _CHANNELS = (("x", "channel_x"), ("y", "channel_y"), ("roll", "channel_roll"))
 _AMPLITUDES = (
@@ -197,69 +223,144 @@ def _dump(value: Any, depth: int) -> str:
 
 
 def _scalar(value: Any) -> str:
-    if isinstance(value, float) and not math.isfinite(value):
-        raise LeafModelError(f"cannot write a non-finite number ({value!r})")
+    # the same text json.dumps gives, without its per-call overhead (files hold 1e5 numbers)
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if value is None:
+        return "null"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise LeafModelError(f"cannot write a non-finite number ({value!r})")
+        return float.__repr__(value)
+    if isinstance(value, int):
+        return int.__repr__(value)
     return json.dumps(value, ensure_ascii=False)
 
 
 def save_leaf(
-    model: LeafModel, path: str | os.PathLike[str], *, embed_texture: bool = False
+    model: LeafModel,
+    path: str | os.PathLike[str],
+    *,
+    texture: TextureMode = "embedded",
+    embed_texture: bool | None = None,
 ) -> None:
-    """Write `model` to `path` atomically (the texture too), in format version 1.
+    """Write `model` to `path` atomically, in format version 2.
 
     Parameters
     ----------
     model : LeafModel
         The leaf.
     path : path-like
-        The ``.json`` file; its texture goes beside it as ``NAME.<hash>.png`` unless embedded.
-    embed_texture : bool, keyword-only
-        Put the texture in the JSON as base64 instead of a PNG beside it.
+        The ``.json`` file. It is replaced in one step: readers and a crash see the old
+        complete model or the new one.
+    texture : {"embedded", "external"}, keyword-only
+        ``"embedded"`` (the default) puts the texture in the JSON as a PNG data URI, so the
+        model is one self-contained file. ``"external"`` writes it beside the JSON as
+        ``NAME.texture-<16 hex of its sha256>.png`` (for very large textures): a new file,
+        never overwriting one (an existing file of that name is reused when it holds the same
+        bytes) and never deleted by later saves.
+    embed_texture : bool, optional, keyword-only
+        The version-1 spelling: True means ``texture="embedded"``, False ``"external"``.
 
     Raises
     ------
     LeafModelError
-        When the folder is missing or not writable, or the disk is full; the previous file at
-        `path`, if any, is left as it was.
+        When the folder is missing or not writable, the disk is full, the texture exceeds
+        :data:`MAX_TEXTURE_SIDE_PX` / :data:`MAX_TEXTURE_PIXELS`, ``extras`` holds what the
+        format cannot (NaN, infinity, non-JSON values, nesting deeper than
+        :data:`MAX_EXTRAS_DEPTH`), or the external texture's name is taken by a different
+        file; the previous file at `path`, if any, is left as it was. No file other than the
+        model (and, when external, its new texture) is created, and none is deleted except
+        leftovers of killed saves to `path` (see :mod:`leafstudio.io._atomic`).
     """
+    if embed_texture is not None:
+        texture = "embedded" if embed_texture else "external"
+    if texture not in ("embedded", "external"):
+        raise LeafModelError(f'texture must be "embedded" or "external", got {texture!r}')
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise LeafModelError(f"{target}: folder {folder} does not exist")
-    png = encode_png(model.texture_rgba)
     h, w = model.texture_rgba.shape[:2]
-    texture: dict[str, Any] = {"size_px": [h, w], "origin_px": list(model.texture_origin_px)}
-    texture_name = None
+    if max(h, w) > MAX_TEXTURE_SIDE_PX or h * w > MAX_TEXTURE_PIXELS:
+        raise LeafModelError(
+            f"{target}: the texture is {h}x{w} pixels, more than a leaf model may hold "
+            f"({MAX_TEXTURE_SIDE_PX} a side, {MAX_TEXTURE_PIXELS} in all)"
+        )
+    extras = getattr(model, "extras", None)
+    if extras is not None:
+        problem = _extras_problem(extras, "extras", 0)
+        if problem is not None:
+            raise LeafModelError(f"{target}: cannot save {problem[0]}: {problem[1]}")
+    png = encode_png(model.texture_rgba)
+    digest = hashlib.sha256(png).hexdigest()
+    entry: dict[str, Any] = {
+        "size_px": [h, w],
+        "origin_px": list(model.texture_origin_px),
+        "sha256": digest,
+    }
     try:
-        if embed_texture:
-            texture["png_base64"] = base64.b64encode(png).decode("ascii")
+        if texture == "embedded":
+            entry["data_uri"] = DATA_URI_PREFIX + base64.b64encode(png).decode("ascii")
         else:
-            texture_name = f"{target.stem}.{hashlib.sha256(png).hexdigest()[:12]}.png"
-            texture["path"] = texture_name
-            texture_path = folder / texture_name
-            if not (texture_path.is_file() and texture_path.read_bytes() == png):
-                atomic_write(texture_path, png)
-        extras = getattr(model, "extras", None)
-        document = model_to_json(model, folder.resolve(), texture)
+            entry["path"] = _write_external_texture(target, folder, png, digest)
+        document = model_to_json(model, folder.resolve(), entry)
         if extras:
             document["extras"] = extras
         atomic_write(target, dumps(document).encode("utf-8"))
     except OSError as error:
         raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
-    _remove_stale_textures(folder, target.stem, keep=texture_name)
 
 
-def _remove_stale_textures(folder: Path, stem: str, keep: str | None) -> None:
-    pattern = re.compile(re.escape(stem) + r"\.[0-9a-f]{12}\.png")
-    for candidate in folder.glob(f"{glob_escape(stem)}.*.png"):
-        if candidate.name != keep and pattern.fullmatch(candidate.name):
-            with contextlib.suppress(OSError):
-                candidate.unlink()
+def _write_external_texture(target: Path, folder: Path, png: bytes, digest: str) -> str:
+    """Create (or reuse, if byte-identical) the content-named texture; return its name."""
+    for length in (16, 64):
+        name = TEXTURE_NAME.format(stem=target.stem, digest=digest[:length])
+        texture_path = folder / name
+        if write_new(texture_path, png) or _holds(texture_path, png):
+            return name
+    raise LeafModelError(
+        f"{target}: {TEXTURE_NAME.format(stem=target.stem, digest=digest[:16])} (and its "
+        "long form) already exist with other content; they are not overwritten"
+    )
 
 
-def glob_escape(text: str) -> str:
-    """Escape glob metacharacters in a file name stem."""
-    return re.sub(r"([*?\[])", r"[\1]", text)
+def _holds(path: Path, data: bytes) -> bool:
+    """Whether `path` is a regular file with exactly the bytes `data` (read at most that many)."""
+    try:
+        with _open_regular(path) as handle:
+            return handle.read(len(data) + 1) == data
+    except (OSError, _NotRegularError):
+        return False
+
+
+def _extras_problem(value: Any, where: str, depth: int) -> tuple[str, str] | None:
+    """The JSON path and reason that `value` cannot be written as ``extras``, or None."""
+    if depth > MAX_EXTRAS_DEPTH:
+        return where, f"nested more than {MAX_EXTRAS_DEPTH} deep"
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, str):
+                return where, f"keys must be strings, got {key!r}"
+            problem = _extras_problem(item, f"{where}.{key}", depth + 1)
+            if problem is not None:
+                return problem
+        return None
+    if isinstance(value, list):
+        for i, item in enumerate(value):
+            problem = _extras_problem(item, f"{where}[{i}]", depth + 1)
+            if problem is not None:
+                return problem
+        return None
+    if isinstance(value, float):
+        return None if math.isfinite(value) else (where, f"must be finite, got {value!r}")
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 13000:
+        return where, "integer too large (more than 4000 digits)"
+    if value is None or isinstance(value, bool | int | str):
+        return None
+    return where, f"not a JSON value ({type(value).__name__})"
 
 
 def _relative_posix(path: Path, folder: Path) -> str:
@@ -406,7 +507,8 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     ----------
     path : path-like
         The ``.json`` file written by :func:`save_leaf` (or by hand, following
-        ``docs/leaf-model.md``).
+        ``docs/leaf-model.md``): format version 2, or a version-1 model (a JSON and a PNG
+        beside it, or a ``png_base64`` texture).
 
     Returns
     -------
@@ -416,9 +518,13 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     ------
     LeafModelError
         Naming the file and the JSON path of the first problem found: not JSON, wrong format
-        or a newer version, a wrong type, NaN or infinity, a value out of range, a triangle
-        indexing past the vertices, texture coordinates outside [0, 1], a missing or unreadable
-        texture, or a texture path that is absolute or leaves the model's folder.
+        or a newer version, a duplicate key, a wrong type, NaN or infinity, a value out of
+        range, a triangle indexing past the vertices, texture coordinates outside [0, 1], a
+        missing or unreadable texture, a texture path that is absolute or leaves the model's
+        folder, a file or texture that is not a regular file (a FIFO, a device) or too large, a
+        PNG header announcing more than :data:`MAX_TEXTURE_SIDE_PX` a side or
+        :data:`MAX_TEXTURE_PIXELS` in all (refused before decoding), or ``extras`` that could
+        not be saved again (NaN, infinity, nesting deeper than :data:`MAX_EXTRAS_DEPTH`).
     """
     file = Path(path)
     reader = _Reader(file)
@@ -450,14 +556,19 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     if version > VERSION:
         raise reader.error(
             "version",
-            f"written by a newer LeafStudio (version {version}); this one reads version {VERSION}",
+            f"written by a newer LeafStudio (version {version}); this one reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))}",
         )
     if version < 1:
         raise reader.error("version", f"must be >= 1, got {version}")
     if "generator" in top:
         reader.text(top["generator"], "generator")
-    if "extras" in top and not isinstance(top["extras"], dict):
-        raise reader.error("extras", f"must be an object, got {_kind(top['extras'])}")
+    if "extras" in top:
+        if not isinstance(top["extras"], dict):
+            raise reader.error("extras", f"must be an object, got {_kind(top['extras'])}")
+        problem = _extras_problem(top["extras"], "extras", 0)
+        if problem is not None:
+            raise reader.error(*problem)
 
     folder = file.parent
     source = _read_source(reader, top["source"], folder)
@@ -469,7 +580,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     measurements = _read_measurements(reader, top["measurements"])
     landmarks = _read_landmarks(reader, top["landmarks"])
     motion = read_motion(reader, top["motion"], "motion")
-    rgba, origin = _read_texture(reader, top["texture"], folder)
+    rgba, origin = _read_texture(reader, top["texture"], folder, version)
     with _section(reader, "measurements.unit"):
         model = LeafModel(
             outline_cm=outline,
@@ -489,33 +600,85 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     return model
 
 
+class _NotRegularError(Exception):
+    """The path names a FIFO, a device, a socket or a folder, not a regular file."""
+
+
+class _DuplicateKeyError(Exception):
+    """A JSON object names a key twice."""
+
+
+@contextlib.contextmanager
+def _open_regular(path: Path) -> Iterator[io.BufferedReader]:
+    """Open `path` for reading only if it is a regular file (a FIFO is never waited on).
+
+    The type is checked before opening (``stat``) and again on the opened descriptor (a file
+    swapped for a FIFO in between is refused too); ``O_NONBLOCK`` keeps the open itself from
+    blocking on a FIFO.
+    """
+    if not stat.S_ISREG(os.stat(path).st_mode):
+        raise _NotRegularError(str(path))
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise _NotRegularError(str(path))
+        handle = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    with handle:
+        yield handle
+
+
+def _read_bounded(path: Path, limit: int) -> bytes | None:
+    """The bytes of the regular file `path`, or None when it holds more than `limit`."""
+    with _open_regular(path) as handle:
+        data = handle.read(limit + 1)
+    return None if len(data) > limit else data
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    result: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in result:
+            raise _DuplicateKeyError(key)
+        result[key] = value
+    return result
+
+
 def _parse(file: Path) -> Any:
     try:
-        size = file.stat().st_size
+        raw = _read_bounded(file, MAX_FILE_BYTES)
     except FileNotFoundError:
         raise LeafModelError(f"{file.name}: no such file") from None
+    except _NotRegularError:
+        raise LeafModelError(f"{file.name}: not a regular file") from None
     except OSError as error:
         raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
-    if not file.is_file():
-        raise LeafModelError(f"{file.name}: not a file")
-    if size == 0:
+    if raw is None:
+        raise LeafModelError(
+            f"{file.name}: too large (over {MAX_FILE_BYTES} bytes) for a leaf model"
+        )
+    if not raw:
         raise LeafModelError(f"{file.name}: empty file")
-    if size > MAX_FILE_BYTES:
-        raise LeafModelError(f"{file.name}: too large ({size} bytes) for a leaf model")
     try:
-        text = file.read_bytes().decode("utf-8")
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise LeafModelError(f"{file.name}: not a text file (not UTF-8)") from None
-    except OSError as error:
-        raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as error:
         raise LeafModelError(
             f"{file.name}: not valid JSON (line {error.lineno}, column {error.colno}: {error.msg})"
         ) from None
+    except _DuplicateKeyError as error:
+        raise LeafModelError(
+            f"{file.name}: duplicate key {str(error)[:60]!r} (each key may appear once per object)"
+        ) from None
     except RecursionError:
         raise LeafModelError(f"{file.name}: not valid JSON (nested too deeply)") from None
+    except ValueError as error:  # e.g. an integer of more than 4300 digits
+        raise LeafModelError(f"{file.name}: not valid JSON ({error})") from None
 
 
 def _read_source(reader: _Reader, value: Any, folder: Path) -> SourceScan:
@@ -701,48 +864,96 @@ def read_motion(reader: _Reader, value: Any, where: str) -> MotionParams:
 
 
 def _read_texture(
-    reader: _Reader, value: Any, folder: Path
+    reader: _Reader, value: Any, folder: Path, version: int
 ) -> tuple[NDArray[np.uint8], tuple[int, int]]:
-    t = reader.obj(value, "texture", ("size_px", "origin_px"), ("path", "png_base64"))
-    if ("path" in t) == ("png_base64" in t):
-        raise reader.error("texture", 'needs exactly one of "path" and "png_base64"')
+    if version == 1:
+        inline = "png_base64"
+        t = reader.obj(value, "texture", ("size_px", "origin_px"), ("path", inline))
+    else:
+        inline = "data_uri"
+        t = reader.obj(value, "texture", ("size_px", "origin_px"), ("sha256", "path", inline))
+    if ("path" in t) == (inline in t):
+        raise reader.error("texture", f'needs exactly one of "path" and "{inline}"')
     size = t["size_px"]
     if not isinstance(size, list) or len(size) != 2:
         raise reader.error("texture.size_px", "must be a list [rows, cols]")
     h = reader.integer(size[0], "texture.size_px[0]", minimum=1, maximum=MAX_TEXTURE_SIDE_PX)
     w = reader.integer(size[1], "texture.size_px[1]", minimum=1, maximum=MAX_TEXTURE_SIDE_PX)
+    if h * w > MAX_TEXTURE_PIXELS:
+        raise reader.error("texture.size_px", f"{h}x{w} is more than {MAX_TEXTURE_PIXELS} pixels")
     origin = t["origin_px"]
     if not isinstance(origin, list) or len(origin) != 2:
         raise reader.error("texture.origin_px", "must be a list [row, col]")
-    r0 = reader.integer(origin[0], "texture.origin_px[0]", minimum=-(2**31))
-    c0 = reader.integer(origin[1], "texture.origin_px[1]", minimum=-(2**31))
+    r0 = reader.integer(origin[0], "texture.origin_px[0]", minimum=-(2**31), maximum=2**31)
+    c0 = reader.integer(origin[1], "texture.origin_px[1]", minimum=-(2**31), maximum=2**31)
+    digest = None
+    if "sha256" in t:
+        digest = reader.text(t["sha256"], "texture.sha256")
+        if digest is None or not re.fullmatch(r"[0-9a-f]{64}", digest):
+            raise reader.error("texture.sha256", "must be 64 lower-case hex digits")
     if "path" in t:
         where = "texture.path"
         name = reader.text(t["path"], where)
         assert name is not None
-        texture_file = _contained(reader, name, folder, where)
-        try:
-            data = texture_file.read_bytes()
-        except FileNotFoundError:
-            raise reader.error(where, f"texture file {name!r} not found beside the model") from None
-        except OSError as error:
-            raise reader.error(
-                where, f"cannot read {name!r} ({error.strerror or error})"
-            ) from error
+        data = _read_texture_file(reader, _contained(reader, name, folder, where), name, where)
     else:
-        where = "texture.png_base64"
-        encoded = reader.text(t["png_base64"], where)
+        where = f"texture.{inline}"
+        encoded = reader.text(t[inline], where)
         assert encoded is not None
+        if version >= 2:
+            if not encoded.startswith(DATA_URI_PREFIX):
+                raise reader.error(where, f"must start with {DATA_URI_PREFIX!r}")
+            encoded = encoded[len(DATA_URI_PREFIX) :]
         try:
             data = base64.b64decode(encoded, validate=True)
-        except ValueError:
+        except (ValueError, binascii.Error):
             raise reader.error(where, "not valid base64") from None
+    header_h, header_w = png_size(data)  # before decoding: a bomb is refused from its header
+    if header_h is None or header_w is None:
+        raise reader.error(where, "unreadable texture image (not a PNG)")
+    if max(header_h, header_w) > MAX_TEXTURE_SIDE_PX or header_h * header_w > MAX_TEXTURE_PIXELS:
+        raise reader.error(
+            where,
+            f"the PNG header says {header_h}x{header_w} pixels, more than a texture may have "
+            f"({MAX_TEXTURE_SIDE_PX} a side, {MAX_TEXTURE_PIXELS} in all); not decoded",
+        )
+    if digest is not None and hashlib.sha256(data).hexdigest() != digest:
+        raise reader.error(where, "the PNG's bytes do not match texture.sha256")
+    if (header_h, header_w) != (h, w):
+        raise reader.error(
+            where, f"the image is {header_h}x{header_w}, texture.size_px says {h}x{w}"
+        )
     rgba = _decode_png(reader, data, where)
     if rgba.shape[:2] != (h, w):
         raise reader.error(
             where, f"the image is {rgba.shape[0]}x{rgba.shape[1]}, texture.size_px says {h}x{w}"
         )
     return rgba, (r0, c0)
+
+
+def _read_texture_file(reader: _Reader, file: Path, name: str, where: str) -> bytes:
+    """An external texture's bytes: a regular file of at most MAX_TEXTURE_FILE_BYTES."""
+    try:
+        data = _read_bounded(file, MAX_TEXTURE_FILE_BYTES)
+    except FileNotFoundError:
+        raise reader.error(where, f"texture file {name!r} not found beside the model") from None
+    except _NotRegularError:
+        raise reader.error(where, f"{name!r} is not a regular file") from None
+    except OSError as error:
+        raise reader.error(where, f"cannot read {name!r} ({error.strerror or error})") from error
+    if data is None:
+        raise reader.error(
+            where, f"texture file {name!r} is larger than {MAX_TEXTURE_FILE_BYTES} bytes"
+        )
+    return data
+
+
+def png_size(data: bytes) -> tuple[int | None, int | None]:
+    """(rows, cols) from a PNG's IHDR chunk, without decoding; (None, None) if not a PNG."""
+    if len(data) < 24 or data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
+        return None, None
+    width, height = struct.unpack(">II", data[16:24])
+    return height, width
 
 
 def _contained(reader: _Reader, name: str, folder: Path, where: str) -> Path:

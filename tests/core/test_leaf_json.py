@@ -66,8 +66,8 @@ def test_save_load_save_is_byte_identical(sample_model: LeafModel, tmp_path: Pat
     assert (
         Path(loaded.source.path).resolve() == (samples_dir() / "cornus_sample_scan.png").resolve()
     )
-    # exactly one texture beside it, named by its content
-    assert len(list(tmp_path.glob("leaf.*.png"))) == 1
+    # one self-contained file: no texture beside it
+    assert [p.name for p in tmp_path.iterdir()] == ["leaf.json"]
 
 
 def test_embedded_texture_round_trips(small_model: LeafModel, tmp_path: Path) -> None:
@@ -99,16 +99,21 @@ def test_motion_edits_survive(small_model: LeafModel, tmp_path: Path) -> None:
     assert load_leaf(tmp_path / "m.json").motion == motion
 
 
-def test_a_new_texture_replaces_the_old_one(small_model: LeafModel, tmp_path: Path) -> None:
+def test_a_new_external_texture_is_a_new_file(small_model: LeafModel, tmp_path: Path) -> None:
     import dataclasses
 
-    save_leaf(small_model, tmp_path / "leaf.json")
-    old = {p.name for p in tmp_path.glob("leaf.*.png")}
+    save_leaf(small_model, tmp_path / "leaf.json", texture="external")
+    old = {p.name: p.read_bytes() for p in tmp_path.glob("leaf.*.png")}
     brighter = np.array(small_model.texture_rgba)
     brighter[..., :3] //= 2
-    save_leaf(dataclasses.replace(small_model, texture_rgba=brighter), tmp_path / "leaf.json")
+    save_leaf(
+        dataclasses.replace(small_model, texture_rgba=brighter),
+        tmp_path / "leaf.json",
+        texture="external",
+    )
     new = {p.name for p in tmp_path.glob("leaf.*.png")}
-    assert len(new) == 1 and new != old
+    assert len(new) == 2 and set(old) < new  # written beside, never over, the old one
+    assert all((tmp_path / name).read_bytes() == data for name, data in old.items())
     np.testing.assert_array_equal(load_leaf(tmp_path / "leaf.json").texture_rgba, brighter)
 
 
@@ -127,9 +132,9 @@ def test_the_shipped_schema_accepts_a_saved_file(small_model: LeafModel, tmp_pat
     jsonschema = pytest.importorskip("jsonschema")
     from leafstudio.io.leaf_json import schema
 
-    save_leaf(small_model, tmp_path / "s.json")
+    save_leaf(small_model, tmp_path / "s.json", texture="external")
     jsonschema.validate(json.loads((tmp_path / "s.json").read_text()), schema())
-    save_leaf(small_model, tmp_path / "e.json", embed_texture=True)
+    save_leaf(small_model, tmp_path / "e.json")
     jsonschema.validate(json.loads((tmp_path / "e.json").read_text()), schema())
 
 
@@ -160,7 +165,7 @@ def _delete(doc: dict[str, Any], path: str) -> None:
 EDITS: list[tuple[str, Any, str]] = [
     # (json path to set, value, expected message fragment)
     ("format", "leafstudio.tree", "format: not a LeafStudio leaf model"),
-    ("version", 2, "version: written by a newer LeafStudio (version 2)"),
+    ("version", 3, "version: written by a newer LeafStudio (version 3)"),
     ("version", "1", "version: must be an integer"),
     ("version", 0, "version: must be >= 1"),
     ("colour", "green", "colour: unknown key"),
@@ -186,7 +191,9 @@ EDITS: list[tuple[str, Any, str]] = [
     ("texture.path", "../../etc/passwd", "texture.path: must stay inside the model's folder"),
     ("texture.path", "gone.png", "texture.path: texture file 'gone.png' not found"),
     ("texture.size_px", [3, 4], "texture.path: the image is"),
-    ("texture.png_base64", "AAAA", 'texture: needs exactly one of "path" and "png_base64"'),
+    ("texture.data_uri", "AAAA", 'texture: needs exactly one of "path" and "data_uri"'),
+    ("texture.png_base64", "AAAA", "texture.png_base64: unknown key"),
+    ("texture.sha256", "0" * 64, "texture.path: the PNG's bytes do not match texture.sha256"),
     ("scale.px_per_cm", -3, "scale.px_per_cm: must be > 0"),
     ("petiole.slices", 2, "petiole.slices: must be >= 3"),
     ("petiole.length_cm", 99.0, "petiole: length_cm (99) differs from the centreline"),
@@ -203,7 +210,7 @@ EDITS: list[tuple[str, Any, str]] = [
 @pytest.fixture(scope="module")
 def saved(small_model: LeafModel, tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("valid")
-    save_leaf(small_model, folder / "leaf.json")
+    save_leaf(small_model, folder / "leaf.json", texture="external")  # the path edits need one
     return folder
 
 
@@ -277,8 +284,8 @@ def test_texture_that_is_not_a_png(saved: Path, tmp_path: Path) -> None:
 def test_bad_base64(saved: Path, tmp_path: Path) -> None:
     doc = json.loads((saved / "leaf.json").read_text())
     del doc["texture"]["path"]
-    doc["texture"]["png_base64"] = "@@not base64@@"
-    with pytest.raises(LeafModelError, match=r"texture\.png_base64: not valid base64"):
+    doc["texture"]["data_uri"] = "data:image/png;base64,@@not base64@@"
+    with pytest.raises(LeafModelError, match=r"texture\.data_uri: not valid base64"):
         load_leaf(_variant(saved, tmp_path, doc))
 
 
