@@ -5,9 +5,10 @@ from __future__ import annotations
 import os
 import stat
 from collections.abc import Callable
+from concurrent.futures import Future
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings, QStandardPaths, Qt
+from PySide6.QtCore import QByteArray, QSettings, QStandardPaths, Qt, QTimer, Signal
 from PySide6.QtGui import (
     QAction,
     QCloseEvent,
@@ -32,6 +33,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from leafstudio._pools import LazyPool
 from leafstudio.gui.about import install_help_menu
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
@@ -60,6 +62,12 @@ _SETTINGS_GEOMETRY = "main_window/geometry"
 _SETTINGS_RECENT = "recent_files"
 #: Milliseconds a status-bar message stays.
 MESSAGE_MS = 6000
+#: Milliseconds between looks at a model being loaded.
+LOAD_POLL_MS = 15
+
+#: The thread leaf-model files are read on (never the GUI thread: a big or hostile file must
+#: not freeze the window).
+_load_pool = LazyPool(1, "leafstudio-load")
 #: What the digitizer's stages (``build_leaf``'s progress) say to the user: what is done, and
 #: what comes next.
 STAGE_TEXT = {
@@ -101,11 +109,25 @@ class MainWindow(QMainWindow):
     ----------
     parent : QWidget, optional
         Qt parent.
+
+    Signals
+    -------
+    model_opened(str)
+        A leaf-model file finished loading and is the document now.
+    open_failed(str, str)
+        A leaf-model file could not be loaded (the file, the reason); nothing changed.
     """
+
+    model_opened = Signal(str)
+    open_failed = Signal(str, str)
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("main_window")
+        self._load: tuple[Path, Future[LeafModel]] | None = None
+        self._load_timer = QTimer(self)
+        self._load_timer.setInterval(LOAD_POLL_MS)
+        self._load_timer.timeout.connect(self._check_load)
         self.setAcceptDrops(True)
         self.document = LeafDocument(self)
         self.clock = AnimationClock(self)
@@ -342,20 +364,54 @@ class MainWindow(QMainWindow):
         return self.open_scan(path)
 
     def open_model(self, path: Path) -> bool:
-        """Load a leaf-model JSON file; a bad file is reported and the current leaf kept."""
+        """Start loading a leaf-model JSON file, on a thread; it opens when read.
+
+        A bad file is reported (a dialog naming it and the problem, :attr:`open_failed`) and
+        the current leaf and its edits stay. Returns False when nothing was started (the user
+        kept unsaved changes).
+        """
         if not self.maybe_discard():
             return False
         path = Path(path)
-        try:
-            model = load_leaf(path)
-        except (LeafModelError, OSError, ValueError) as error:
-            self.show_error(path, str(error))
-            return False
+        self._load = (path, _load_pool().submit(load_leaf, path))
+        self._show_progress(f"Opening {path.name}…")
+        self._load_timer.start()
+        return True
+
+    @property
+    def loading(self) -> bool:
+        """True while a leaf-model file is being read."""
+        return self._load is not None
+
+    def wait_loaded(self, timeout_s: float = 60.0) -> None:
+        """Block until the model being loaded has opened or failed (scripts, tests)."""
+        if self._load is not None:
+            self._load[1].exception(timeout=timeout_s)
+            self._check_load()
+
+    def _check_load(self) -> None:
+        if self._load is None:
+            self._load_timer.stop()
+            return
+        path, future = self._load
+        if not future.done():
+            return
+        self._load = None
+        self._load_timer.stop()
+        self._hide_progress()
+        error = future.exception()
+        if error is not None:
+            known = isinstance(error, LeafModelError | OSError | ValueError | MemoryError)
+            message = str(error) if known else f"internal error: {error!r}"
+            self.show_error(path, message)
+            self.open_failed.emit(str(path), message)
+            return
+        model = future.result()
         self.document.open_model(
             model, path, scan=self._scan_of(model, path), read_only=is_read_only(path)
         )
         self._add_recent(path)
-        return True
+        self.model_opened.emit(str(path))
 
     @staticmethod
     def _scan_of(model: LeafModel, path: Path) -> Path | None:

@@ -178,6 +178,7 @@ def window(qtbot: QtBot, warnings: Recorder, questions: Recorder) -> Iterator[An
     win = MainWindow()
     qtbot.addWidget(win)
     assert win.open_path(samples_dir() / "cornus_sample_leaf.json")
+    win.wait_loaded()
     win.show()
     qtbot.waitExposed(win)
     qtbot.waitUntil(lambda: win.view3d.frames_drawn > 0, timeout=10_000)

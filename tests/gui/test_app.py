@@ -211,8 +211,10 @@ def test_save_reopen_compare(tmp_path: Path, window: MainWindow) -> None:
     saved_params = window.document.params
     saved_vertices = window.document.leaf.mesh.vertices_cm  # type: ignore[union-attr]
     assert window.open_model(SAMPLE_MODEL)
+    window.wait_loaded()
     assert window.document.params != saved_params
     assert window.open_model(target)
+    window.wait_loaded()
     assert window.document.params == saved_params
     np.testing.assert_allclose(window.document.leaf.mesh.vertices_cm, saved_vertices)  # type: ignore[union-attr]
     assert load_leaf(target).motion == saved_params
@@ -227,6 +229,7 @@ def test_unsaved_changes_prompt(questions: Any, window: MainWindow) -> None:
     assert window.document.params.helix_coupling == pytest.approx(2.0)
     questions.answer = QMessageBox.StandardButton.Discard
     assert window.open_model(SAMPLE_MODEL)
+    window.wait_loaded()
     assert window.document.params.helix_coupling == pytest.approx(0.5)
 
 
@@ -238,7 +241,8 @@ def test_bad_model_file_keeps_the_current_leaf(
     model = window.document.leaf
     bad = tmp_path / "broken.json"
     bad.write_text('{"format": "leafstudio-leaf", "version": 1, "outline_cm": [1, 2')
-    assert not window.open_model(bad)
+    assert window.open_model(bad)  # read on a thread: the report comes when it is read
+    window.wait_loaded()
     assert len(warnings.calls) == 1
     assert "broken.json" in warnings.calls[0]
     assert window.document.leaf is model
@@ -330,6 +334,7 @@ def test_drag_and_drop_a_model(
     save_leaf(load_leaf(SAMPLE_MODEL), copy)
     event = drop(window, copy)
     assert event.isAccepted()
+    window.wait_loaded()
     assert warnings.calls == []
     assert window.document.path == copy
 

@@ -203,6 +203,7 @@ def test_a_read_only_model_file_saves_as_a_copy(
     asked: list[Path] = []
     monkeypatch.setattr(window, "ask_save_path", lambda s: asked.append(s) or None)
     assert window.open_model(model)
+    window.wait_loaded()
     window.document.set_param("helix_coupling", 2.0)
     assert not window.save()  # the dialog was cancelled: nothing written
     assert len(asked) == 1
@@ -233,6 +234,7 @@ def test_no_typed_or_loaded_value_raises_in_a_slot(
     motion = model.motion.with_changes(channel_y=channel)
     save_leaf(model.__class__(**{**model.__dict__, "motion": motion}), path)
     assert window.open_model(path)
+    window.wait_loaded()
     seed_box = _spin(window, "channel_y.seed")
     assert seed_box.value() == huge
     seed_box.setValue(huge + 1)
@@ -341,3 +343,34 @@ def test_the_shortest_period_is_prepared_and_shown(qtbot: QtBot, window: MainWin
         window.document.set_param("channel_x.period_s", MIN_PERIOD_S / 10)
     with pytest.raises(ValueError, match="phase_s"):
         window.document.set_param("channel_x.phase_s", 1e308)
+
+
+def test_a_model_is_read_off_the_gui_thread_and_a_fifo_cannot_freeze_it(
+    qtbot: QtBot, tmp_path: Path, warnings: Any, monkeypatch: pytest.MonkeyPatch, window: MainWindow
+) -> None:
+    import os
+    import threading
+
+    import leafstudio.gui.main_window as main_window
+
+    threads: list[str] = []
+
+    def reading(path: Path):  # type: ignore[no-untyped-def]
+        threads.append(threading.current_thread().name)
+        return load_leaf(path)  # the real loader, on whatever thread calls it
+
+    monkeypatch.setattr(main_window, "load_leaf", reading)
+    with qtbot.waitSignal(window.model_opened, timeout=30_000):
+        assert window.open_model(SAMPLE_MODEL)
+        assert window.loading
+    assert threads and threads[0] != threading.main_thread().name
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    leaf = window.document.leaf
+    frames = window.view3d.frames_drawn
+    with qtbot.waitSignal(window.open_failed, timeout=10_000) as failed:
+        assert window.open_model(fifo)
+    assert failed.args is not None and "pipe.json" in failed.args[0]
+    assert warnings.calls and "pipe.json" in warnings.calls[-1]
+    assert window.document.leaf is leaf  # nothing changed
+    qtbot.waitUntil(lambda: window.view3d.frames_drawn > frames, timeout=5000)

@@ -500,6 +500,7 @@ def test_thousands_of_random_edits_raise_nothing_and_leak_nothing(
             if edit % RELOAD_EVERY == 0:
                 trajectory.append(f"{edit}: {resident_mb():.0f}")
                 assert window.open_model(SAMPLE_MODEL), where
+                window.wait_loaded()
                 reloads += 1
                 assert window.document.undo_stack.count() == 0
                 assert not window.document.dirty
