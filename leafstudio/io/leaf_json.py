@@ -102,6 +102,18 @@ def schema() -> dict[str, Any]:
     return result
 
 
+#: Integers in arrays must fit a signed 64-bit integer (what the arrays hold).
+_INT64 = 2**63
+
+
+def _digits(value: int) -> str:
+    """A huge integer, said briefly (a 400-digit number is not worth echoing)."""
+    if abs(value) < 10**30:
+        return str(value)
+    digits = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4,300+ digits
+    return f"a number of about {digits} digits"
+
+
 class LeafModelError(ValueError):
     """A leaf model file that cannot be read or written; the message names file and field."""
 
@@ -409,7 +421,10 @@ class _Reader:
             return None
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(where, f"must be a number, got {_kind(value)}")
-        result = float(value)
+        try:
+            result = float(value)
+        except OverflowError:  # an integer of hundreds of digits
+            raise self.error(where, f"must be finite, got {_digits(int(value))}") from None
         if not math.isfinite(result):
             raise self.error(where, f"must be finite, got {value!r}")
         if minimum is not None and (result < minimum or (exclusive_minimum and result == minimum)):
@@ -460,6 +475,8 @@ class _Reader:
                     raise self.error(f"{where}[{i}][{j}]", f"must be a number, got {_kind(item)}")
                 if integer and not isinstance(item, int):
                     raise self.error(f"{where}[{i}][{j}]", f"must be an integer, got {item!r}")
+                if isinstance(item, int) and not -_INT64 <= item < _INT64:
+                    raise self.error(f"{where}[{i}][{j}]", f"is out of range, got {_digits(item)}")
                 if isinstance(item, float) and not math.isfinite(item):
                     raise self.error(f"{where}[{i}][{j}]", f"must be finite, got {item!r}")
         dtype = np.int64 if integer else np.float64
@@ -678,7 +695,10 @@ def _parse(file: Path) -> Any:
     except RecursionError:
         raise LeafModelError(f"{file.name}: not valid JSON (nested too deeply)") from None
     except ValueError as error:  # e.g. an integer of more than 4300 digits
-        raise LeafModelError(f"{file.name}: not valid JSON ({error})") from None
+        reason = str(error)
+        if "digits" in reason:
+            reason = "a number of thousands of digits; no value of a leaf model needs that many"
+        raise LeafModelError(f"{file.name}: not valid JSON ({reason})") from None
 
 
 def _read_source(reader: _Reader, value: Any, folder: Path) -> SourceScan:

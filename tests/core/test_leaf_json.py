@@ -204,6 +204,11 @@ EDITS: list[tuple[str, Any, str]] = [
     ("frame.axis_px", [0.0, 0.0], "frame.axis_px: axis_px: must be a non-zero direction"),
     ("landmarks.junction_px", "here", "landmarks.junction_px: must be a list of 2 numbers"),
     ("petiole.present", "yes", "petiole.present: must be true or false"),
+    # numbers at their limits (issue 12): one clear line each, never an OverflowError
+    ("mesh.triangles.0", [0, 1, 2**70], "mesh.triangles[0][2]: is out of range"),
+    ("motion.max_angle_x_rad", int("9" * 400), "motion.max_angle_x_rad: must be finite"),
+    ("motion.x.period_s", 1e-310, "motion.x: period_s: must be in [0.1, 3600]"),
+    ("motion.x.phase_s", 1e17, "motion.x: phase_s: must be in [0, 3600]"),
 ]
 
 
@@ -421,3 +426,20 @@ def test_the_bundled_sample_model_loads_and_matches_its_scan() -> None:
 
     assert model.source.sha256 == read_scan(samples_dir() / "cornus_sample_scan.png").sha256
     assert 9.0 < model.measurements.blade_length < 11.0
+
+
+def test_a_number_of_thousands_of_digits_is_one_clear_line(saved: Path, tmp_path: Path) -> None:
+    text = (saved / "leaf.json").read_text(encoding="utf-8")
+    key = '"helix_coupling": '
+    start = text.index(key) + len(key)
+    end = min(i for i in (text.find(",", start), text.find("}", start)) if i >= 0)
+    for digits in (400, 5000):  # Python's int() refuses more than 4,300 digits
+        broken = tmp_path / f"digits{digits}.json"
+        broken.write_text(text[:start] + "9" * digits + text[end:], encoding="utf-8")
+        for texture in saved.glob("*.png"):
+            (tmp_path / texture.name).write_bytes(texture.read_bytes())
+        with pytest.raises(LeafModelError, match=rf"^{broken.name}: ") as raised:
+            load_leaf(broken)
+        message = str(raised.value)
+        assert "helix_coupling" in message or "thousands of digits" in message
+        assert "sys.set_int_max_str_digits" not in message and "\n" not in message
