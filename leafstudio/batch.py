@@ -28,11 +28,16 @@ CSV_COLUMNS = (
     "perimeter_cm",
     "px_per_cm",
     "scale_source",
+    "warnings",
 )
 
 
 def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
-    """One CSV row of a leaf's measurements; cm columns are empty when the scale is unknown."""
+    """One CSV row of a leaf's measurements; cm columns are empty when the scale is unknown.
+
+    ``warnings`` holds the leaf's warnings (:attr:`LeafModel.warnings`), ``"; "`` between
+    them, empty when the digitiser is sure of it.
+    """
     m = model.measurements
     known = m.unit == "cm"
 
@@ -50,6 +55,7 @@ def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
         "perimeter_cm": cm(m.perimeter),
         "px_per_cm": "" if model.scale.px_per_cm is None else f"{model.scale.px_per_cm:.4f}",
         "scale_source": model.scale.source,
+        "warnings": "; ".join(w.message for w in model.warnings),
     }
 
 
@@ -148,6 +154,13 @@ def run_digitize(
                 name = stem if len(models) == 1 else f"{stem}-leaf{n}"
                 write_model(model, out / name)
                 rows.append(csv_row(str(scan), n, model))
+                for warning in model.warnings:
+                    if show_progress:
+                        print(file=err)
+                    print(
+                        f"leafstudio digitize: {scan}: leaf {n}: warning: {warning.message}",
+                        file=err,
+                    )
         except (ValueError, OSError, MemoryError) as error:
             failed += 1
             if show_progress:

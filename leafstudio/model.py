@@ -547,6 +547,67 @@ class Landmarks:
 
 
 # ---------------------------------------------------------------------------------------------
+# doubt
+
+
+#: The warnings the digitiser gives, by code: what each says when the result may be wrong.
+WARNING_CODES: dict[str, str] = {
+    "touches_border": "touches the image border: the leaf may be cut off",
+    "merged": "looks like several leaves or objects that touch, taken as one",
+    "thin_lines": "is made of thin lines (a frame, a drawing, a crack), not a leaf blade",
+    "regular_pattern": (
+        "has the straight edges and right angles of a made object (a grid, a chart, a "
+        "checkerboard), not a leaf"
+    ),
+}
+
+#: Longest warning code and message accepted (a file can't hold a novel here).
+MAX_WARNING_CODE_CHARS = 64
+MAX_WARNING_MESSAGE_CHARS = 1000
+
+
+@dataclass(frozen=True)
+class LeafWarning:
+    """Something about a digitised leaf that may make it wrong: the digitiser is unsure.
+
+    Parameters
+    ----------
+    code : str
+        A stable name for the kind of doubt, e.g. one of :data:`WARNING_CODES`; codes this
+        version does not know (from a newer file) are kept.
+    message : str
+        What to tell the user, with the figures that raised the doubt.
+
+    Examples
+    --------
+    >>> LeafWarning.of("touches_border").message
+    'touches the image border: the leaf may be cut off'
+    """
+
+    code: str
+    message: str
+
+    def __post_init__(self) -> None:
+        for name, limit in (
+            ("code", MAX_WARNING_CODE_CHARS),
+            ("message", MAX_WARNING_MESSAGE_CHARS),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError(f"{name}: must be a non-empty string, got {value!r}")
+            if len(value) > limit or "\n" in value:
+                raise ValueError(f"{name}: must be one line of at most {limit} characters")
+
+    @classmethod
+    def of(cls, code: str, detail: str = "") -> LeafWarning:
+        """The warning of a known `code`, its standard message followed by `detail`."""
+        if code not in WARNING_CODES:
+            raise ValueError(f"code: must be one of {sorted(WARNING_CODES)}, got {code!r}")
+        text = WARNING_CODES[code]
+        return cls(code, f"{text} ({detail})" if detail else text)
+
+
+# ---------------------------------------------------------------------------------------------
 # the whole leaf
 
 
@@ -581,6 +642,9 @@ class LeafModel:
     texture_origin_px : tuple of int
         ``(row, col)`` of the texture's first texel in the scan (may be negative when the
         texture was padded past the image's edge).
+    warnings : tuple of LeafWarning
+        Why the digitiser is unsure of this leaf (empty when it is not): a leaf cut by the
+        image border, touching leaves taken as one, a made object taken as a leaf.
 
     Notes
     -----
@@ -598,8 +662,13 @@ class LeafModel:
     frame: LeafFrame
     motion: MotionParams = field(default_factory=MotionParams)
     texture_origin_px: tuple[int, int] = (0, 0)
+    warnings: tuple[LeafWarning, ...] = ()
 
     def __post_init__(self) -> None:
+        warnings = tuple(self.warnings)
+        if not all(isinstance(w, LeafWarning) for w in warnings):
+            raise ValueError("warnings: must be LeafWarning objects")
+        object.__setattr__(self, "warnings", warnings)
         outline = _points(self.outline_cm, "outline_cm", 3, min_rows=3)
         object.__setattr__(self, "outline_cm", outline)
         tex = np.asarray(self.texture_rgba)

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from leafstudio.digitize.doubt import region_warnings
 from leafstudio.digitize.petiole import PetioleSplit, split_component, split_petiole
 from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
@@ -512,6 +513,7 @@ def _model_from_region(
         frame=frame,
         motion=MotionParams() if motion is None else motion,
         texture_origin_px=texture_origin,
+        warnings=region_warnings(region),
     )
 
 

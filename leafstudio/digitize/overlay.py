@@ -164,12 +164,24 @@ def contact_sheet(
             top, left = 26 + (tile_px - 30 - h) // 2, (tile_px - w) // 2
             tile[top : top + h, left : left + w] = overlay
             m = models[0].measurements
+            doubts = sorted({w.code for model in models for w in model.warnings})
             line = SheetLine(
                 f"{name}: {len(models)} leaf(s); largest {m.tissue_area:.4g} {m.unit}^2, "
                 f"petiole {'yes' if models[0].petiole.present else 'no'}, "
-                f"scale {models[0].scale.source}",
+                f"scale {models[0].scale.source}"
+                + (f"; warnings: {', '.join(doubts)}" if doubts else ""),
                 True,
             )
+            if doubts:  # the tile says it is unsure, in the bottom line
+                cv2.putText(
+                    tile,
+                    f"warning: {', '.join(doubts)}"[:56],
+                    (6, tile_px - 8),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    0.45,
+                    (255, 200, 80),
+                    1,
+                )
         except (ValueError, OSError, MemoryError) as error:
             message = (str(error) or type(error).__name__).splitlines()[0]
             line = SheetLine(message if name in message else f"{path}: {message}", False)

@@ -689,7 +689,8 @@ def _with_petiole(
     # The cut only changes the window: tissue left there that does not reach the window's
     # edge (where the rest of the leaf is) is a scrap of the stalk, not blade.
     rest = (window[1:-1, 1:-1] > 0) & ~stalk
-    n, labels = cv2.connectedComponents(rest.view(np.uint8), connectivity=8)
+    n, found = cv2.connectedComponents(rest.view(np.uint8), connectivity=8)
+    labels = np.asarray(found, dtype=np.intp)
     edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     reaches = np.zeros(n, dtype=bool)
     reaches[edge] = True

@@ -1310,7 +1310,7 @@ def _fill_false_holes(
     if pixels.size == 0:
         return crop, filled
     count, labels = cv2.connectedComponents(holes.view(np.uint8), connectivity=4)  # bed: 4-conn.
-    which = labels.ravel()[pixels]
+    which = np.asarray(labels, dtype=np.intp).ravel()[pixels]
     sizes = np.bincount(which, minlength=count).astype(np.float64)
     sizes[0] = 1.0
     mean_chroma = np.bincount(which, weights=chroma.ravel()[pixels], minlength=count) / sizes
@@ -1335,7 +1335,7 @@ def _fill_pinholes(
     if pixels.size == 0:
         return crop, filled
     count, labels = cv2.connectedComponents(holes.view(np.uint8), connectivity=4)
-    which = labels.ravel()[pixels]
+    which = np.asarray(labels, dtype=np.intp).ravel()[pixels]
     small = np.bincount(which, minlength=count) <= max_pinhole
     small[0] = False
     out = crop.copy()

@@ -524,9 +524,7 @@ class MainWindow(QMainWindow):
 
     def ask_save_path(self, suggested: Path) -> Path | None:
         """The file dialog of Save As, starting at `suggested`; None when cancelled."""
-        name, _ = QFileDialog.getSaveFileName(
-            self, "Save leaf model", str(suggested), MODEL_FILTER
-        )
+        name, _ = QFileDialog.getSaveFileName(self, "Save leaf model", str(suggested), MODEL_FILTER)
         return Path(name) if name else None
 
     def save_as(self) -> bool:
@@ -537,8 +535,10 @@ class MainWindow(QMainWindow):
         path = chosen if chosen.suffix else chosen.with_suffix(".json")
         if is_read_only(path):
             QMessageBox.warning(
-                self, "LeafStudio", f"Could not save {path}:\n\nthe file is read-only or "
-                "part of LeafStudio; choose another name."
+                self,
+                "LeafStudio",
+                f"Could not save {path}:\n\nthe file is read-only or "
+                "part of LeafStudio; choose another name.",
             )
             return False
         return self.save_to(path)

@@ -155,6 +155,7 @@ class ScanPanel(QWidget):
             spin.valueChanged.connect(self._rebuild_timer.start)
         self.check_full_resolution.toggled.connect(self._rebuild_timer.start)
         self.status = child(self.form, QLabel, "status")
+        self.warnings = child(self.form, QLabel, "warnings")
         self.table = child(self.form, QTableWidget, "measurements_table")
         copy = QShortcut(QKeySequence.StandardKey.Copy, self.table)
         copy.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
@@ -184,6 +185,28 @@ class ScanPanel(QWidget):
         self._show_scan(model)
         self._show_landmarks(model)
         self._show_measurements(model)
+        self._show_warnings(model)
+
+    def _show_warnings(self, model: LeafModel | None) -> None:
+        """The badge that says the digitizer is unsure of this leaf, and why (else hidden)."""
+        doubts = () if model is None else model.warnings
+        self.warnings.setVisible(bool(doubts))
+        if not doubts:
+            self.warnings.clear()
+            self.warnings.setToolTip("")
+            return
+        count = f"{len(doubts)} warning{'s' if len(doubts) > 1 else ''}"
+        self.warnings.setText(
+            f"⚠ {count}: the leaf may be wrong. It "
+            + "; it ".join(w.message for w in doubts)
+            + ". Check the outline over the scan."
+        )
+        self.warnings.setToolTip("\n".join(f"{w.code}: {w.message}" for w in doubts))
+
+    def warning_codes(self) -> list[str]:
+        """The codes of the warnings the badge shows (empty when it is hidden)."""
+        model = self._document.leaf
+        return [] if model is None else [w.code for w in model.warnings]
 
     def _show_settings(self) -> None:
         """Show the document's digitize settings (without echoing them back as an edit)."""
@@ -313,6 +336,7 @@ class ScanPanel(QWidget):
             ("Mesh triangles", str(len(model.mesh.triangles))),
             ("Scale", f"{model.scale.px_per_cm or 0:.2f} px/cm ({model.scale.source})"),
         ]
+        rows += [("Warning", w.message) for w in model.warnings]
         return rows
 
     def _show_measurements(self, _model: LeafModel | None) -> None:

@@ -54,6 +54,7 @@ from leafstudio.model import (
     Landmarks,
     LeafFrame,
     LeafModel,
+    LeafWarning,
     Measurements,
     Petiole,
     ScaleInfo,
@@ -77,6 +78,8 @@ MAX_TEXTURE_SIDE_PX = 16384
 MAX_TEXTURE_PIXELS = 2**28
 #: How deep ``extras`` may nest (objects and lists), so that what loads can be saved.
 MAX_EXTRAS_DEPTH = 64
+#: Most warnings a model may carry (the digitiser gives a handful at most).
+MAX_WARNINGS = 64
 #: The prefix of an embedded texture's data URI.
 DATA_URI_PREFIX = "data:image/png;base64,"
 #: How an external texture file is named: ``NAME.texture-<16 hex of the PNG's sha256>.png``.
@@ -183,6 +186,7 @@ def model_to_json(model: LeafModel, folder: Path, texture: dict[str, Any]) -> di
             "midrib_px": marks.midrib_px.tolist(),
         },
         "motion": motion_to_json(model.motion),
+        "warnings": [{"code": w.code, "message": w.message} for w in model.warnings],
         "texture": texture,
     }
 
@@ -563,7 +567,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
             "motion",
             "texture",
         ),
-        ("generator", "extras"),
+        ("generator", "extras", "warnings"),
     )
     if top["format"] != FORMAT:
         raise reader.error("format", f"not a LeafStudio leaf model (expected {FORMAT!r})")
@@ -597,6 +601,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     measurements = _read_measurements(reader, top["measurements"])
     landmarks = _read_landmarks(reader, top["landmarks"])
     motion = read_motion(reader, top["motion"], "motion")
+    warnings = _read_warnings(reader, top.get("warnings", []))
     rgba, origin = _read_texture(reader, top["texture"], folder, version)
     with _section(reader, "measurements.unit"):
         model = LeafModel(
@@ -611,6 +616,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
             frame=frame,
             motion=motion,
             texture_origin_px=origin,
+            warnings=warnings,
         )
     if "extras" in top:
         object.__setattr__(model, "extras", top["extras"])
@@ -729,6 +735,22 @@ def _read_scale(reader: _Reader, value: Any) -> ScaleInfo:
     assert source is not None and note is not None
     with _section(reader, "scale"):
         return ScaleInfo(px, source, note)
+
+
+def _read_warnings(reader: _Reader, value: Any) -> tuple[LeafWarning, ...]:
+    if not isinstance(value, list):
+        raise reader.error("warnings", f"must be a list, got {_kind(value)}")
+    if len(value) > MAX_WARNINGS:
+        raise reader.error("warnings", f"holds at most {MAX_WARNINGS} warnings, got {len(value)}")
+    warnings = []
+    for i, item in enumerate(value):
+        where = f"warnings[{i}]"
+        w = reader.obj(item, where, ("code", "message"))
+        code = reader.text(w["code"], f"{where}.code")
+        message = reader.text(w["message"], f"{where}.message")
+        with _section(reader, where):
+            warnings.append(LeafWarning(str(code), str(message)))
+    return tuple(warnings)
 
 
 def _read_frame(reader: _Reader, value: Any) -> LeafFrame:

@@ -220,6 +220,7 @@ def _quarter_sine_scalar(r: float) -> float:
         acc = acc * x2 + c
     return acc * x
 
+
 #: A channel's shape: (H, period, seed, method); the phase only shifts time.
 _Key = tuple[float, float, int, str]
 _Segment = tuple[NDArray[np.float64], float]

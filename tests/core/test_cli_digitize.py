@@ -54,3 +54,38 @@ def test_all_leaves_and_user_scale(tmp_path: Path, capsys: pytest.CaptureFixture
     assert float(rows[0]["px_per_cm"]) == pytest.approx(300 / 2.54, rel=1e-4)
     # the user said 300 dpi for a 150 dpi scan: areas come out a quarter of the truth
     assert 9 < float(rows[0]["area_cm2"]) < 12
+
+
+def test_doubtful_leaves_are_flagged_in_the_csv_and_on_stderr(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2
+    import numpy as np
+
+    from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
+
+    truth = synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=4)
+    rows_with_leaf = np.flatnonzero(truth.mask.any(axis=1))
+    cut = truth.image_rgb[rows_with_leaf[0] + 40 :]  # the tip runs off the top
+    board = np.full((900, 900, 3), 245, np.uint8)
+    for i in range(8):
+        for j in range(8):
+            if (i + j) % 2 == 0:
+                board[100 + 60 * i : 160 + 60 * i, 100 + 60 * j : 160 + 60 * j] = 20
+    cv2.imwrite(str(tmp_path / "cut.png"), cut[:, :, ::-1])
+    cv2.imwrite(str(tmp_path / "board.png"), board)
+    shutil.copy(samples_dir() / "cornus_sample_scan.png", tmp_path / "good.png")
+    scans = [str(tmp_path / n) for n in ("cut.png", "board.png", "good.png")]
+    table = tmp_path / "m.csv"
+    code = main(["digitize", *scans, "-o", str(tmp_path / "out"), "--csv", str(table)])
+    assert code == 0  # a warning is not a failure: the rows are written
+    rows = {Path(r["file"]).name: r for r in csv.DictReader(table.open())}
+    assert "image border" in rows["cut.png"]["warnings"]
+    assert "checkerboard" in rows["board.png"]["warnings"]
+    assert rows["good.png"]["warnings"] == ""
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning:" in line]
+    assert len(err) == 2
+    assert any("cut.png: leaf 1: warning: touches the image border" in line for line in err)
+    assert [w.code for w in load_leaf(tmp_path / "out" / "board.json").warnings] == [
+        "regular_pattern"
+    ]

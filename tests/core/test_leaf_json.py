@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import os
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 from leafstudio.digitize.build import build_leaf
 from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
 from leafstudio.io import LeafModelError, load_leaf, save_leaf
-from leafstudio.model import LeafModel
+from leafstudio.model import LeafModel, LeafWarning
 from leafstudio.motion import MotionParams
 from leafstudio.noise import NoiseChannel
 from leafstudio.paths import samples_dir
@@ -128,6 +129,26 @@ def test_extras_are_kept(small_model: LeafModel, tmp_path: Path) -> None:
     assert json.loads((tmp_path / "y.json").read_text())["extras"] == doc["extras"]
 
 
+def test_warnings_round_trip_and_unknown_codes_are_kept(
+    small_model: LeafModel, tmp_path: Path
+) -> None:
+    doubts = (
+        LeafWarning.of("touches_border", "12 px of its edge on it"),
+        LeafWarning("from_a_newer_version", "a doubt this version does not know"),
+    )
+    path = tmp_path / "w.json"
+    save_leaf(dataclasses.replace(small_model, warnings=doubts), path)
+    loaded = load_leaf(path)
+    assert loaded.warnings == doubts
+    save_leaf(loaded, tmp_path / "again.json")
+    assert (tmp_path / "again.json").read_bytes() == path.read_bytes()
+    # A file written before warnings existed loads with none.
+    doc = json.loads(path.read_text())
+    del doc["warnings"]
+    path.write_text(json.dumps(doc))
+    assert load_leaf(path).warnings == ()
+
+
 def test_the_shipped_schema_accepts_a_saved_file(small_model: LeafModel, tmp_path: Path) -> None:
     jsonschema = pytest.importorskip("jsonschema")
     from leafstudio.io.leaf_json import schema
@@ -209,6 +230,15 @@ EDITS: list[tuple[str, Any, str]] = [
     ("motion.max_angle_x_rad", int("9" * 400), "motion.max_angle_x_rad: must be finite"),
     ("motion.x.period_s", 1e-310, "motion.x: period_s: must be in [0.1, 3600]"),
     ("motion.x.phase_s", 1e17, "motion.x: phase_s: must be in [0, 3600]"),
+    # the digitiser's warnings
+    ("warnings", "none", "warnings: must be a list"),
+    ("warnings", [{"code": "merged"}], "warnings[0].message: missing"),
+    ("warnings", [{"code": "merged", "message": "m", "x": 1}], "warnings[0].x: unknown key"),
+    ("warnings", [{"code": 7, "message": "m"}], "warnings[0].code: must be a string"),
+    ("warnings", [{"code": "merged", "message": ""}], "warnings[0]: message: must be a non-empty"),
+    ("warnings", [{"code": "merged", "message": "a\nb"}], "warnings[0]: message: must be one line"),
+    ("warnings", [{"code": "c" * 65, "message": "m"}], "warnings[0]: code: must be one line"),
+    ("warnings", [{"code": "m", "message": "m"}] * 65, "warnings: holds at most 64 warnings"),
 ]
 
 

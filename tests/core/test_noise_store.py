@@ -51,9 +51,7 @@ def test_the_store_is_bounded_in_bytes_least_recent_out() -> None:
 def test_many_channels_stay_within_the_store_budget() -> None:
     SEGMENT_STORE.clear()
     for seed in range(15):  # 15 winds at a 60 s period: 60 segments of 1.5 MiB
-        NoiseChannel(hurst=0.5, period_s=60.0, seed=seed).sample(
-            np.arange(0.0, 150.0, 0.5)
-        )
+        NoiseChannel(hurst=0.5, period_s=60.0, seed=seed).sample(np.arange(0.0, 150.0, 0.5))
         assert SEGMENT_STORE.nbytes <= SEGMENT_STORE.max_bytes
     assert SEGMENT_STORE.nbytes > SEGMENT_STORE.max_bytes // 2  # it is used, not emptied
 

@@ -32,7 +32,6 @@ REPO_ROOT = Path(leafstudio.__file__).resolve().parent.parent
 PAPER_TITLE = "Research on natural movement simulation of leaf based on noise"
 
 
-
 class UrlRecorder:
     """Stands in for QDesktopServices.openUrl: records the URL, launches nothing."""
 

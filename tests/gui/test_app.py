@@ -31,11 +31,6 @@ SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
 
-
-
-
-
-
 def rgb(image: QImage) -> npt.NDArray[np.uint8]:
     image = image.convertToFormat(QImage.Format.Format_RGBA8888)
     rows = np.frombuffer(image.constBits(), dtype=np.uint8, count=image.sizeInBytes())

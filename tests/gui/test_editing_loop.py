@@ -27,15 +27,10 @@ SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
 
-
-
-
 def _close(win: MainWindow) -> None:
     win.builder.wait(30_000)
     win.clock.pause()
     win.close_without_asking()
-
-
 
 
 def _spin(win: MainWindow, path: str):  # type: ignore[no-untyped-def]

@@ -67,7 +67,20 @@ SETTLE_EVERY = 250
 NAN, INF = math.nan, math.inf
 #: Extreme values handed to ``QDoubleSpinBox.setValue`` (plus each box's range, overshot).
 HOSTILE_FLOATS = (
-    NAN, INF, -INF, 1e308, -1e308, 0.0, -0.0, -1.0, -5.0, -1e-300, 1e-300, 5e-324, 1e-12, 0.005
+    NAN,
+    INF,
+    -INF,
+    1e308,
+    -1e308,
+    0.0,
+    -0.0,
+    -1.0,
+    -5.0,
+    -1e-300,
+    1e-300,
+    5e-324,
+    1e-12,
+    0.005,
 )
 #: Texts typed into a spin box's line edit (then Enter).
 HOSTILE_TEXTS = (
@@ -141,11 +154,6 @@ DIRECT_VALUES: tuple[object, ...] = (
     "spectral",
     "bogus",
 )
-
-
-
-
-
 
 
 # -- what must hold after every edit -----------------------------------------------------------
