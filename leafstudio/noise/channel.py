@@ -78,6 +78,8 @@ CACHE_BYTES = 48 * 1024 * 1024
 CACHE_TABLES = 8
 #: Segments one vectorised run of :meth:`NoiseChannel.gaussian` gathers from, at most.
 _RUN_SEGMENTS = 32
+#: A run whose times read fewer than 1/this of the segments it spans draws only those.
+_SPARSE_RATIO = 2
 #: Largest period accepted, in seconds (an hour).
 MAX_PERIOD_S = 3600.0
 #: Smallest period accepted, in seconds: a minute of signal then needs 600 segments (14 MB a
@@ -483,13 +485,25 @@ class NoiseChannel:
         """G at hop coordinates `v` (integer parts `k`) that span few segments."""
         k_first = int(k.min()) - 1
         k_last = int(k.max())
-        table_first, flat_table, starts, width = self._table(k_first, k_last)
         points_per_period = 2.0 * _boxcar_half_width(self.levels)
         r = v - k  # position within the period, in [0, 1)
-        row = (k - table_first).astype(np.int64)
+        needed = np.unique(np.concatenate([k, k - 1]))
+        if needed.size * _SPARSE_RATIO < k_last - k_first + 1:
+            # Sparse times (a sample a minute of a 5 s period): draw only the segments they
+            # read, not every one between them.
+            segments = [self.segment(int(j)) for j in needed]
+            flat_table = np.concatenate([values for values, _ in segments])
+            width = segments[0][0].shape[0]
+            starts = np.array([start for _, start in segments])
+            row = np.searchsorted(needed, k)
+            before = row - 1  # k - 1 is the entry before k in `needed`
+        else:
+            table_first, flat_table, starts, width = self._table(k_first, k_last)
+            row = (k - table_first).astype(np.int64)
+            before = row - 1
         rising = _interpolate(flat_table, row * width, starts[row] + r * points_per_period)
         falling = _interpolate(
-            flat_table, (row - 1) * width, starts[row - 1] + (r + 1.0) * points_per_period
+            flat_table, before * width, starts[before] + (r + 1.0) * points_per_period
         )
         return _quarter_sine(r) * rising + _quarter_sine(1.0 - r) * falling
 

@@ -180,7 +180,7 @@ def test_clean_real_scans_have_no_warnings(scans_dir: Path) -> None:
         for i, model in enumerate(build_leaves(scans_dir / name)):
             assert codes(model) == [], (name, i + 1, [w.message for w in model.warnings])
             leaves += 1
-    assert leaves >= 80  # 13 LeafArea leaves, 22 pliman, 15 PlantCV, ...
+    assert leaves >= 80  # 84 today: 13 LeafArea leaves, 22 pliman, 15 PlantCV, ...
 
 
 @pytest.mark.parametrize(

@@ -206,3 +206,22 @@ def test_bad_times_raise(t: float) -> None:
         channel.sample(t)
     with pytest.raises(ValueError, match=r"^t"):
         channel.sample(np.array([0.0, t]))
+
+
+def test_sparse_times_draw_only_the_segments_they_read() -> None:
+    # A sample every 10 s of a 0.5 s period reads 2 segments of every 20: an hour of them
+    # must draw 720, not 7,200, and give bitwise the values of a dense evaluation.
+    from leafstudio.noise.channel import SEGMENT_STORE
+
+    channel = NoiseChannel(hurst=0.7, period_s=0.5, seed=3)
+    times = np.arange(0.0, 3600.0, 10.0) + 0.123
+    SEGMENT_STORE.clear()
+    before = channel.segments_generated
+    sparse = channel.sample(times)
+    assert channel.segments_generated - before == 2 * times.size
+    scalar = np.array([channel.sample(float(t)) for t in times])
+    assert np.array_equal(sparse, scalar)
+    dense_times = np.sort(np.concatenate([times, np.arange(0.0, 3600.0, 0.05)]))
+    SEGMENT_STORE.clear()
+    dense = channel.sample(dense_times)
+    assert np.array_equal(dense[np.searchsorted(dense_times, times)], sparse)
