@@ -50,7 +50,6 @@ from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import check_finite, check_hurst, check_positive
@@ -174,12 +173,20 @@ def _rmd_highpass_std(levels: int, hurst: float) -> NDArray[np.float64]:
         shape = padded - _running_mean(padded, h)
         comb = np.zeros(n_points)
         comb[half :: 2 * half] = 1.0
-        spread = scipy.signal.fftconvolve(comb, shape * shape, mode="full")
+        spread = _convolve_full(comb, shape * shape)
         offset = half + 2 * h  # index of the shape's centre
         variance += std * std * spread[offset : offset + n_points]
     result = np.sqrt(np.clip(variance[h:-h], 0.0, None))
     result.setflags(write=False)
     return result
+
+
+def _convolve_full(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The full linear convolution of `a` and `b`, by FFT (numpy's; no scipy import)."""
+    size = a.size + b.size - 1
+    n = 1 << (size - 1).bit_length()
+    out: NDArray[np.float64] = np.fft.irfft(np.fft.rfft(a, n) * np.fft.rfft(b, n), n)[:size]
+    return out
 
 
 def _running_mean(values: NDArray[np.float64], h: int) -> NDArray[np.float64]:

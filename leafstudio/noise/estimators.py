@@ -9,10 +9,9 @@ All three take an fBm-like *path* (not its increments), as the generators return
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from leafstudio._checks import as_signal, check_count
+from leafstudio._checks import as_signal, check_count, check_positive
 
 #: Band of the spectral fit, as fractions of the sampling rate (see :func:`spectral_slope`).
 SPECTRAL_BAND = (1.0 / 256.0, 1.0 / 16.0)
@@ -129,8 +128,22 @@ def welch_spectrum(
     if nperseg is None:
         nperseg = min(signal.size, 1024)
     nperseg = check_count(nperseg, "nperseg", 16, signal.size)
-    f, power = scipy.signal.welch(signal, fs=fs, nperseg=nperseg, detrend="linear")
-    return np.asarray(f, dtype=np.float64), np.asarray(power, dtype=np.float64)
+    fs = check_positive(fs, "fs")
+    step = nperseg - nperseg // 2  # segments overlap by half (rounded down), as Welch's
+    starts = np.arange(0, signal.size - nperseg + 1, step)
+    segments = signal[starts[:, None] + np.arange(nperseg)]
+    # Each segment minus its least-squares line.
+    u = np.arange(nperseg, dtype=np.float64) - 0.5 * (nperseg - 1)
+    slope = segments @ u / float(u @ u)
+    segments = segments - segments.mean(axis=1, keepdims=True) - slope[:, None] * u
+    # The periodic ("DFT-even") Hann window.
+    window = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    spectra = np.fft.rfft(segments * window, axis=1)
+    power = (spectra.real**2 + spectra.imag**2).mean(axis=0) / (fs * float(window @ window))
+    # One-sided density: every bin but DC (and Nyquist, for an even length) counted twice.
+    power[1 : None if nperseg % 2 else -1] *= 2.0
+    frequencies = np.asarray(np.fft.rfftfreq(nperseg, 1.0 / fs), dtype=np.float64)
+    return frequencies, np.asarray(power, dtype=np.float64)
 
 
 def slope_of_spectrum(

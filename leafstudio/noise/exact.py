@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 from functools import lru_cache
+from types import ModuleType
 
 import numpy as np
-import scipy.fft
 from numpy.typing import NDArray
 
 from leafstudio._checks import check_count, check_hurst, check_positive
@@ -21,6 +22,11 @@ SPLIT_MIN_SAMPLES = 1 << 16
 
 #: The two worker threads a split draw runs on, started on first use.
 _thread_pool = LazyPool(2, "leafstudio-fbm")
+
+
+def _fft() -> ModuleType:
+    """scipy.fft, imported on first use (it costs ~0.2 s; the default RMD channel needs none)."""
+    return importlib.import_module("scipy.fft")
 
 
 def fgn_autocovariance(n: int, hurst: float) -> NDArray[np.float64]:
@@ -56,7 +62,7 @@ def _spectral_amplitudes(n: int, hurst: float) -> NDArray[np.float64]:
     """
     gamma = fgn_autocovariance(n, hurst)
     row = np.concatenate([gamma, gamma[-2:0:-1]])
-    eigenvalues = scipy.fft.rfft(row).real
+    eigenvalues = _fft().rfft(row).real
     if eigenvalues.min() < -1e-8 * eigenvalues.max():
         raise ArithmeticError(f"circulant embedding failed for n={n}, H={hurst}")
     m = 2 * n
@@ -107,12 +113,12 @@ def half_irfft(half_spectrum: NDArray[np.complex128], parallel: bool = True) -> 
     out = np.empty(n, dtype=np.float64)
 
     def even_outputs() -> None:
-        out[0::2] = scipy.fft.irfft(low + mirrored, n, overwrite_x=True)[:h]
+        out[0::2] = _fft().irfft(low + mirrored, n, overwrite_x=True)[:h]
 
     def odd_outputs() -> None:
         odd = low - mirrored
         odd *= _half_twiddles(2 * n)
-        out[1::2] = scipy.fft.irfft(odd, n, overwrite_x=True)[:h]
+        out[1::2] = _fft().irfft(odd, n, overwrite_x=True)[:h]
 
     if parallel:
         for future in [_thread_pool().submit(f) for f in (even_outputs, odd_outputs)]:
@@ -205,7 +211,7 @@ def davies_harte(
     else:
         coefficients = rng.standard_normal(2 * n + 2).view(np.complex128)
         coefficients *= amplitudes
-        increments = scipy.fft.irfft(coefficients, 2 * n, overwrite_x=True)[:n]
+        increments = _fft().irfft(coefficients, 2 * n, overwrite_x=True)[:n]
     path = np.empty(n + 1, dtype=np.float64)
     path[0] = 0.0
     np.cumsum(increments, out=path[1:])

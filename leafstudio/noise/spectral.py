@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import importlib
 from functools import lru_cache
+from types import ModuleType
 
 import numpy as np
-import scipy.fft
 from numpy.typing import NDArray
 
 from leafstudio._checks import check_count, check_finite
 
 #: Largest number of samples accepted (2**26).
 MAX_SAMPLES = 1 << 26
+
+
+def _fft() -> ModuleType:
+    """scipy.fft, imported on first use (it costs ~0.2 s; the default RMD channel needs none)."""
+    return importlib.import_module("scipy.fft")
 
 
 @lru_cache(maxsize=4)
@@ -56,7 +62,7 @@ def spectral_autocovariance(n: int, beta: float) -> NDArray[np.float64]:
     power[1:] *= 2.0
     if n % 2 == 0:
         power[-1] *= 0.5
-    covariance: NDArray[np.float64] = scipy.fft.irfft(power, n) / n
+    covariance: NDArray[np.float64] = _fft().irfft(power, n) / n
     return covariance
 
 
@@ -104,5 +110,5 @@ def spectral_synthesis(
     if n % 2 == 0:
         white[-1] = white[-1].real
     white *= amplitudes
-    signal: NDArray[np.float64] = scipy.fft.irfft(white, n, overwrite_x=True)
+    signal: NDArray[np.float64] = _fft().irfft(white, n, overwrite_x=True)
     return signal

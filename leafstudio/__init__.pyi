@@ -1,0 +1,25 @@
+# The lazy top level's names (read by lazy_loader.attach_stub at import, and by type checkers).
+from .digitize.build import build_leaf, build_leaves
+from .io.gltf import export_gltf
+from .io.leaf_json import load_leaf, save_leaf
+from .model import LeafModel
+from .motion.params import MotionParams
+from .motion.pose import leaf_pose
+from .noise.channel import NoiseChannel
+from .render.offscreen import render_clip, render_still
+
+__version__: str
+
+__all__ = [
+    "LeafModel",
+    "MotionParams",
+    "NoiseChannel",
+    "build_leaf",
+    "build_leaves",
+    "export_gltf",
+    "leaf_pose",
+    "load_leaf",
+    "render_clip",
+    "render_still",
+    "save_leaf",
+]
