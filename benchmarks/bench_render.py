@@ -24,11 +24,11 @@ from collections.abc import Callable
 import moderngl
 import numpy as np
 
+from leafstudio.geometry.drawn import blade_with_skirt, petiole_geometry
 from leafstudio.io import load_leaf
 from leafstudio.motion import leaf_pose
 from leafstudio.paths import samples_dir
 from leafstudio.render import LeafRenderer, OrbitCamera
-from leafstudio.render.leafmesh import blade_with_skirt, petiole_geometry
 from leafstudio.render.shaders import shader_source
 
 TARGET_FPS = {0: 60.0, 4: 30.0}

@@ -4,6 +4,23 @@
 embedded as PNG) that Blender, three.js, model-viewer and the Khronos glTF-Validator read.
 The file is built with :mod:`pygltflib`; no Qt, GL or OpenCV is imported.
 
+Geometry
+--------
+The exported leaf is the leaf the app shows: both meshes come from
+:mod:`leafstudio.geometry.drawn`, the functions the renderer draws with.
+
+* ``lamina``: :func:`~leafstudio.geometry.drawn.blade_as_drawn`, the blade mesh grown by a
+  thin skirt (:data:`~leafstudio.geometry.drawn.SKIRT_TEXELS` texels of the scan) past its
+  simplified (Douglas-Peucker) outline, with positions, normals and uv from that one
+  function. The polygon's straight edges cut across the leaf's true edge; the skirt puts
+  that edge inside the geometry, so the texture's alpha, cut at :data:`ALPHA_CUTOFF` by the
+  viewer as by the renderer, draws the scanned outline (teeth included), not the polygon.
+  The skirt's own texels are transparent, so it shows nothing of itself.
+* ``petiole``: :func:`~leafstudio.geometry.drawn.petiole_as_drawn`, the paper's
+  ``gluCylinder`` along the petiole's centreline, capped at its free base (a solid stalk,
+  not an open pipe) and tapering past the junction into the midrib (so it flows into the
+  blade instead of ending in a cut-off disc), tessellated as finely as the renderer's.
+
 Frame mapping
 -------------
 glTF is in **metres** with **+Y up**, and a viewer's default camera looks from +Z. The leaf
@@ -26,8 +43,8 @@ Node tree::
 
     leaf_frame   rotation LEAF_TO_GLTF_ROTATION (static): rest leaf frame -> glTF
     └── leaf     animated rotation + translation: the motion's rigid transform M(t)
-        ├── lamina   mesh "lamina" (the textured blade)
-        └── petiole  mesh "petiole" (only when the model has a petiole)
+        ├── lamina   mesh "lamina" (the textured blade and its edge skirt)
+        └── petiole  mesh "petiole" (capped, tapered tube; only when the model has one)
 
 Motion
 ------
@@ -50,7 +67,9 @@ Materials
 ``lamina``: the scan as ``baseColorTexture`` (PNG, sRGB, straight alpha), ``alphaMode``
 ``"MASK"`` with ``alphaCutoff`` 0.5 (the tissue mask cuts the outline), ``doubleSided``,
 metallic 0, roughness 0.8. ``petiole``: a plain green-brown (:data:`PETIOLE_BASE_COLOR`),
-double-sided because the tube's ends are open like gluCylinder's.
+opaque and double-sided (the renderer culls no faces either). The renderer colours the
+petiole with the scan's own texels; the export keeps the plain colour, so only the
+petiole's shading, not its shape, differs from the app's.
 """
 
 from __future__ import annotations
@@ -69,10 +88,23 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 import leafstudio
-from leafstudio.geometry.mesh import petiole_tube
+from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn
 from leafstudio.io._atomic import atomic_write
 from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
+
+__all__ = [
+    "ALPHA_CUTOFF",
+    "LEAF_TO_GLTF_QUATERNION_XYZW",
+    "LEAF_TO_GLTF_ROTATION",
+    "MAX_KEYFRAMES",
+    "METRES_PER_CM",
+    "PETIOLE_BASE_COLOR",
+    "ROUGHNESS",
+    "export_gltf",
+    "keyframe_times_s",
+    "rotation_quaternions_xyzw",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -389,13 +421,14 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
             doubleSided=True,
         )
     )
-    mesh = model.mesh
+    # The blade as the renderer draws it: the mesh and its edge skirt, for the alpha to cut.
+    blade_cm, blade_normals, blade_uv, blade_triangles = blade_as_drawn(model)
     lamina_mesh = builder.mesh(
         "lamina",
-        mesh.vertices_cm * METRES_PER_CM,
-        _vertex_normals(mesh.vertices_cm, mesh.triangles),
-        uv=mesh.uv,
-        triangles=mesh.triangles,
+        blade_cm * METRES_PER_CM,
+        blade_normals,
+        uv=blade_uv,
+        triangles=blade_triangles,
         material=0,
     )
     children = [builder.node("lamina", mesh=lamina_mesh)]
@@ -413,13 +446,9 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
                 doubleSided=True,
             )
         )
-        vertices_cm, normals, triangles = petiole_tube(
-            petiole.centreline_cm,
-            petiole.base_radius_cm,
-            petiole.top_radius_cm,
-            petiole.slices,
-            petiole.stacks,
-        )
+        # The petiole as the renderer draws it: capped base, taper into the midrib (its
+        # arc-length fractions drive the renderer's bend; the exported leaf is rigid).
+        vertices_cm, normals, triangles, _ = petiole_as_drawn(petiole)
         petiole_mesh = builder.mesh(
             "petiole",
             vertices_cm * METRES_PER_CM,
@@ -467,18 +496,6 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
         )
     )
     return builder.to_bytes()
-
-
-def _vertex_normals(vertices: FloatArray, triangles: NDArray[np.int32]) -> FloatArray:
-    """Area-weighted unit vertex normals; +Y (the front) for a flat CCW blade and for orphans."""
-    v = vertices[triangles]
-    face = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])  # length = 2 x area, along the front
-    sums = np.zeros_like(vertices)
-    for corner in range(3):
-        np.add.at(sums, triangles[:, corner], face)
-    length = np.linalg.norm(sums, axis=1, keepdims=True)
-    up = np.array([0.0, 1.0, 0.0])
-    return np.where(length > 0.0, sums / np.where(length > 0.0, length, 1.0), up)
 
 
 def _png_bytes(rgba: NDArray[np.uint8]) -> bytes:

@@ -4,8 +4,8 @@
   blade with its bending petiole, sun and sky light, a ground plane and the leaf's soft
   shadow, into any framebuffer (Qt's included).
 * :mod:`~leafstudio.render.camera`: :class:`OrbitCamera`, pure numpy, shared with the GUI.
-* :mod:`~leafstudio.render.leafmesh`: the geometry as drawn (blade skirt, capped and
-  tapered petiole tube), pure numpy.
+* the geometry as drawn (blade skirt, capped and tapered petiole tube) is pure numpy in
+  :mod:`leafstudio.geometry.drawn`, shared with the glTF export.
 * :mod:`~leafstudio.render.offscreen`: stills (PNG) and clips (MP4, GIF) through a headless
   EGL context: :func:`render_still`, :func:`render_clip`.
 

@@ -36,17 +36,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import gaussian_filter
 
+from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn, petiole_uv
 from leafstudio.model import LeafModel
 from leafstudio.motion import LeafPose
 from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
-from leafstudio.render.leafmesh import (
-    MIN_PETIOLE_SLICES,
-    MIN_PETIOLE_STACKS,
-    SKIRT_TEXELS,
-    blade_with_skirt,
-    petiole_geometry,
-    petiole_uv,
-)
 from leafstudio.render.shaders import DefineValue, shader_source
 
 __all__ = [
@@ -434,7 +427,7 @@ class LeafRenderer:
         try:
             # Blade: position, normal, uv (v = 0 at the texture's first row: uploading the
             # array unflipped puts that row at t = 0, so the scan is right side up).
-            verts, normals, uv, tris = blade_with_skirt(model, SKIRT_TEXELS / model.frame.px_per_cm)
+            verts, normals, uv, tris = blade_as_drawn(model)  # skirted (geometry.drawn)
             self._blade = _Mesh(
                 ctx,
                 (self._blade_prog, self._blade_shadow_prog),
@@ -457,9 +450,7 @@ class LeafRenderer:
 
             pet = model.petiole
             if pet.present:
-                stacks = max(pet.stacks, MIN_PETIOLE_STACKS)
-                slices = max(pet.slices, MIN_PETIOLE_SLICES)
-                v, n, t, s = petiole_geometry(pet, slices, stacks)
+                v, n, t, s = petiole_as_drawn(pet)  # capped and tapered
                 self._petiole = _Mesh(
                     ctx,
                     (self._petiole_prog, self._petiole_shadow_prog),

@@ -25,6 +25,12 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image
 
 from leafstudio.digitize.build import build_leaf
+from leafstudio.geometry.drawn import (
+    MIN_PETIOLE_SLICES,
+    MIN_PETIOLE_STACKS,
+    blade_as_drawn,
+    petiole_as_drawn,
+)
 from leafstudio.geometry.mesh import petiole_tube
 from leafstudio.io.gltf import (
     LEAF_TO_GLTF_ROTATION,
@@ -332,16 +338,24 @@ def test_lamina_mesh_uv_and_normals_equal_the_model(model: LeafModel, exported: 
     normals = _accessor(gltf, primitive.attributes.NORMAL)
     uv = _accessor(gltf, primitive.attributes.TEXCOORD_0)
     triangles = _accessor(gltf, primitive.indices).reshape(-1, 3)
-    assert positions_m.shape == mesh.vertices_cm.shape
-    assert triangles.shape == mesh.triangles.shape
-    np.testing.assert_array_equal(triangles, mesh.triangles)
-    np.testing.assert_allclose(positions_m * 100.0, mesh.vertices_cm, rtol=0, atol=1e-5)
-    np.testing.assert_allclose(uv, mesh.uv, rtol=0, atol=1e-7)
+    # The blade as drawn: the model's mesh first, then its edge skirt (geometry.drawn).
+    drawn_cm, drawn_normals, drawn_uv, drawn_triangles = blade_as_drawn(model)
+    assert positions_m.shape == drawn_cm.shape
+    assert triangles.shape == drawn_triangles.shape
+    assert len(drawn_cm) > len(mesh.vertices_cm) and len(drawn_triangles) > len(mesh.triangles)
+    np.testing.assert_array_equal(triangles, drawn_triangles)
+    np.testing.assert_array_equal(triangles[: len(mesh.triangles)], mesh.triangles)
+    np.testing.assert_allclose(positions_m * 100.0, drawn_cm, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(uv, drawn_uv, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(normals, drawn_normals, rtol=0, atol=1e-7)
+    v_count = len(mesh.vertices_cm)
+    np.testing.assert_allclose(positions_m[:v_count] * 100.0, mesh.vertices_cm, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(uv[:v_count], mesh.uv, rtol=0, atol=1e-7)
     accessor = gltf.accessors[primitive.attributes.POSITION]
     np.testing.assert_array_equal(accessor.min, positions_m.min(axis=0))
     np.testing.assert_array_equal(accessor.max, positions_m.max(axis=0))
     # The sample is flat, so every normal is the front's +Y, and the winding agrees with it.
-    assert np.all(mesh.vertices_cm[:, 1] == 0.0)
+    assert np.all(drawn_cm[:, 1] == 0.0)
     np.testing.assert_allclose(normals, np.tile([0.0, 1.0, 0.0], (len(normals), 1)), atol=1e-7)
     v = positions_m.astype(np.float64)[triangles]
     assert np.all(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])[:, 1] > 0.0)
@@ -378,12 +392,18 @@ def test_petiole_mesh_is_the_tube_and_moves_with_the_leaf(model: LeafModel, expo
     assert petiole.rotation is None and petiole.translation is None and petiole.scale is None
     (primitive,) = gltf.meshes[petiole.mesh].primitives
     p = model.petiole
-    vertices_cm, normals, triangles = petiole_tube(
-        p.centreline_cm, p.base_radius_cm, p.top_radius_cm, p.slices, p.stacks
+    # The petiole as drawn: the tube at the renderer's tessellation, then cap and taper.
+    vertices_cm, normals, triangles, _ = petiole_as_drawn(p)
+    slices, stacks = max(p.slices, MIN_PETIOLE_SLICES), max(p.stacks, MIN_PETIOLE_STACKS)
+    tube_cm, _, tube_triangles = petiole_tube(
+        p.centreline_cm, p.base_radius_cm, p.top_radius_cm, slices, stacks
     )
     positions_m = _accessor(gltf, primitive.attributes.POSITION)
-    assert positions_m.shape == ((p.stacks + 1) * p.slices, 3)
+    assert positions_m.shape == vertices_cm.shape
+    assert len(positions_m) > (stacks + 1) * slices  # the cap and the taper come on top
     np.testing.assert_allclose(positions_m * 100.0, vertices_cm, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(positions_m[: len(tube_cm)] * 100.0, tube_cm, rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(triangles[: len(tube_triangles)], tube_triangles)
     np.testing.assert_allclose(_accessor(gltf, primitive.attributes.NORMAL), normals, atol=1e-6)
     np.testing.assert_array_equal(_accessor(gltf, primitive.indices).reshape(-1, 3), triangles)
     assert primitive.attributes.TEXCOORD_0 is None
@@ -417,7 +437,8 @@ def test_still_leaf_stands_up_in_gltf(model: LeafModel, tmp_path: Path) -> None:
     points = local @ world[:3, :3].T + world[:3, 3]
     normals = _accessor(gltf, primitive.attributes.NORMAL) @ world[:3, :3].T
     # Tip up: world height (glTF +Y) is the distance along the petiole axis, in metres.
-    np.testing.assert_allclose(points[:, 1], model.mesh.vertices_cm[:, 2] / 100.0, atol=1e-7)
+    drawn_cm = blade_as_drawn(model)[0]
+    np.testing.assert_allclose(points[:, 1], drawn_cm[:, 2] / 100.0, atol=1e-7)
     assert points[:, 1].max() > 0.05  # a ~10 cm blade reaches well above the petiole base
     np.testing.assert_allclose(normals, np.tile([0.0, 0.0, 1.0], (len(normals), 1)), atol=1e-6)
 
@@ -497,4 +518,5 @@ def test_model_without_petiole_exports_only_the_lamina(
     times = _accessor(gltf, animation.samplers[0].input)[:, 0]
     np.testing.assert_allclose(times, np.arange(49) / 24.0, atol=1e-6)
     (primitive,) = gltf.meshes[0].primitives
-    assert gltf.accessors[primitive.attributes.POSITION].count == len(bare_model.mesh.vertices_cm)
+    drawn_cm = blade_as_drawn(bare_model)[0]
+    assert gltf.accessors[primitive.attributes.POSITION].count == len(drawn_cm)

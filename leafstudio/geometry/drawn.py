@@ -1,23 +1,37 @@
-"""The leaf's geometry as the renderer draws it: pure numpy, no GL.
+"""The leaf's surfaces as drawn and exported: pure numpy, no GL, Qt or OpenCV.
 
-* :func:`blade_with_skirt`: the blade mesh grown past its simplified outline, so the scan's
-  alpha (not the polygon) draws the leaf's edge.
-* :func:`petiole_geometry`: the paper's ``gluCylinder`` along the petiole's centreline
-  (:func:`~leafstudio.geometry.mesh.petiole_tube`), capped at its base and tapering into
-  the midrib past the junction, with each vertex's arc-length fraction ``s`` for the bend.
-* :func:`petiole_uv`: texture coordinates of leaf-frame points through the model's
-  image mapping, so the tube wears the scan's own petiole.
+The renderer (:mod:`leafstudio.render.renderer`) and the glTF export
+(:mod:`leafstudio.io.gltf`) both take their geometry from here, so the exported leaf is the
+leaf the app shows:
+
+* :func:`blade_as_drawn` / :func:`blade_with_skirt`: the blade mesh grown by a thin skirt
+  (:data:`SKIRT_TEXELS`) past its simplified outline. The mesh's outline is the
+  Douglas-Peucker polygon, whose straight edges cut across the leaf's true edge; the skirt
+  puts that edge inside the geometry, so the scan's alpha (cut at 0.5, the glTF
+  material's ``alphaCutoff``), not the polygon, draws the outline, teeth and all.
+* :func:`petiole_as_drawn` / :func:`petiole_geometry`: the paper's ``gluCylinder`` along
+  the petiole's centreline (:func:`~leafstudio.geometry.mesh.petiole_tube`), at least
+  :data:`MIN_PETIOLE_STACKS` x :data:`MIN_PETIOLE_SLICES` fine. A cap closes its free end,
+  so the tube is a solid stalk from every side rather than an open pipe, and a short taper
+  continues it into the midrib, so it flows into the blade instead of ending in a cut-off
+  disc. Each vertex carries its arc-length fraction ``s`` for the renderer's bend.
+* :func:`petiole_uv`: texture coordinates of leaf-frame points through the model's image
+  mapping (the skirt's, and the renderer's petiole, which wears the scan's own petiole).
+
+The functions read a :class:`~leafstudio.model.LeafModel` and its
+:class:`~leafstudio.model.Petiole` through the structural types :class:`TexturedBlade` and
+:class:`PetioleShape`: the layers contract keeps :mod:`leafstudio.geometry` and
+:mod:`leafstudio.model` independent of each other, so this module does not import the model.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.geometry.mesh import petiole_tube
-from leafstudio.model import LeafModel, Petiole
 
 __all__ = [
     "MERGE_RADII",
@@ -25,8 +39,14 @@ __all__ = [
     "MIN_PETIOLE_SLICES",
     "MIN_PETIOLE_STACKS",
     "SKIRT_TEXELS",
+    "BladeMesh",
+    "ImageMapping",
+    "PetioleShape",
+    "TexturedBlade",
+    "blade_as_drawn",
     "blade_with_skirt",
     "petiole_arc_fraction",
+    "petiole_as_drawn",
     "petiole_geometry",
     "petiole_uv",
     "vertex_normals",
@@ -35,6 +55,92 @@ __all__ = [
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
 I32 = NDArray[np.int32]
+
+
+class ImageMapping(Protocol):
+    """What is read of a :class:`~leafstudio.model.LeafFrame`: scale and leaf -> image map."""
+
+    @property
+    def px_per_cm(self) -> float:
+        """Scan pixels per leaf-frame centimetre."""
+        ...
+
+    def to_image_px(self, points_cm: ArrayLike) -> F64:
+        """Leaf-frame points (N, 3) to image ``(row, col)`` pixels (N, 2)."""
+        ...
+
+
+class BladeMesh(Protocol):
+    """What is read of a :class:`~leafstudio.model.LaminaMesh`."""
+
+    @property
+    def vertices_cm(self) -> F64:
+        """(V, 3) leaf-frame vertices."""
+        ...
+
+    @property
+    def uv(self) -> F64:
+        """(V, 2) texture coordinates, v = 0 at the texture's first row."""
+        ...
+
+    @property
+    def triangles(self) -> I32:
+        """(T, 3) indices, counter-clockwise seen from +Y."""
+        ...
+
+
+class TexturedBlade(Protocol):
+    """What is read of a :class:`~leafstudio.model.LeafModel`: mesh, frame, texture crop."""
+
+    @property
+    def mesh(self) -> BladeMesh:
+        """The blade's triangulation."""
+        ...
+
+    @property
+    def frame(self) -> ImageMapping:
+        """The leaf frame in the scan."""
+        ...
+
+    @property
+    def texture_rgba(self) -> NDArray[np.uint8]:
+        """(h, w, 4) the scan cropped at `texture_origin_px`, alpha the tissue mask."""
+        ...
+
+    @property
+    def texture_origin_px(self) -> tuple[int, int]:
+        """``(row, col)`` of the texture's first texel in the scan."""
+        ...
+
+
+class PetioleShape(Protocol):
+    """What is read of a :class:`~leafstudio.model.Petiole`."""
+
+    @property
+    def centreline_cm(self) -> F64:
+        """(K, 3) from the free base to the junction with the blade."""
+        ...
+
+    @property
+    def base_radius_cm(self) -> float:
+        """Radius at the base."""
+        ...
+
+    @property
+    def top_radius_cm(self) -> float:
+        """Radius at the junction."""
+        ...
+
+    @property
+    def slices(self) -> int:
+        """The model's subdivisions around the tube."""
+        ...
+
+    @property
+    def stacks(self) -> int:
+        """The model's subdivisions along it."""
+        ...
+
 
 #: The petiole is tessellated at least this finely, so its bend is a smooth curve even
 #: when the model's gluCylinder stacks (a few) would draw it as a polyline.
@@ -60,14 +166,15 @@ def petiole_arc_fraction(stacks: int, slices: int) -> F32:
     return np.repeat(rings, slices).astype(np.float32)
 
 
-def petiole_uv(model: LeafModel, points_cm: ArrayLike) -> F64:
+def petiole_uv(model: TexturedBlade, points_cm: ArrayLike) -> F64:
     """Texture coordinates of leaf-frame points, by the model's image mapping.
 
-    The texture is the scan cropped at :attr:`LeafModel.texture_origin_px`, so a point maps
-    through :meth:`LeafFrame.to_image_px` (ignoring y) and the crop to
+    The texture is the scan cropped at ``model.texture_origin_px``, so a point maps
+    through ``model.frame.to_image_px`` (ignoring y) and the crop to
     ``u = (col - col0 + 0.5) / w``, ``v = (row - row0 + 0.5) / h`` (v = 0 at the first row,
-    the blade mesh's convention), clamped to [0, 1]. Used to colour the petiole tube with
-    the scan's own petiole: each tube vertex takes the texel under its (x, z).
+    the blade mesh's convention), clamped to [0, 1]. Used for the blade's skirt vertices
+    (:func:`blade_with_skirt`) and, by the renderer, to colour the petiole tube with the
+    scan's own petiole: each tube vertex takes the texel under its (x, z).
     """
     rc = model.frame.to_image_px(points_cm)
     h, w = model.texture_rgba.shape[:2]
@@ -77,19 +184,22 @@ def petiole_uv(model: LeafModel, points_cm: ArrayLike) -> F64:
     return np.asarray(np.clip(np.stack([u, v], axis=1), 0.0, 1.0), dtype=np.float64)
 
 
-def blade_with_skirt(model: LeafModel, width_cm: float) -> tuple[F64, F64, F64, NDArray[np.int32]]:
+def blade_with_skirt(model: TexturedBlade, width_cm: float) -> tuple[F64, F64, F64, I32]:
     """The blade mesh grown by a thin skirt past its outline, for the texture to cut.
 
     The mesh's outline is the *simplified* outline (Douglas-Peucker): its straight edges
     cut across the leaf's true edge, which the scan's alpha holds to the texel. A skirt of
     `width_cm` outside every boundary edge (outer outline and holes) puts the true edge
-    inside the geometry, so the alpha cut-out draws the leaf's own outline, teeth and all,
-    instead of the polygon.
+    inside the geometry, so the alpha cut-out (the renderer's ``discard`` below 0.5, a glTF
+    viewer's ``alphaCutoff``) draws the leaf's own outline, teeth and all, instead of the
+    polygon. Outside the tissue the skirt's texels are transparent, so it adds nothing
+    visible of its own.
 
     Parameters
     ----------
-    model : LeafModel
-        The leaf; its mesh, frame and texture mapping.
+    model : TexturedBlade
+        The leaf (a :class:`~leafstudio.model.LeafModel`): its mesh, frame and texture
+        mapping.
     width_cm : float
         How far the skirt reaches past the boundary (>= 0; 0 returns the mesh as it is).
 
@@ -159,15 +269,42 @@ def blade_with_skirt(model: LeafModel, width_cm: float) -> tuple[F64, F64, F64, 
     )
 
 
+def blade_as_drawn(model: TexturedBlade) -> tuple[F64, F64, F64, I32]:
+    """The blade as the renderer draws it and the glTF export writes it.
+
+    :func:`blade_with_skirt` with a skirt :data:`SKIRT_TEXELS` texels of the scan wide
+    (``SKIRT_TEXELS / model.frame.px_per_cm`` cm): ``(vertices, normals, uv, triangles)``.
+    """
+    return blade_with_skirt(model, SKIRT_TEXELS / model.frame.px_per_cm)
+
+
+def petiole_as_drawn(petiole: PetioleShape) -> tuple[F64, F64, I32, F32]:
+    """The petiole as the renderer draws it and the glTF export writes it.
+
+    :func:`petiole_geometry` (capped base, taper into the midrib) tessellated at the
+    model's ``slices`` x ``stacks`` but at least :data:`MIN_PETIOLE_SLICES` x
+    :data:`MIN_PETIOLE_STACKS`: ``(vertices, normals, triangles, arc)``. `petiole` must be
+    present (it needs a centreline).
+    """
+    stacks = max(petiole.stacks, MIN_PETIOLE_STACKS)
+    slices = max(petiole.slices, MIN_PETIOLE_SLICES)
+    return petiole_geometry(petiole, slices, stacks)
+
+
 def petiole_geometry(
-    petiole: Petiole, slices: int, stacks: int, *, merge_radii: float = MERGE_RADII
-) -> tuple[F64, F64, NDArray[np.int32], F32]:
+    petiole: PetioleShape, slices: int, stacks: int, *, merge_radii: float = MERGE_RADII
+) -> tuple[F64, F64, I32, F32]:
     """The petiole as drawn: the tube, a cap at its base, a taper into the midrib.
+
+    :func:`~leafstudio.geometry.mesh.petiole_tube` is open at both ends, like
+    ``gluCylinder``: seen end-on, or where the bend shows its base, a viewer looks into
+    a hollow pipe. The cap (a disc fan over the base ring, facing away from the tube)
+    closes the free end; the taper closes the other end inside the blade.
 
     Parameters
     ----------
-    petiole : Petiole
-        Present; its centreline and radii.
+    petiole : PetioleShape
+        A present :class:`~leafstudio.model.Petiole`: its centreline and radii.
     slices, stacks : int
         Tessellation of :func:`~leafstudio.geometry.mesh.petiole_tube`.
     merge_radii : float, keyword-only
