@@ -13,7 +13,7 @@ as JSON in the PNG text chunk ``truth``, so the scan can be checked or regenerat
     from PIL import Image
     truth = json.loads(Image.open("samples/cornus_sample_scan.png").info["truth"])
 
-The image is made by :func:`leafstudio.digitize.synthetic.synthesize_scan`, so it can be shipped
+The image is made by :func:`leafstudio.testing.synthesize_scan`, so it can be shipped
 freely (it is not a copy of any real scan). Regenerate it from the repository root with::
 
     python samples/make_sample_scan.py
@@ -29,7 +29,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 if str(REPO_ROOT) not in sys.path:  # runnable from a checkout without installing
     sys.path.insert(0, str(REPO_ROOT))
 
-from leafstudio.digitize.synthetic import (  # noqa: E402
+from leafstudio.testing import (  # noqa: E402
     LeafSpec,
     ScanSpec,
     synthesize_scan,

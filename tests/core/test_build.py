@@ -8,8 +8,8 @@ import pytest
 from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan
 from leafstudio.digitize.segment import NoLeafFoundError
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, side_by_side, synthesize_scan
 from leafstudio.paths import samples_dir
+from leafstudio.testing import LeafSpec, ScanSpec, side_by_side, synthesize_scan
 
 CASES = {
     "ovate-white": (LeafSpec(), ScanSpec(dpi=150)),
@@ -164,7 +164,7 @@ def test_binary_silhouette_builds_with_its_petiole(scans_dir) -> None:  # type: 
 
 
 def test_reading_the_written_scan_keeps_its_dpi_tag(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from leafstudio.digitize.synthetic import write_scan
+    from leafstudio.testing import write_scan
 
     truth = synthesize_scan(LeafSpec(), ScanSpec(dpi=150), rng=3)
     path = tmp_path / "scan.png"

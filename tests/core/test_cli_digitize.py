@@ -62,7 +62,7 @@ def test_doubtful_leaves_are_flagged_in_the_csv_and_on_stderr(
     import cv2
     import numpy as np
 
-    from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
+    from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
     truth = synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=4)
     rows_with_leaf = np.flatnonzero(truth.mask.any(axis=1))

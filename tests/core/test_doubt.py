@@ -21,8 +21,8 @@ from leafstudio.digitize.doubt import (
     right_angle_corners,
 )
 from leafstudio.digitize.segment import segment_leaves
-from leafstudio.digitize.synthetic import SHAPES, LeafSpec, ScanSpec, synthesize_scan
 from leafstudio.model import WARNING_CODES, LeafWarning
+from leafstudio.testing import SHAPES, LeafSpec, ScanSpec, synthesize_scan
 
 pytestmark = pytest.mark.core
 

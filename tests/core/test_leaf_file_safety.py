@@ -35,13 +35,13 @@ from hypothesis import strategies as st
 
 from leafstudio.cli import main
 from leafstudio.digitize.build import build_leaf
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
 from leafstudio.io import VERSION, LeafModelError, load_leaf, save_leaf
 from leafstudio.io._atomic import TEMP_SUFFIX, remove_stale_temps, temp_pattern
 from leafstudio.io.leaf_json import MAX_EXTRAS_DEPTH, MAX_TEXTURE_SIDE_PX
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionParams
 from leafstudio.paths import samples_dir
+from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
 SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
 FORK = multiprocessing.get_context("fork")

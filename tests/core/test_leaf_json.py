@@ -19,12 +19,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from leafstudio.digitize.build import build_leaf
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
 from leafstudio.io import LeafModelError, load_leaf, save_leaf
 from leafstudio.model import LeafModel, LeafWarning
 from leafstudio.motion import MotionParams
 from leafstudio.noise import NoiseChannel
 from leafstudio.paths import samples_dir
+from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
 
 @pytest.fixture(scope="module")

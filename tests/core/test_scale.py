@@ -22,7 +22,7 @@ from leafstudio.digitize.scale import (
 from leafstudio.digitize.segment import segment_leaves
 
 try:  # written alongside this module; its graph-paper tests run once it exists
-    from leafstudio.digitize import synthetic
+    from leafstudio import testing as synthetic
 except ImportError:  # pragma: no cover
     synthetic = None  # type: ignore[assignment]
 

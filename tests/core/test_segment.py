@@ -246,7 +246,7 @@ def test_foreground_score_marks_leaf_above_one() -> None:
 
 
 try:  # written alongside this module; its tests run once it exists
-    from leafstudio.digitize import synthetic
+    from leafstudio import testing as synthetic
 except ImportError:  # pragma: no cover
     synthetic = None  # type: ignore[assignment]
 

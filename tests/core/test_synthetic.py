@@ -12,17 +12,17 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from leafstudio.digitize.synthetic import (
+from leafstudio.testing import (
     BACKGROUNDS,
     COLOURS,
     SHAPES,
     LeafSpec,
     ScanSpec,
     SyntheticScan,
-    _coverage,
     synthesize_scan,
     write_scan,
 )
+from leafstudio.testing.raster import coverage as _coverage
 
 CLEAN = ScanSpec(blur_px=0.0, noise_std=0.0)
 

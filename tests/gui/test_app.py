@@ -537,7 +537,7 @@ def test_export_to_a_missing_folder_reports_and_keeps_the_leaf(
 
 def _two_leaf_scan(path: Path) -> tuple[int, int]:
     """A scan of a big leaf (left) and a small one (right); returns their tissue areas, px."""
-    from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
+    from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
     scan = ScanSpec(dpi=60.0)
     big = synthesize_scan(LeafSpec(), scan, rng=1)

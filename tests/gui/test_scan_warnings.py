@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from pytestqt.qtbot import QtBot
 
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan
 from leafstudio.gui.main_window import MainWindow
 from leafstudio.io.leaf_json import load_leaf, save_leaf
+from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
 pytestmark = pytest.mark.gui
 
