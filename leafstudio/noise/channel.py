@@ -10,7 +10,8 @@ How a channel is built (``docs/noise.md`` has the derivation and the measured fi
    one period (a filter whose weights sum to zero, so it sees only increments) leaves a
    *stationary* signal: fBm-like (spectrum 1/f**(2H+1)) at time scales shorter than the period,
    flat beyond it. It is divided by its theoretical standard deviation (from the generator's
-   structure function), so it has unit variance for every H and method.
+   structure function), so it has unit variance for every H and method, between grid points
+   too (the interpolation keeps the variance: :func:`interpolation_loss`).
 3. **Cross-fade.** A segment starts every period and is used for two; at any time two overlap,
    weighted by ``sin`` and ``cos`` of a quarter turn over the period. The squared weights sum to
    one, so the variance stays one through the joins; the weights' slopes are the same size at
@@ -77,6 +78,8 @@ CACHE_BYTES = 48 * 1024 * 1024
 CACHE_TABLES = 8
 #: Segments one vectorised run of :meth:`NoiseChannel.gaussian` gathers from, at most.
 _RUN_SEGMENTS = 32
+#: Segments of a fixed seed that measure a channel's neighbour correlation (interpolation_loss).
+_LOSS_SEGMENTS = 4
 #: A run whose times read fewer than 1/this of the segments it spans draws only those.
 _SPARSE_RATIO = 2
 #: Largest period accepted, in seconds (an hour).
@@ -179,6 +182,43 @@ def _rmd_highpass_std(levels: int, hurst: float) -> NDArray[np.float64]:
     result = np.sqrt(np.clip(variance[h:-h], 0.0, None))
     result.setflags(write=False)
     return result
+
+
+def _stationary_values(
+    method: Method, levels: int, hurst: float, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """A segment's grid values: one fBm path minus its one-period running mean, unit variance."""
+    h = _boxcar_half_width(levels)
+    path = _raw_path(method, levels, hurst, rng)
+    sums = np.concatenate([[0.0], np.cumsum(path)])
+    running_mean = (sums[2 * h + 1 :] - sums[: -2 * h - 1]) / (2 * h + 1)
+    values: NDArray[np.float64] = path[h:-h] - running_mean
+    if method == "rmd":
+        values /= _rmd_highpass_std(levels, hurst)
+    else:
+        values /= _highpass_std(method, levels, hurst)
+    return values
+
+
+@lru_cache(maxsize=1024)
+def interpolation_loss(
+    method: Literal["rmd", "exact", "spectral"], levels: int, hurst: float
+) -> float:
+    """``1 - rho``: one minus the correlation of neighbouring grid values of a segment.
+
+    Between grid points a and b (unit variance, correlation rho) the straight line
+    ``(1 - f) a + f b`` has variance ``1 - 2 f (1 - f) (1 - rho)``: for a rough signal (small
+    H, rho far below 1) it sags between the points, to 0.84 standard deviations at H = 0.01.
+    :meth:`NoiseChannel.gaussian` divides by the square root of that, so the variance is one
+    at every instant. Measured once per (method, L, H) on :data:`_LOSS_SEGMENTS` segments of a
+    fixed seed (so it is the same in every process); its standard error is about 0.002.
+    """
+    products = []
+    for k in range(_LOSS_SEGMENTS):
+        rng = np.random.default_rng(np.random.SeedSequence(0, spawn_key=(2**32 + k,)))
+        values = _stationary_values(method, levels, hurst, rng)
+        products.append(float(np.mean(values[:-1] * values[1:])))
+    return min(1.0, max(0.0, 1.0 - float(np.mean(products))))
 
 
 def _convolve_full(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -392,6 +432,11 @@ class NoiseChannel:
         return segment_levels(self.period_s)
 
     @property
+    def interpolation_loss(self) -> float:
+        """One minus the neighbour correlation of this channel's grid (see the function)."""
+        return interpolation_loss(self.method, self.levels, self.hurst)
+
+    @property
     def hop_s(self) -> float:
         """Seconds between the starts of consecutive segments (where they join): one period."""
         return self.period_s
@@ -428,14 +473,7 @@ class NoiseChannel:
         h = _boxcar_half_width(levels)
         # A period is 2h grid points and the stored values begin half a period in.
         start = float(rng.uniform(*WINDOW_START_PERIODS)) * 2 * h - h
-        path = _raw_path(self.method, levels, self.hurst, rng)
-        sums = np.concatenate([[0.0], np.cumsum(path)])
-        running_mean = (sums[2 * h + 1 :] - sums[: -2 * h - 1]) / (2 * h + 1)
-        values = path[h:-h] - running_mean
-        if self.method == "rmd":
-            values /= _rmd_highpass_std(levels, self.hurst)
-        else:
-            values /= _highpass_std(self.method, levels, self.hurst)
+        values = _stationary_values(self.method, levels, self.hurst, rng)
         values.setflags(write=False)
         self._stats["segments_generated"] += 1
         return SEGMENT_STORE.put(key, k, (values, start))
@@ -460,6 +498,7 @@ class NoiseChannel:
         one keeps playing). Returns how many segments were drawn.
         """
         before = self.segments_generated
+        self.interpolation_loss  # noqa: B018 (measured once, here rather than on a frame)
         for k in self.segment_range(t0_s, t1_s):
             self.segment(k)
         return self.segments_generated - before
@@ -508,9 +547,10 @@ class NoiseChannel:
             table_first, flat_table, starts, width = self._table(k_first, k_last)
             row = (k - table_first).astype(np.int64)
             before = row - 1
-        rising = _interpolate(flat_table, row * width, starts[row] + r * points_per_period)
+        loss = self.interpolation_loss
+        rising = _interpolate(flat_table, row * width, starts[row] + r * points_per_period, loss)
         falling = _interpolate(
-            flat_table, before * width, starts[before] + (r + 1.0) * points_per_period
+            flat_table, before * width, starts[before] + (r + 1.0) * points_per_period, loss
         )
         return _quarter_sine(r) * rising + _quarter_sine(1.0 - r) * falling
 
@@ -528,8 +568,11 @@ class NoiseChannel:
         points_per_period = 2.0 * _boxcar_half_width(self.levels)
         rising_values, rising_start = self.segment(k)
         falling_values, falling_start = self.segment(k - 1)
-        rising = _interpolate_scalar(rising_values, rising_start + r * points_per_period)
-        falling = _interpolate_scalar(falling_values, falling_start + (r + 1.0) * points_per_period)
+        loss = self.interpolation_loss
+        rising = _interpolate_scalar(rising_values, rising_start + r * points_per_period, loss)
+        falling = _interpolate_scalar(
+            falling_values, falling_start + (r + 1.0) * points_per_period, loss
+        )
         return _quarter_sine_scalar(r) * rising + _quarter_sine_scalar(1.0 - r) * falling
 
     def _table(
@@ -563,22 +606,32 @@ class NoiseChannel:
         return g_array / np.sqrt(SQUASH * SQUASH + g_array * g_array)
 
 
-def _interpolate_scalar(values: NDArray[np.float64], position: float) -> float:
-    """Scalar twin of :func:`_interpolate`."""
+def _interpolate_scalar(values: NDArray[np.float64], position: float, loss: float) -> float:
+    """Scalar twin of :func:`_interpolate` (the same operations in the same order)."""
     index = int(position)
     fraction = position - index
     left = float(values[index])
     right = float(values[index + 1])
-    return left + fraction * (right - left)
+    line = left + fraction * (right - left)
+    return line / math.sqrt(1.0 - 2.0 * fraction * (1.0 - fraction) * loss)
 
 
 def _interpolate(
-    flat_table: NDArray[np.float64], offset: NDArray[np.int64], position: NDArray[np.float64]
+    flat_table: NDArray[np.float64],
+    offset: NDArray[np.int64],
+    position: NDArray[np.float64],
+    loss: float,
 ) -> NDArray[np.float64]:
-    """Linear interpolation in rows of a flattened table at fractional grid positions."""
+    """Variance-preserving linear interpolation in rows of a flattened table.
+
+    The straight line between neighbouring grid values, divided by its standard deviation
+    ``sqrt(1 - 2 f (1 - f) loss)`` (``loss`` from :func:`interpolation_loss`), so a sample
+    between grid points has the variance of one on them.
+    """
     index = position.astype(np.int64)  # positions are >= 0: truncation is floor
     fraction = position - index
     left = flat_table[offset + index]
     right = flat_table[offset + index + 1]
-    result: NDArray[np.float64] = left + fraction * (right - left)
+    line = left + fraction * (right - left)
+    result: NDArray[np.float64] = line / np.sqrt(1.0 - 2.0 * fraction * (1.0 - fraction) * loss)
     return result

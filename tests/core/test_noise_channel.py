@@ -225,3 +225,23 @@ def test_sparse_times_draw_only_the_segments_they_read() -> None:
     SEGMENT_STORE.clear()
     dense = channel.sample(dense_times)
     assert np.array_equal(dense[np.searchsorted(dense_times, times)], sparse)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", METHODS)
+def test_unit_variance_holds_for_rough_signals_between_grid_points(method: str) -> None:
+    # Straight lines between the grid values of a rough signal sag (to 0.84 std at H = 0.01
+    # with the exact generator); the interpolation divides the sag out. 200,000 random
+    # instants over 600 periods and two seeds per H.
+    from leafstudio.noise.channel import interpolation_loss
+
+    times = np.random.default_rng(0).uniform(0.0, 3000.0, 200_000)
+    for hurst in (0.01, 0.05, 0.1, 0.5):
+        stds = [
+            NoiseChannel(hurst, 5.0, 0.0, seed, method).gaussian(times).std() for seed in (1, 2)
+        ]
+        assert 0.97 < float(np.mean(stds)) < 1.03, (method, hurst, stds)
+    channel = NoiseChannel(0.01, 5.0, 0.0, 1, method)
+    loss = interpolation_loss(method, channel.levels, 0.01)
+    assert loss > 0.02  # there was a sag to correct: the test could fail without the division
+    assert interpolation_loss(method, channel.levels, 0.9) < loss
