@@ -11,6 +11,15 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+__all__ = [
+    "as_signal",
+    "check_count",
+    "check_finite",
+    "check_hurst",
+    "check_non_negative",
+    "check_positive",
+]
+
 
 def check_hurst(hurst: float, name: str = "hurst") -> float:
     """Return `hurst` as a float, or raise ``ValueError`` unless 0 < H < 1."""

@@ -17,6 +17,14 @@ from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.io import save_leaf
 from leafstudio.model import LeafModel
 
+__all__ = [
+    "CSV_COLUMNS",
+    "check_options",
+    "csv_row",
+    "run_digitize",
+    "write_model",
+]
+
 CSV_COLUMNS = (
     "file",
     "leaf",

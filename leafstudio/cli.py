@@ -19,6 +19,14 @@ from leafstudio import __version__
 from leafstudio.motion import MotionParams, leaf_pose
 from leafstudio.noise import METHODS, NoiseChannel
 
+__all__ = [
+    "MAX_FRAMES",
+    "MAX_SEED",
+    "SUBCOMMANDS",
+    "build_parser",
+    "main",
+]
+
 #: Most rows the ``motion`` subcommand prints (an hour at 277 fps; about 10 s and 0.5 GB).
 #: Its span is at most :data:`leafstudio.render_cli.MAX_SECONDS` (an hour) too.
 MAX_FRAMES = 1_000_000

@@ -52,6 +52,27 @@ from numpy.typing import ArrayLike, NDArray
 from leafstudio._checks import check_count, check_non_negative, check_positive
 from leafstudio.motion import MotionParams
 
+__all__ = [
+    "MAX_WARNING_CODE_CHARS",
+    "MAX_WARNING_MESSAGE_CHARS",
+    "NOMINAL_BLADE_LENGTH_CM",
+    "SCALE_SOURCES",
+    "WARNING_CODES",
+    "FloatArray",
+    "IntArray",
+    "LaminaMesh",
+    "Landmarks",
+    "LeafFrame",
+    "LeafModel",
+    "LeafWarning",
+    "Measurements",
+    "Petiole",
+    "ScaleInfo",
+    "SourceScan",
+    "UInt8Array",
+    "nominal_px_per_cm",
+]
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int32]
 UInt8Array = NDArray[np.uint8]
@@ -59,8 +80,9 @@ UInt8Array = NDArray[np.uint8]
 #: Blade length (cm) that sets the nominal geometric scale of a scan with no known scale.
 NOMINAL_BLADE_LENGTH_CM = 10.0
 
-#: The sources the digitiser names in :attr:`ScaleInfo.source` (others are accepted).
-SCALE_SOURCES = ("dpi", "ruler", "reference", "user", "none")
+#: Where a scale can come from (:attr:`ScaleInfo.source`): the user's value, graph paper
+#: under the leaf, the file's DPI tag, or none.
+SCALE_SOURCES = ("user", "grid", "dpi-tag", "none")
 
 
 def nominal_px_per_cm(blade_length_px: float) -> float:
@@ -124,9 +146,9 @@ class ScaleInfo:
         The scan's scale; ``None`` when it is unknown (then measurements stay in pixels and
         geometry uses a nominal scale, see the module notes).
     source : str
-        Where the scale came from, e.g. one of :data:`SCALE_SOURCES`: ``"dpi"`` (image
-        metadata), ``"ruler"``, ``"reference"`` (an object of known size), ``"user"``, or
-        ``"none"`` (no scale: `px_per_cm` is None).
+        Where the scale came from, one of :data:`SCALE_SOURCES`: ``"user"`` (a value the
+        user gave), ``"grid"`` (graph paper under the leaf), ``"dpi-tag"`` (the file's DPI
+        metadata), or ``"none"`` (no scale: `px_per_cm` is None).
     note : str
         Free text for the user: caveats, conflicts between sources, the nominal scale used.
     """
@@ -138,8 +160,9 @@ class ScaleInfo:
     def __post_init__(self) -> None:
         if self.px_per_cm is not None:
             object.__setattr__(self, "px_per_cm", check_positive(self.px_per_cm, "px_per_cm"))
-        if not isinstance(self.source, str) or not self.source:
-            raise ValueError(f"source: must be a non-empty string, got {self.source!r}")
+        if self.source not in SCALE_SOURCES:
+            choices = ", ".join(f'"{c}"' for c in SCALE_SOURCES)
+            raise ValueError(f"source: must be one of {choices}, got {self.source!r}")
         if (self.px_per_cm is None) != (self.source == "none"):
             raise ValueError("source must be 'none' exactly when px_per_cm is None")
 
@@ -150,8 +173,8 @@ class ScaleInfo:
 
     @classmethod
     def from_dpi(cls, dpi: float, note: str = "") -> ScaleInfo:
-        """The scale of a flatbed scan at `dpi` dots per inch (2.54 cm per inch)."""
-        return cls(check_positive(dpi, "dpi") / 2.54, "dpi", note)
+        """The scale of a flatbed scan whose file says `dpi` dots per inch (2.54 cm an inch)."""
+        return cls(check_positive(dpi, "dpi") / 2.54, "dpi-tag", note)
 
     @classmethod
     def unknown(cls, geometry_px_per_cm: float | None = None, note: str = "") -> ScaleInfo:

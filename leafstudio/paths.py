@@ -98,7 +98,7 @@ def ui_dir() -> Path:
 
 
 def resources_dir() -> Path:
-    """Return the folder of icons, the stylesheet and the default texture.
+    """Return the folder of the icons and the stylesheet.
 
     Returns
     -------

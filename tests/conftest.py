@@ -5,19 +5,31 @@
   pure-numpy suite on a machine with no display, GL or Qt, and test modules never
   have to repeat the marker by hand.
 * ``shared_dir`` / ``scans_dir`` give tests the real scans that live *beside* the
-  checkout (``../shared/scans``) and skip cleanly where that folder is absent.
+  checkout (``../shared/scans``, or ``$LEAFSTUDIO_SHARED_DIR``) and skip cleanly where that
+  folder is absent, unless ``LEAFSTUDIO_REQUIRE_SCANS=1`` (CI sets it, as it sets
+  ``LEAFSTUDIO_REQUIRE_GL``): then a missing folder fails every test that needs it, so a run
+  cannot pass with the real-data tests silently skipped.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 TESTS_DIR = Path(__file__).resolve().parent
 REPO_ROOT = TESTS_DIR.parent
-SHARED_DIR = REPO_ROOT.parent / "shared"
+SHARED_DIR = Path(os.environ.get("LEAFSTUDIO_SHARED_DIR") or REPO_ROOT.parent / "shared")
 SCANS_DIR = SHARED_DIR / "scans"
+REQUIRE_SCANS = os.environ.get("LEAFSTUDIO_REQUIRE_SCANS") == "1"
+
+
+def _missing(reason: str) -> None:
+    """Skip the test for want of real data, or fail it where real data is required."""
+    if REQUIRE_SCANS:
+        pytest.fail(f"{reason} (LEAFSTUDIO_REQUIRE_SCANS=1: real data is required here)")
+    pytest.skip(reason)
 
 # Folder under tests/ -> marker registered in pyproject.toml.
 FOLDER_MARKERS = {"core": pytest.mark.core, "render": pytest.mark.render, "gui": pytest.mark.gui}
@@ -38,7 +50,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 def shared_dir() -> Path:
     """The ``../shared`` folder beside the checkout (skips the test if absent)."""
     if not SHARED_DIR.is_dir():
-        pytest.skip(
+        _missing(
             f"../shared not found ({SHARED_DIR}): tests on real data need the shared data "
             "folder beside the checkout"
         )
@@ -49,7 +61,7 @@ def shared_dir() -> Path:
 def scans_dir() -> Path:
     """The real leaf scans in ``../shared/scans`` (skips the test if absent)."""
     if not SCANS_DIR.is_dir():
-        pytest.skip(
+        _missing(
             "../shared/scans not found: real-scan tests need the shared data folder beside "
             f"the checkout (looked in {SCANS_DIR})"
         )

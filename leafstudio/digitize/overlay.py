@@ -20,6 +20,22 @@ from leafstudio.digitize.build import build_leaves
 from leafstudio.digitize.read import read_scan
 from leafstudio.model import LeafModel
 
+__all__ = [
+    "BASE",
+    "CENTRELINE",
+    "CONTOUR",
+    "JUNCTION",
+    "MIDRIB",
+    "SHEET_SUFFIXES",
+    "TIP",
+    "VERTEX",
+    "Colour",
+    "SheetLine",
+    "check_sheet_path",
+    "contact_sheet",
+    "draw_overlay",
+]
+
 Colour = tuple[int, int, int]
 CONTOUR: Colour = (255, 255, 255)
 VERTEX: Colour = (255, 140, 0)

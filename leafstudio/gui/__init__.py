@@ -3,3 +3,5 @@
 State flows one way: panels edit the :class:`~leafstudio.gui.document.LeafDocument`, the
 document says what changed, and the 3D view and the plots redraw from it.
 """
+
+__all__: list[str] = []

@@ -16,6 +16,14 @@ from PySide6.QtWidgets import QApplication, QWidget
 from leafstudio.gui.display import display_problem
 from leafstudio.paths import samples_dir
 
+__all__ = [
+    "SAMPLE_MODEL",
+    "create_window",
+    "ensure_application",
+    "gl_format",
+    "main",
+]
+
 if TYPE_CHECKING:
     from leafstudio.gui.main_window import MainWindow
 

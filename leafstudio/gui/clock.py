@@ -4,6 +4,12 @@ from __future__ import annotations
 
 from PySide6.QtCore import QElapsedTimer, QObject, Qt, QTimer, Signal
 
+__all__ = [
+    "FRAME_MS",
+    "STEP_S",
+    "AnimationClock",
+]
+
 #: Frame interval the clock ticks at, in milliseconds (~60 fps).
 FRAME_MS = 16
 #: One "step" while paused, in seconds of animation time.

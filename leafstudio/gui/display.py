@@ -21,6 +21,16 @@ import threading
 from collections.abc import Mapping
 from pathlib import Path
 
+__all__ = [
+    "HEADLESS_HINT",
+    "PROBE_TIMEOUT_S",
+    "REPLY_TIMEOUT_S",
+    "TCP_DEADLINE_S",
+    "X11_SOCKET_DIR",
+    "X11_TCP_PORT",
+    "display_problem",
+]
+
 #: Seconds each socket probe may take (a TCP connect to a remote X server, one address).
 PROBE_TIMEOUT_S = 0.5
 

@@ -34,6 +34,18 @@ from leafstudio.motion import MotionParams
 from leafstudio.motion.params import MAX_ANGLE_RAD, MAX_SHIFT_CM
 from leafstudio.noise import NoiseChannel
 
+__all__ = [
+    "ALL_FIELDS",
+    "FIELD_NAMES",
+    "PATH_SEPARATOR",
+    "UNDO_LIMIT",
+    "WIND_FIELDS",
+    "LeafDocument",
+    "get_field",
+    "scale_wind",
+    "set_field",
+]
+
 #: Fields scaled by the overall wind strength: the amplitudes W and D of eq. (9)-(13).
 WIND_FIELDS = (
     ("max_angle_x_rad", MAX_ANGLE_RAD),

@@ -22,6 +22,17 @@ from leafstudio.gui.document import ALL_FIELDS, LeafDocument
 from leafstudio.motion import MotionParams
 from leafstudio.noise import NoiseChannel
 
+__all__ = [
+    "HISTORY_S",
+    "LOOKAHEAD_S",
+    "POLL_MS",
+    "PREFETCH_MS",
+    "LiveMotion",
+    "channels",
+    "noise_ready",
+    "prepare_noise",
+]
+
 #: Seconds of past signal the views read (the signals panel's spectra use a minute).
 HISTORY_S = 60.0
 #: Seconds ahead of the clock prepared with new noise, and kept prepared while playing.

@@ -50,6 +50,20 @@ from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
 from leafstudio.model import LeafModel
 from leafstudio.paths import is_bundled, resources_dir
 
+__all__ = [
+    "LAYOUT_VERSION",
+    "LOAD_POLL_MS",
+    "MAX_RECENT",
+    "MESSAGE_MS",
+    "MODEL_FILTER",
+    "MODEL_SUFFIXES",
+    "SCAN_FILTER",
+    "STAGE_TEXT",
+    "MainWindow",
+    "is_read_only",
+    "user_folder",
+]
+
 #: Suffixes opened as leaf models; anything else is treated as a scan.
 MODEL_SUFFIXES = (".json",)
 SCAN_FILTER = "Scans (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.webp);;All files (*)"

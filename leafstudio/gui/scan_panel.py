@@ -38,6 +38,16 @@ from leafstudio.gui.tasks import PREVIEW_MAX_PX, ScanPreview, scan_preview
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.model import LeafModel
 
+__all__ = [
+    "CM_PER_INCH",
+    "MAX_DISPLAY_PX",
+    "PREVIEW_POLL_MS",
+    "REBUILD_DELAY_MS",
+    "SETTING_NAMES",
+    "ScanPanel",
+    "settings_text",
+]
+
 #: Milliseconds after the last settings change before the digitizer re-runs.
 REBUILD_DELAY_MS = 400
 #: Largest side of the scan shown (bigger scans are shown reduced).

@@ -28,6 +28,17 @@ from leafstudio.gui.uifile import child, load_ui
 from leafstudio.motion import MotionParams, leaf_pose
 from leafstudio.noise import slope_of_spectrum, welch_spectrum
 
+__all__ = [
+    "REFILL_MS",
+    "SAMPLE_HZ",
+    "SERIES",
+    "SPECTRUM_MS",
+    "WINDOW_S",
+    "SignalHistory",
+    "SignalsPanel",
+    "pose_limit_deg",
+]
+
 #: Sampling rate of the plotted signals, Hz.
 SAMPLE_HZ = 50.0
 #: Seconds shown by the scrolling plots.

@@ -30,6 +30,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+__all__ = [
+    "SEED_MAXIMUM",
+    "SEED_MINIMUM",
+    "AutoSpinBox",
+    "SeedSpinBox",
+]
+
 #: Smallest seed the noise channels accept.
 SEED_MINIMUM = 0
 #: Largest seed the noise channels accept (``seed < 2**63``).

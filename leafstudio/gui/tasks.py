@@ -18,6 +18,18 @@ from PIL import Image, ImageOps
 from leafstudio.digitize.build import build_leaf
 from leafstudio.model import LeafModel
 
+__all__ = [
+    "PREVIEW_MAX_PX",
+    "BuiltScan",
+    "DigitizeSettings",
+    "Report",
+    "ScanPreview",
+    "build_task",
+    "clip_task",
+    "scan_preview",
+    "still_task",
+]
+
 Report = Callable[[float, str], None]
 
 #: Largest side of the scan preview the scan panel shows (the panel is a few hundred pixels

@@ -12,6 +12,12 @@ from PySide6.QtWidgets import QWidget
 from leafstudio.gui.spinboxes import AutoSpinBox, SeedSpinBox
 from leafstudio.paths import ui_dir
 
+__all__ = [
+    "CUSTOM_WIDGETS",
+    "child",
+    "load_ui",
+]
+
 #: Widgets the .ui files may use as promoted widgets: pyqtgraph's (header ``pyqtgraph``) and
 #: the spin boxes of :mod:`leafstudio.gui.spinboxes` (header ``leafstudio.gui.spinboxes``).
 CUSTOM_WIDGETS: tuple[type[QWidget], ...] = (

@@ -30,6 +30,12 @@ from leafstudio.render import LeafRenderer
 from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.renderer import capped_texture
 
+__all__ = [
+    "BACKGROUND_RGB",
+    "VIEW_TEXTURE_PX",
+    "LeafView3D",
+]
+
 #: Longest side of the blade texture the view uploads (``RenderSettings.max_texture_px``).
 VIEW_TEXTURE_PX = 2048
 #: Background colour of the view (a pale sky).

@@ -31,6 +31,14 @@ from typing import Any
 
 from PySide6.QtCore import QObject, QRunnable, QThreadPool, Signal
 
+__all__ = [
+    "WORKER_NICENESS",
+    "ProgressBoard",
+    "TaskRunner",
+    "WorkerProcess",
+    "worker_process",
+]
+
 #: Seconds between looks at the worker's progress queue while a job runs.
 _POLL_S = 0.05
 #: Seconds between the worker's looks at whether the application still runs.

@@ -22,6 +22,16 @@ import sys
 import time
 from pathlib import Path
 
+__all__ = [
+    "STALE_TEMP_S",
+    "TEMP_SUFFIX",
+    "atomic_write",
+    "fsync_folder",
+    "remove_stale_temps",
+    "temp_pattern",
+    "write_new",
+]
+
 #: The suffix of every temporary file :func:`atomic_write` creates.
 TEMP_SUFFIX = ".lstmp"
 #: A leftover temporary file this old (seconds) is stale even if its pid looks alive.

@@ -22,6 +22,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.motion.params import MotionParams
 
+__all__ = [
+    "FloatArray",
+    "LeafPose",
+    "leaf_pose",
+    "pose_transform",
+    "scatter_leaf_phases",
+]
+
 FloatArray = NDArray[np.float64]
 
 

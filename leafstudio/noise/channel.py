@@ -58,6 +58,25 @@ from leafstudio.noise.exact import davies_harte
 from leafstudio.noise.rmd import displacement_std, midpoint_displacement
 from leafstudio.noise.spectral import spectral_autocovariance, spectral_synthesis
 
+__all__ = [
+    "CACHE_BYTES",
+    "CACHE_TABLES",
+    "MAX_PERIOD_S",
+    "MAX_PHASE_S",
+    "METHODS",
+    "MIN_PERIOD_S",
+    "MIN_POINTS_PER_S",
+    "SEGMENT_PERIODS",
+    "SEGMENT_STORE",
+    "SQUASH",
+    "WINDOW_START_PERIODS",
+    "Method",
+    "NoiseChannel",
+    "SegmentStore",
+    "interpolation_loss",
+    "segment_levels",
+]
+
 Method = Literal["rmd", "exact", "spectral"]
 #: The generators a channel can use; ``"rmd"`` is the paper's and the default.
 METHODS: tuple[Method, ...] = ("rmd", "exact", "spectral")

@@ -13,6 +13,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import as_signal, check_count, check_positive
 
+__all__ = [
+    "SPECTRAL_BAND",
+    "hurst_dfa",
+    "hurst_variogram",
+    "slope_of_spectrum",
+    "spectral_slope",
+    "welch_spectrum",
+]
+
 #: Band of the spectral fit, as fractions of the sampling rate (see :func:`spectral_slope`).
 SPECTRAL_BAND = (1.0 / 256.0, 1.0 / 16.0)
 

@@ -12,6 +12,14 @@ from numpy.typing import NDArray
 from leafstudio._checks import check_count, check_hurst, check_positive
 from leafstudio._pools import LazyPool
 
+__all__ = [
+    "MAX_SAMPLES",
+    "SPLIT_MIN_SAMPLES",
+    "davies_harte",
+    "fgn_autocovariance",
+    "half_irfft",
+]
+
 #: Largest number of increments accepted (2**26).
 MAX_SAMPLES = 1 << 26
 

@@ -7,6 +7,12 @@ from numpy.typing import NDArray
 
 from leafstudio._checks import check_count, check_finite, check_hurst
 
+__all__ = [
+    "MAX_LEVELS",
+    "displacement_std",
+    "midpoint_displacement",
+]
+
 #: Largest number of RMD levels accepted (2**26 + 1 samples, 512 MiB of float64).
 MAX_LEVELS = 26
 

@@ -11,6 +11,12 @@ from numpy.typing import NDArray
 
 from leafstudio._checks import check_count, check_finite
 
+__all__ = [
+    "MAX_SAMPLES",
+    "spectral_autocovariance",
+    "spectral_synthesis",
+]
+
 #: Largest number of samples accepted (2**26).
 MAX_SAMPLES = 1 << 26
 

@@ -106,7 +106,10 @@ def validate_glb(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path], d
     """Run the Khronos glTF-Validator on a file and return its JSON report."""
     node, npm = shutil.which("node"), shutil.which("npm")
     if node is None or npm is None:
-        pytest.skip("node and npm are needed to run the Khronos glTF-Validator (gltf-validator)")
+        reason = "node and npm are needed to run the Khronos glTF-Validator (gltf-validator)"
+        if os.environ.get("LEAFSTUDIO_REQUIRE_NODE") == "1":  # CI installs them
+            pytest.fail(f"{reason}; LEAFSTUDIO_REQUIRE_NODE=1")
+        pytest.skip(reason)
     prefix = _node_dir()
     package = prefix / "node_modules" / "gltf-validator"
     if _installed_version(package) != GLTF_VALIDATOR_VERSION:

@@ -216,6 +216,7 @@ EDITS: list[tuple[str, Any, str]] = [
     ("texture.png_base64", "AAAA", "texture.png_base64: unknown key"),
     ("texture.sha256", "0" * 64, "texture.path: the PNG's bytes do not match texture.sha256"),
     ("scale.px_per_cm", -3, "scale.px_per_cm: must be > 0"),
+    ("scale.source", "ruler", 'scale: source: must be one of "user", "grid", "dpi-tag", "none"'),
     ("petiole.slices", 2, "petiole.slices: must be >= 3"),
     ("petiole.length_cm", 99.0, "petiole: length_cm (99) differs from the centreline"),
     ("measurements.unit", "in", 'measurements.unit: must be "cm" or "px"'),

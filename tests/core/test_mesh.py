@@ -107,8 +107,6 @@ def test_bad_max_edge() -> None:
 @pytest.mark.parametrize("name", ["AcerCampestre", "Liquidambar_styraciflua", "GinkgoBiloba"])
 def test_real_outlines(scans_dir: Path, name: str) -> None:
     path = scans_dir / f"petioleborder__{name}_mask.png"
-    if not path.is_file():
-        pytest.skip(f"{path.name} missing")
     mask = np.asarray(Image.open(path).convert("L")) > 127
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     contour = max(contours, key=len)[:, 0, ::-1]

@@ -183,8 +183,6 @@ def test_bad_min_iou() -> None:
 @pytest.mark.parametrize("name", SILHOUETTES)
 def test_real_silhouettes(scans_dir: Path, name: str) -> None:
     path = scans_dir / f"petioleborder__{name}_mask.png"
-    if not path.is_file():
-        pytest.skip(f"{path.name} missing")
     mask = np.asarray(Image.open(path).convert("L")) > 127
     contour = outer_contour(mask)
     out = simplify_outline(contour, mask)

@@ -41,8 +41,6 @@ JUNCTION_TOLERANCE_PX = 30.0
 
 def load_silhouette(scans_dir: Path, name: str) -> NDArray[np.bool_]:
     path = scans_dir / f"petioleborder__{name}_mask.png"
-    if not path.is_file():
-        pytest.skip(f"{path.name} not in {scans_dir}")
     return np.asarray(Image.open(path).convert("L")) > 127
 
 

@@ -22,7 +22,6 @@ from PIL import Image
 from leafstudio.digitize.read import MAX_FILE_BYTES, ScanError, read_scan
 
 SAMPLE = Path(__file__).resolve().parents[2] / "samples" / "cornus_sample_scan.png"
-REAL_SCANS = Path(__file__).resolve().parents[2].parent / "shared" / "scans"
 
 
 def _read_within(path: Path, seconds: float = 5.0) -> BaseException | None:
@@ -131,10 +130,9 @@ def test_png_header_overstating_its_size_is_corrupt(tmp_path: Path) -> None:
     assert "corrupt" in message and "no leaf" not in message
 
 
-def test_real_jpegs_still_read() -> None:
-    scans = sorted(REAL_SCANS.glob("*.jp*g"))[:6] if REAL_SCANS.is_dir() else []
-    if not scans:
-        pytest.skip("no real scans here")
+def test_real_jpegs_still_read(scans_dir: Path) -> None:
+    scans = sorted(scans_dir.glob("*.jp*g"))[:6]
+    assert len(scans) == 6
     for scan in scans:
         assert _read_within(scan, 60.0) is None, scan
 
@@ -170,12 +168,13 @@ def test_cli_refuses_a_truncated_jpeg(tmp_path: Path) -> None:
     cut.write_bytes(_half_closed(_sample_jpeg()))
     done = _digitize(cut, tmp_path / "out")
     _assert_one_line_failure(done, cut)
-    assert not list((tmp_path / "out").glob("*.json")) if (tmp_path / "out").exists() else True
+    assert list((tmp_path / "out").glob("*.json")) == []  # (glob of a missing folder: [])
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs here")
 def test_scan_preview_refuses_a_fifo(tmp_path: Path) -> None:
-    tasks = pytest.importorskip("leafstudio.gui.tasks")
+    from leafstudio.gui import tasks
+
     fifo = tmp_path / "scan.png"
     os.mkfifo(fifo)
     outcome: list[BaseException] = []

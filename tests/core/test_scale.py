@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from leafstudio import testing as synthetic
 from leafstudio.digitize.read import Scan, read_scan
 from leafstudio.digitize.scale import (
     GridDetection,
@@ -20,11 +21,6 @@ from leafstudio.digitize.scale import (
     grid_period_px,
 )
 from leafstudio.digitize.segment import segment_leaves
-
-try:  # written alongside this module; its graph-paper tests run once it exists
-    from leafstudio import testing as synthetic
-except ImportError:  # pragma: no cover
-    synthetic = None  # type: ignore[assignment]
 
 INK = np.array([86.0, 168.0, 158.0])  # the cyan-green of printed graph paper
 
@@ -193,7 +189,6 @@ def test_plain_paper_has_no_grid(quality: int | None) -> None:
     assert grid_period_px(rgb, None) is None or grid_period_px(rgb, ~leaf) is None
 
 
-@pytest.mark.skipif(synthetic is None, reason="leafstudio.digitize.synthetic not available")
 @pytest.mark.parametrize("dpi", [100, 150, 300, 600])
 def test_synthetic_graph_paper_scans(dpi: float, tmp_path: Path) -> None:
     spec = synthetic.ScanSpec(

@@ -1,4 +1,4 @@
-"""segment_leaves / leaf_mask: leaves, not beds, shadows, dust or rulers; holes stay holes."""
+"""segment_leaves / pick_leaf: leaves, not beds, shadows, dust or rulers; holes stay holes."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from leafstudio import testing as synthetic
 from leafstudio.digitize.read import read_scan
 from leafstudio.digitize.segment import (
     BackgroundModel,
@@ -19,7 +20,7 @@ from leafstudio.digitize.segment import (
     NoLeafFoundError,
     estimate_background,
     foreground_score,
-    leaf_mask,
+    pick_leaf,
     segment_leaves,
 )
 
@@ -119,7 +120,7 @@ def test_soft_grey_shadow_is_not_leaf() -> None:
     soft = image.astype(np.float64)
     soft[shadow] *= 0.78  # a soft grey shadow: 22 % darker, same hue
     image = np.clip(soft, 0, 255).astype(np.uint8)
-    region = leaf_mask(image)
+    region = pick_leaf(image)
     assert iou(region.mask, truth) > 0.97
     assert np.count_nonzero(region.mask & shadow) < 0.05 * np.count_nonzero(shadow)
 
@@ -140,7 +141,7 @@ def test_holes_that_show_the_bed_stay_holes_and_lesions_do_not() -> None:
     lesion = ellipse(truth.shape, (160, 160), (8, 8))
     image[hole] = (238, 236, 230)
     image[lesion] = (110, 70, 45)  # a brown lesion: not bed colour, so tissue
-    region = leaf_mask(image)
+    region = pick_leaf(image)
     assert not region.mask[hole].any()
     assert region.filled_mask[hole].all()
     assert region.mask[lesion].mean() > 0.95
@@ -164,10 +165,10 @@ def test_several_leaves_largest_first_and_pick() -> None:
     assert [r.label for r in regions] == [1, 2, 3]
     assert [r.area_px for r in regions] == sorted((r.area_px for r in regions), reverse=True)
     assert iou(regions[0].mask, big) > 0.98 and iou(regions[2].mask, small) > 0.97
-    assert leaf_mask(image).label == 1
-    assert iou(leaf_mask(image, pick=(60, 220)).mask, small) > 0.97  # on the leaf
-    assert iou(leaf_mask(image, pick=(5, 299)).mask, small) > 0.97  # nearest to a corner
-    assert iou(leaf_mask(image, pick=(199, 240)).mask, medium) > 0.97
+    assert pick_leaf(image).label == 1
+    assert iou(pick_leaf(image, pick=(60, 220)).mask, small) > 0.97  # on the leaf
+    assert iou(pick_leaf(image, pick=(5, 299)).mask, small) > 0.97  # nearest to a corner
+    assert iou(pick_leaf(image, pick=(199, 240)).mask, medium) > 0.97
 
 
 def test_rulers_tape_squares_and_coins_are_not_leaves() -> None:
@@ -188,7 +189,7 @@ def test_no_leaf() -> None:
     blank = np.full((50, 60, 3), 240, np.uint8)
     assert segment_leaves(blank) == []
     with pytest.raises(NoLeafFoundError):
-        leaf_mask(blank)
+        pick_leaf(blank)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -198,11 +199,11 @@ def test_no_leaf() -> None:
 def test_any_dtype_and_grey_input() -> None:
     image, truth = scene()
     for variant in (image.astype(np.uint16) * 257, image / 255.0, image.astype(np.float32) / 255):
-        assert iou(leaf_mask(variant).mask, truth) > 0.97
+        assert iou(pick_leaf(variant).mask, truth) > 0.97
     dark, truth_dark = scene(leaf=(30, 30, 30))
-    assert iou(leaf_mask(dark[..., 0]).mask, truth_dark) > 0.97  # (H, W) grey
+    assert iou(pick_leaf(dark[..., 0]).mask, truth_dark) > 0.97  # (H, W) grey
     rgba = np.dstack([image, np.full(truth.shape, 255, np.uint8)])
-    assert iou(leaf_mask(rgba).mask, truth) > 0.97
+    assert iou(pick_leaf(rgba).mask, truth) > 0.97
 
 
 @pytest.mark.parametrize("bad", [np.zeros((5, 5, 2)), np.zeros((1, 5, 3)), np.zeros(5)])
@@ -218,7 +219,7 @@ def test_bad_min_area_frac() -> None:
 
 def test_region_crops_and_full_masks_agree() -> None:
     image, truth = scene()
-    region = leaf_mask(image)
+    region = pick_leaf(image)
     assert isinstance(region, LeafRegion)
     assert region.image_shape == truth.shape
     assert region.mask.shape == truth.shape and region.mask.dtype == bool
@@ -245,13 +246,21 @@ def test_foreground_score_marks_leaf_above_one() -> None:
 # The synthetic scan generator's truth
 
 
-try:  # written alongside this module; its tests run once it exists
-    from leafstudio import testing as synthetic
-except ImportError:  # pragma: no cover
-    synthetic = None  # type: ignore[assignment]
-
-BACKGROUNDS = synthetic.BACKGROUNDS if synthetic is not None else ("white",)
-COLOURS = synthetic.COLOURS if synthetic is not None else ("green",)
+#: Every bed and colour, but a near-black leaf on black cloth: a known limit (strict xfail).
+BED_AND_COLOUR = [
+    pytest.param(
+        background,
+        colour,
+        marks=pytest.mark.xfail(
+            strict=True,
+            reason="known limit: a near-black leaf on black cloth is not told from the cloth",
+        ),
+    )
+    if (background, colour) == ("black", "near-black")
+    else (background, colour)
+    for background in synthetic.BACKGROUNDS
+    for colour in synthetic.COLOURS
+]
 
 
 @cache
@@ -263,13 +272,9 @@ def synthetic_scan(background: str, colour: str, shadow: bool) -> object:
     return synthetic.synthesize_scan(leaf, spec, rng=3)
 
 
-@pytest.mark.skipif(synthetic is None, reason="leafstudio.digitize.synthetic not available")
 @pytest.mark.parametrize("shadow", [False, True])
-@pytest.mark.parametrize("colour", COLOURS)
-@pytest.mark.parametrize("background", BACKGROUNDS)
+@pytest.mark.parametrize(("background", "colour"), BED_AND_COLOUR)
 def test_synthetic_scans_every_bed_and_colour(background: str, colour: str, shadow: bool) -> None:
-    if background == "black" and colour == "near-black":
-        pytest.xfail("known limit: a near-black leaf on black cloth is not told from the cloth")
     scan = synthetic_scan(background, colour, shadow)
     regions = segment_leaves(scan.image_rgb)  # type: ignore[attr-defined]
     assert len(regions) == 1, "dust and graph-paper lines must not become leaves"
@@ -291,7 +296,6 @@ def _rule_everywhere_and_coarse_first(image: np.ndarray) -> tuple[np.ndarray, np
     return everywhere, segment._classify(image, bed, cuts, coarse).fg
 
 
-@pytest.mark.skipif(synthetic is None, reason="leafstudio.digitize.synthetic not available")
 @pytest.mark.parametrize(("background", "colour"), [("white", "green"), ("black", "yellow")])
 def test_large_scans_classified_coarse_first_as_at_full_resolution(
     background: str, colour: str
@@ -365,7 +369,7 @@ def test_leafarea_areas_within_3_percent_of_imagej(scans_dir: Path, name: str) -
 def test_leafareavision_matches_its_tool_mask_and_is_fast(scans_dir: Path) -> None:
     prepared = read_scan(scans_dir / "leafareavision__prepared_img1.jpg").rgb
     tool = np.asarray(Image.open(scans_dir / "leafareavision__prepared_img1_toolmask.jpg")) > 127
-    region = leaf_mask(prepared)
+    region = pick_leaf(prepared)
     assert iou(region.mask, tool) >= 0.95
     raw = read_scan(scans_dir / "leafareavision__raw_img1.jpg").rgb  # 3307 x 4677
     best = np.inf
@@ -389,7 +393,7 @@ def test_photos_on_grey_card_against_tool_masks(scans_dir: Path, name: str, min_
     rgb = read_scan(scans_dir / name).rgb
     tool_image = np.asarray(Image.open(scans_dir / name.replace(".JPG", "_toolmask.JPG")))
     tool = tool_image.max(axis=2) > 20
-    assert iou(leaf_mask(rgb).mask, tool) >= min_iou
+    assert iou(pick_leaf(rgb).mask, tool) >= min_iou
 
 
 def test_leaf_on_saturated_blue_touching_the_border(scans_dir: Path) -> None:

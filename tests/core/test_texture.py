@@ -141,8 +141,6 @@ def test_texture_coordinates() -> None:
 def test_real_scan_has_no_halo(scans_dir: Path) -> None:
     scan = scans_dir / "leafareavision__prepared_img1.jpg"
     tool = scans_dir / "leafareavision__prepared_img1_toolmask.jpg"
-    if not (scan.is_file() and tool.is_file()):
-        pytest.skip("leafareavision prepared image or its mask missing")
     rgb = np.asarray(Image.open(scan).convert("RGB"))
     raw = (np.asarray(Image.open(tool).convert("L")) > 127).astype(np.uint8)
     _n, labels, stats, _ = cv2.connectedComponentsWithStats(raw, connectivity=8)

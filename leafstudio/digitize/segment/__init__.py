@@ -97,7 +97,7 @@ from leafstudio.digitize.segment.foreground import _thresholds as _thresholds
 from leafstudio.digitize.segment.images import WORK_SIDE, coarse_factor
 from leafstudio.digitize.segment.images import _coarse as _coarse
 from leafstudio.digitize.segment.images import _reduced as _reduced
-from leafstudio.digitize.segment.pipeline import leaf_mask, segment_leaves
+from leafstudio.digitize.segment.pipeline import pick_leaf, segment_leaves
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError, pick_region
 from leafstudio.digitize.segment.silhouette import is_two_level
 
@@ -115,7 +115,7 @@ __all__ = [
     "estimate_background",
     "foreground_score",
     "is_two_level",
-    "leaf_mask",
+    "pick_leaf",
     "pick_region",
     "segment_leaves",
 ]

@@ -1,4 +1,4 @@
-"""The segmentation as a whole: :func:`segment_leaves` and :func:`leaf_mask`.
+"""The segmentation as a whole: :func:`segment_leaves` and :func:`pick_leaf`.
 
 Runs the stages of the other modules in the order of the package notes: bed colour and
 cuts, the leaf rule (coarse first on a large scan), clean-up, shadows, distractors.
@@ -32,7 +32,7 @@ from leafstudio.digitize.segment.shadows import _drop_shadow_fringe
 from leafstudio.digitize.segment.silhouette import _two_levels
 
 __all__ = [
-    "leaf_mask",
+    "pick_leaf",
     "segment_leaves",
 ]
 
@@ -81,7 +81,7 @@ def segment_leaves(
 
     See Also
     --------
-    leaf_mask : the one leaf to build a model from.
+    pick_leaf : the one leaf to build a model from.
 
     Notes
     -----
@@ -241,7 +241,7 @@ def _regions(found: list[_Piece], shape: tuple[int, int]) -> list[LeafRegion]:
     ]
 
 
-def leaf_mask(
+def pick_leaf(
     rgb: NDArray[Any],
     *,
     pick: tuple[float, float] | None = None,
@@ -279,7 +279,7 @@ def leaf_mask(
     >>> rr, cc = np.mgrid[:100, :100]
     >>> scan[((rr - 40) / 22) ** 2 + ((cc - 35) / 12) ** 2 < 1] = (50, 120, 40)
     >>> scan[((rr - 80) / 10) ** 2 + ((cc - 75) / 18) ** 2 < 1] = (50, 120, 40)
-    >>> leaf_mask(scan).label, leaf_mask(scan, pick=(95, 95)).bbox
+    >>> pick_leaf(scan).label, pick_leaf(scan, pick=(95, 95)).bbox
     (1, (71, 58, 90, 93))
     """
     regions = segment_leaves(
