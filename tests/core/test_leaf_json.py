@@ -472,5 +472,10 @@ def test_a_number_of_thousands_of_digits_is_one_clear_line(saved: Path, tmp_path
         with pytest.raises(LeafModelError, match=rf"^{broken.name}: ") as raised:
             load_leaf(broken)
         message = str(raised.value)
-        assert "helix_coupling" in message or "thousands of digits" in message
+        if digits == 400:  # parsed: the field is named
+            assert (
+                "motion.helix_coupling: must be finite, got a number of about 401 digits" in message
+            )
+        else:  # beyond Python's int() limit: the parser refuses the file
+            assert "not valid JSON (a number of thousands of digits" in message
         assert "sys.set_int_max_str_digits" not in message and "\n" not in message
