@@ -10,7 +10,7 @@ Image
     Pixels are indexed ``(row, col)``; row grows downwards, col to the right. Pixel
     ``(r, c)`` is the unit square centred on the integer point ``(r, c)``, so its corners are
     at half-integers and the whole image spans ``[-0.5, rows - 0.5] x [-0.5, cols - 0.5]``.
-Leaf frame (paper section 2.2, NOTES.md section 3), in centimetres
+Leaf frame (paper section 2.2; docs/leaf-model.md, "Conventions"), in centimetres
     * origin: the petiole's free end (its base, where it would join the twig); for a leaf
       with no visible petiole, the base of the blade;
     * **Z**: along the petiole towards the blade (see :class:`LeafFrame` for which in-image

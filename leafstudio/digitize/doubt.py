@@ -18,11 +18,10 @@ seen to be wrong, and name each as a :class:`~leafstudio.model.LeafWarning`:
     lines), not a blade. A narrow linear leaf is thin but fills its hull.
 ``regular_pattern``
     Its outlines (outer and holes) have at least :data:`PATTERN_MIN_RIGHT_ANGLES` right-angle
-    corners between long straight edges: a grid, a chart or a checkerboard. Leaves on the
-    project's scans have at most 5 (deep lobes), two straight cuts give 2-4.
+    corners between long straight edges: a grid, a chart or a checkerboard. A leaf's outline has a
+    few at most (deep lobes, straight cuts).
 
-The thresholds were set on the real scans of the test data and the synthetic matrix: none
-of their clean leaves raises a warning (``tests/core/test_doubt.py``).
+docs/digitize.md lists the thresholds' effect on real and synthetic scans.
 """
 
 from __future__ import annotations
@@ -162,9 +161,8 @@ def narrowest_neck(region: LeafRegion) -> tuple[float, float] | None:
     A cut joins the deepest points of two notches of the outline (convexity defects deeper
     than :data:`NECK_MIN_DEPTH` of sqrt(area)), runs inside the leaf and leaves at least
     :data:`MERGE_PART_MIN` of the area on each side. Touching leaves meet in a neck short
-    against the parts it joins (ratio 0.08-0.37 for two synthetic leaves of any shape
-    overlapping by 1-6 px); a lobe meets its blade along a base about as wide as itself
-    (0.55 or more on the project's scans and synthetic leaves).
+    against the parts it joins; a lobe meets its blade along a base about as wide as itself
+    (docs/digitize.md gives the measured ratios of both).
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """The application's state: the leaf's geometry, its wind, how it was digitized, file and undo.
 
-One source of truth, three parts kept apart (ARCHITECTURE.md, "state -> event -> view"):
+One source of truth, three parts kept apart (state -> event -> view):
 
 * the **leaf** (geometry, texture, measurements: what the digitizer made or a file held), with a
   generation number that grows whenever a different leaf arrives;

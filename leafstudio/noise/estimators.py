@@ -80,7 +80,7 @@ def spectral_slope(
     """Spectral exponent beta of a path, from a log-log fit of its Welch power spectrum.
 
     A path with power spectrum ``S(f) ~ f**(-beta)`` gives beta; fBm has beta = 2H + 1
-    (NOTES.md section 2). The spectrum is Welch's average over Hann-windowed, linearly
+    (docs/noise.md). The spectrum is Welch's average over Hann-windowed, linearly
     detrended segments of `nperseg` samples with 50 % overlap; the fit uses the frequencies in
     `band`.
 

@@ -59,7 +59,7 @@ def midpoint_displacement(
     The paper's generator (Lin & He 2007, eq. 2-8): X(0) = 0, X(1) ~ N(0, sigma**2); at level n
     every interval of level n - 1 gets its midpoint set to the mean of its two ends plus a
     Gaussian offset whose variance is eq. (8). Each level is one vectorised step over all its
-    intervals (eq. 3 applied to every interval, as NOTES.md reads it).
+    intervals (eq. 3 applied to every interval, as docs/noise.md reads it).
 
     RMD is exact only at H = 0.5; at other H its increments are not stationary (the dyadic
     "creases"); ``docs/noise.md`` gives the measured bias against :func:`davies_harte`.

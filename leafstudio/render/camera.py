@@ -117,7 +117,7 @@ def motion_envelope_cm(model: LeafModel, *, levels: int = 5) -> F64:
     image, and a projection keeps extreme points extreme, so nothing the framing needs is
     lost), each moved by the rigid transform of eq. (9)-(13) at every combination of the
     channel values ``Nx, Ny, NR`` in ``levels`` evenly spaced steps over [-1, 1] (the
-    channels are bounded by 1, NOTES.md section 3, so W and D of the model's
+    channels are bounded by 1, docs/noise.md, so W and D of the model's
     :class:`MotionParams` bound the motion). The bent petiole lies between its rest and its
     posed position, which are both included.
 

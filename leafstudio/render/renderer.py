@@ -5,7 +5,7 @@ moderngl context, and draws it into whatever framebuffer it is given (an offscre
 framebuffer, Qt's widget framebuffer wrapped by ``ctx.detect_framebuffer``, ...). It imports
 no Qt.
 
-The picture (paper section 1 and 2.2, as NOTES.md reads them):
+The picture (paper section 1 and 2.2, as docs/leaf-model.md's conventions read them):
 
 * The blade is the model's triangulated outline textured with the scan; the scan's alpha
   (the tissue mask) cuts out the true edge, holes and teeth: ``discard`` below 0.5 without

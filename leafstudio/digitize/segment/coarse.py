@@ -81,7 +81,7 @@ def coarse_look(
     preview : ndarray of uint8, shape (H // f, W // f, 3)
         The scan reduced by its :func:`coarse_factor` ``f`` (at least 2): the average of each
         ``f`` x ``f`` block of its pixels. A JPEG decoded at ``1 / f`` scale is one to within
-        a few levels (on the project's scans the regions come out the same, at most a few
+        a few levels (the regions come out the same, at most a few
         pixels differ).
     shape : tuple of int
         ``(H, W)`` of the scan.
