@@ -1,7 +1,8 @@
 """The 3D view: the leaf moving in the wind, in a QOpenGLWidget drawn with moderngl.
 
 Qt's widget framebuffer is not FBO 0: each frame wraps it with
-``ctx.detect_framebuffer(self.defaultFramebufferObject())`` (moderngl's way into a host toolkit's framebuffer). The
+``ctx.detect_framebuffer(self.defaultFramebufferObject())`` (moderngl's way into a host
+toolkit's framebuffer). The
 view follows the shared :class:`~leafstudio.gui.clock.AnimationClock`, draws the document's
 leaf (by its generation number, never by object identity) and the wind of
 :class:`~leafstudio.gui.live_motion.LiveMotion`. In split mode it shows the same wind with and

@@ -1,6 +1,7 @@
 """The leaf's pose at time t: the paper's eq. (9)-(13) and the rigid transform they make.
 
-The leaf's local frame (docs/leaf-model.md, "Conventions"): origin at the petiole base, X across the blade,
+The leaf's local frame (docs/leaf-model.md, "Conventions"): origin at the petiole base, X
+across the blade,
 Y the blade's normal, Z along the petiole. As LeafStudio reads the paper:
 
 - x(t) = Wx Nx(t), eq. (9): the swing toward +-X, a rotation about Y;

@@ -22,7 +22,8 @@ How a channel is built (``docs/noise.md`` has the derivation and the measured fi
    ``N = G / sqrt(K**2 + G**2)`` with K = 1.5 (so 1, 2, 3 standard deviations read 0.55, 0.80,
    0.89). W and D in the motion model are therefore true maxima, never exceeded.
 
-Time is read as docs/noise.md reads the paper, ``u = (t + phase_s) / period_s``: `phase_s` shifts the
+Time is read as docs/noise.md reads the paper, ``u = (t + phase_s) / period_s``: `phase_s`
+shifts the
 signal in time, and `period_s` is the channel's time scale, the longest time over which the
 noise keeps wandering one way (the generated fBm segment spans four periods, of which the
 running mean keeps the structure below one period). A longer period stretches the same

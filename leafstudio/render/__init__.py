@@ -10,7 +10,8 @@
   EGL context: :func:`render_still`, :func:`render_clip`.
 
 This layer imports the model, motion, geometry and numpy, never Qt or OpenCV
-(the import-linter contracts in pyproject.toml). The GLSL lives in ``shaders/`` and is loaded by name
+(the import-linter contracts in pyproject.toml). The GLSL lives in ``shaders/`` and is
+loaded by name
 (:func:`~leafstudio.render.shaders.shader_source`).
 """
 
