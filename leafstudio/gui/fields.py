@@ -1,8 +1,14 @@
 """How each MotionParams field appears in the UI: label, user unit, range and tooltip.
 
 The object names in ``ui/params_panel.ui`` are derived from the field paths here
-(``channel_x.hurst`` -> ``spin_channel_x__hurst``, ``slider_channel_x__hurst``), so the
-binding helper (:mod:`leafstudio.gui.binding`) needs no hand-written slot per control.
+(``channel_x.hurst`` -> ``label_channel_x__hurst``, ``spin_channel_x__hurst``,
+``slider_channel_x__hurst``), so the binding helper (:mod:`leafstudio.gui.binding`) needs no
+hand-written slot per control.
+
+This module is the one source of each field's label, unit, ranges, step, decimals and
+tooltip, and of the channel group titles: the ``.ui`` file holds the layout and the object
+names only, and :func:`leafstudio.gui.params_panel.show_field_specs` gives the widgets these
+values when the panel is made.
 """
 
 from __future__ import annotations
@@ -10,7 +16,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from leafstudio.noise.channel import METHODS
+from leafstudio.motion.params import MAX_SHIFT_CM
+from leafstudio.noise.channel import MAX_PERIOD_S, MAX_PHASE_S, METHODS, MIN_PERIOD_S
+
+__all__ = ["CHANNELS", "DEG", "FIELDS", "METHOD_CHOICES", "SLIDER_STEPS", "FieldSpec"]
 
 
 @dataclass(frozen=True)
@@ -27,16 +36,23 @@ class FieldSpec:
         Suffix in the spin box, in user units (degrees, cm, s).
     scale : float
         ``ui_value = stored_value * scale`` (180/pi for angles kept in radians).
-    minimum, maximum, step : float
-        Range and single step in user units.
+    minimum, maximum : float
+        The slider's span in user units (the useful range), and the spin box's range unless
+        `box_range` widens it.
+    step : float
+        The spin box's single step in user units.
     decimals : int
-        Decimals shown; 0 makes an integer spin box (the seed).
+        Decimals the spin box shows; 0 for the integer seed box (which shows every digit).
     tooltip : str
         The paper's equation the field enters.
     kind : str
         ``"number"`` (slider + spin box), ``"integer"`` (spin box) or ``"choice"`` (combo).
     channel : str
         The noise channel's short name (``"Nx"``) for a channel setting, else "".
+    box_range : tuple of float, optional
+        The spin box's (minimum, maximum) in user units when it is wider than the slider's
+        span: every value the model can hold (shifts to 100 cm, periods and phases to an
+        hour), so that the box shows each one as it is.
     """
 
     path: str
@@ -50,6 +66,12 @@ class FieldSpec:
     tooltip: str
     kind: str = "number"
     channel: str = ""
+    box_range: tuple[float, float] | None = None
+
+    @property
+    def spin_range(self) -> tuple[float, float]:
+        """The spin box's (minimum, maximum) in user units: `box_range`, else the slider's."""
+        return self.box_range if self.box_range is not None else (self.minimum, self.maximum)
 
     @property
     def name(self) -> str:
@@ -108,6 +130,7 @@ _TOP = (
         0.05,
         2,
         "Dx, eq. (11): Sx(t) = Dx·Nx(t), the largest displacement along X.",
+        box_range=(0.0, MAX_SHIFT_CM),
     ),
     FieldSpec(
         "max_shift_y_cm",
@@ -119,6 +142,7 @@ _TOP = (
         0.05,
         2,
         "Dy, eq. (12): Sy(t) = Dy·Ny(t), the largest displacement along Y.",
+        box_range=(0.0, MAX_SHIFT_CM),
     ),
     FieldSpec(
         "helix_coupling",
@@ -133,6 +157,7 @@ _TOP = (
     ),
 )
 
+#: The three channels: (MotionParams field, title of their group box ``group_<field>``).
 CHANNELS = (
     ("channel_x", "Nx (swing, eq. 9 and 11)"),
     ("channel_y", "Ny (flap, eq. 10 and 12)"),
@@ -167,6 +192,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             1,
             f"Time scale of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
             channel=name,
+            box_range=(MIN_PERIOD_S, MAX_PERIOD_S),
         ),
         FieldSpec(
             f"{channel}.phase_s",
@@ -179,6 +205,7 @@ def _channel_fields(channel: str, title: str) -> tuple[FieldSpec, ...]:
             1,
             f"Time offset of {name}: N(t) = noise((t + phase)/period) in eq. (9)-(13).",
             channel=name,
+            box_range=(0.0, MAX_PHASE_S),
         ),
         FieldSpec(
             f"{channel}.seed",

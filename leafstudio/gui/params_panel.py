@@ -1,7 +1,9 @@
 """The motion-parameter panel: every MotionParams field, presets and an overall wind strength.
 
-The layout is ``ui/params_panel.ui`` (loaded at runtime with QUiLoader); its controls are bound
-to the document by object name (:func:`leafstudio.gui.binding.bind_fields`).
+The layout is ``ui/params_panel.ui`` (loaded at runtime with QUiLoader); each field's label,
+range, step, decimals, unit and tooltip come from its :class:`~leafstudio.gui.fields.FieldSpec`
+(:func:`show_field_specs`), and its controls are bound to the document by object name
+(:func:`leafstudio.gui.binding.bind_fields`).
 """
 
 from __future__ import annotations
@@ -9,7 +11,10 @@ from __future__ import annotations
 from PySide6.QtCore import QSignalBlocker, Signal
 from PySide6.QtWidgets import (
     QComboBox,
+    QDoubleSpinBox,
+    QGroupBox,
     QInputDialog,
+    QLabel,
     QScrollArea,
     QSlider,
     QSpinBox,
@@ -20,6 +25,7 @@ from PySide6.QtWidgets import (
 
 from leafstudio.gui.binding import FieldBinding, bind_fields
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.fields import CHANNELS, FIELDS, FieldSpec
 from leafstudio.gui.presets import (
     BUILTIN_PRESETS,
     delete_user_preset,
@@ -29,7 +35,44 @@ from leafstudio.gui.presets import (
 from leafstudio.gui.uifile import child as _child
 from leafstudio.gui.uifile import load_ui
 
+__all__ = ["ParamsPanel", "show_field_specs"]
+
 _CUSTOM = "(custom)"
+
+
+def show_field_specs(root: QWidget, specs: tuple[FieldSpec, ...] = FIELDS) -> None:
+    """Give each field's widgets under `root` what its FieldSpec says they show.
+
+    For every spec, ``label_<suffix>`` gets the label and tooltip; ``slider_<suffix>``,
+    ``spin_<suffix>`` and ``combo_<suffix>`` (those present) get the tooltip; a
+    ``QDoubleSpinBox`` also gets the decimals, the range (:attr:`FieldSpec.spin_range`), the
+    single step and the unit as its suffix. The seed boxes keep their own 64-bit range. Each
+    ``group_<channel>`` box gets its title from :data:`~leafstudio.gui.fields.CHANNELS`.
+    Call it before binding (:func:`~leafstudio.gui.binding.bind_fields`), so that the first
+    value shown is clamped to the right range.
+
+    Raises
+    ------
+    LookupError
+        When a field has no label, or a channel no group box, under `root`.
+    """
+    for spec in specs:
+        suffix = spec.object_suffix
+        label = _child(root, QLabel, f"label_{suffix}")
+        label.setText(spec.label)
+        label.setToolTip(spec.tooltip)
+        for prefix in ("slider", "spin", "combo"):
+            widget = root.findChild(QWidget, f"{prefix}_{suffix}")
+            if widget is not None:
+                widget.setToolTip(spec.tooltip)
+        spin = root.findChild(QDoubleSpinBox, f"spin_{suffix}")
+        if spin is not None:
+            spin.setDecimals(spec.decimals)  # first: the range is rounded to the decimals
+            spin.setRange(*spec.spin_range)
+            spin.setSingleStep(spec.step)
+            spin.setSuffix(spec.unit)
+    for channel, title in CHANNELS:
+        _child(root, QGroupBox, f"group_{channel}").setTitle(title)
 
 
 class ParamsPanel(QWidget):
@@ -62,6 +105,7 @@ class ParamsPanel(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(scroll)
 
+        show_field_specs(self.form)
         self.bindings: dict[str, FieldBinding] = bind_fields(self.form, document)
         for binding in self.bindings.values():
             binding.rejected.connect(self.rejected)

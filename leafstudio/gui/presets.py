@@ -1,4 +1,9 @@
-"""Wind presets: built-in (calm, breeze, gusty, storm) and the user's own, kept in QSettings."""
+"""Wind presets: built-in (calm, breeze, gusty, storm) and the user's own, kept in QSettings.
+
+A user preset is stored as the JSON text of ``motion_to_dict(params, channel_keys="field")``
+(:mod:`leafstudio.motion.codec`): the form :meth:`MotionParams.as_dict` has always given, so
+presets saved by earlier versions load, and these load in them.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +14,17 @@ from typing import Any
 
 from PySide6.QtCore import QSettings
 
-from leafstudio.motion import MotionParams
+from leafstudio.motion import MotionParams, motion_from_dict, motion_to_dict
 from leafstudio.noise import NoiseChannel
+
+__all__ = [
+    "BUILTIN_PRESETS",
+    "delete_user_preset",
+    "params_from_dict",
+    "params_to_dict",
+    "save_user_preset",
+    "user_presets",
+]
 
 _SETTINGS_GROUP = "presets"
 
@@ -44,21 +58,21 @@ BUILTIN_PRESETS: dict[str, MotionParams] = {
 }
 
 
-def params_from_dict(data: dict[str, Any]) -> MotionParams:
-    """Inverse of :meth:`MotionParams.as_dict`.
+def params_to_dict(params: MotionParams) -> dict[str, Any]:
+    """The stored form of a preset: :func:`leafstudio.motion.motion_to_dict`, field-keyed."""
+    return motion_to_dict(params, channel_keys="field")
+
+
+def params_from_dict(data: Any) -> MotionParams:
+    """Inverse of :func:`params_to_dict` (and of :meth:`MotionParams.as_dict`).
 
     Raises
     ------
-    ValueError
-        When a value is missing or out of range.
+    leafstudio.motion.MotionDictError
+        A ValueError naming the field (``preset.channel_x.hurst: ...``) when a value is
+        missing, unknown, of the wrong type or out of range.
     """
-    try:
-        values = dict(data)
-        for name in ("channel_x", "channel_y", "channel_roll"):
-            values[name] = NoiseChannel(**values[name])
-        return MotionParams(**values)
-    except (KeyError, TypeError) as error:
-        raise ValueError(f"preset: {error}") from error
+    return motion_from_dict(data, "preset", channel_keys="field")
 
 
 def user_presets() -> dict[str, MotionParams]:
@@ -78,7 +92,7 @@ def user_presets() -> dict[str, MotionParams]:
 def save_user_preset(name: str, params: MotionParams) -> None:
     """Store `params` as the user preset `name` (replacing one of that name)."""
     settings = QSettings()
-    settings.setValue(f"{_SETTINGS_GROUP}/{name}", json.dumps(params.as_dict()))
+    settings.setValue(f"{_SETTINGS_GROUP}/{name}", json.dumps(params_to_dict(params)))
     settings.sync()
 
 

@@ -60,8 +60,7 @@ from leafstudio.model import (
     ScaleInfo,
     SourceScan,
 )
-from leafstudio.motion import MotionParams
-from leafstudio.noise import METHODS, NoiseChannel
+from leafstudio.motion import MotionDictError, MotionParams, motion_from_dict, motion_to_dict
 
 FORMAT = "leafstudio.leaf"
 #: The version :func:`save_leaf` writes.
@@ -86,16 +85,6 @@ DATA_URI_PREFIX = "data:image/png;base64,"
 TEXTURE_NAME = "{stem}.texture-{digest}.png"
 
 TextureMode = Literal["embedded", "external"]
-
-_CHANNELS = (("x", "channel_x"), ("y", "channel_y"), ("roll", "channel_roll"))
-_AMPLITUDES = (
-    "max_angle_x_rad",
-    "max_angle_y_rad",
-    "max_roll_rad",
-    "max_shift_x_cm",
-    "max_shift_y_cm",
-    "helix_coupling",
-)
 
 
 def schema() -> dict[str, Any]:
@@ -185,25 +174,10 @@ def model_to_json(model: LeafModel, folder: Path, texture: dict[str, Any]) -> di
             "tip_px": list(marks.tip_px),
             "midrib_px": marks.midrib_px.tolist(),
         },
-        "motion": motion_to_json(model.motion),
+        "motion": motion_to_dict(model.motion),
         "warnings": [{"code": w.code, "message": w.message} for w in model.warnings],
         "texture": texture,
     }
-
-
-def motion_to_json(params: MotionParams) -> dict[str, Any]:
-    """The ``"motion"`` object: the six amplitudes and the three channels x, y, roll."""
-    out: dict[str, Any] = {name: getattr(params, name) for name in _AMPLITUDES}
-    for key, field_name in _CHANNELS:
-        channel: NoiseChannel = getattr(params, field_name)
-        out[key] = {
-            "hurst": channel.hurst,
-            "period_s": channel.period_s,
-            "phase_s": channel.phase_s,
-            "seed": channel.seed,
-            "method": channel.method,
-        }
-    return out
 
 
 def encode_png(rgba: NDArray[np.uint8]) -> bytes:
@@ -600,7 +574,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     petiole = _read_petiole(reader, top["petiole"])
     measurements = _read_measurements(reader, top["measurements"])
     landmarks = _read_landmarks(reader, top["landmarks"])
-    motion = read_motion(reader, top["motion"], "motion")
+    motion = _read_motion(reader, top["motion"])
     warnings = _read_warnings(reader, top.get("warnings", []))
     rgba, origin = _read_texture(reader, top["texture"], folder, version)
     with _section(reader, "measurements.unit"):
@@ -875,34 +849,12 @@ def _read_landmarks(reader: _Reader, value: Any) -> Landmarks:
         )
 
 
-def read_motion(reader: _Reader, value: Any, where: str) -> MotionParams:
-    """The ``"motion"`` object as MotionParams (errors at ``motion.<field>``)."""
-    m = reader.obj(value, where, (*_AMPLITUDES, "x", "y", "roll"))
-    amplitudes: dict[str, Any] = {
-        name: reader.real(m[name], f"{where}.{name}") for name in _AMPLITUDES
-    }
-    channels: dict[str, Any] = {}
-    for key, field_name in _CHANNELS:
-        at = f"{where}.{key}"
-        c = reader.obj(m[key], at, ("hurst", "period_s", "phase_s", "seed", "method"))
-        method = c["method"]
-        if method not in METHODS:
-            raise reader.error(
-                f"{at}.method", f"must be one of {', '.join(METHODS)}, got {_kind(method)}"
-            )
-        hurst = reader.real(c["hurst"], f"{at}.hurst")
-        if not 0.0 < hurst < 1.0:
-            raise reader.error(f"{at}.hurst", f"must be in (0, 1), got {c['hurst']!r}")
-        period = reader.real(c["period_s"], f"{at}.period_s", minimum=0.0, exclusive_minimum=True)
-        phase = reader.real(c["phase_s"], f"{at}.phase_s", minimum=0.0)
-        seed = reader.integer(c["seed"], f"{at}.seed", minimum=0, maximum=2**63 - 1)
-        with _section(reader, at):
-            channels[field_name] = NoiseChannel(hurst, period, phase, seed, method)
+def _read_motion(reader: _Reader, value: Any) -> MotionParams:
+    """The ``"motion"`` object, read by :func:`leafstudio.motion.motion_from_dict`."""
     try:
-        return MotionParams(**amplitudes, **channels)
-    except ValueError as error:
-        field = str(error).split(":", 1)[0]
-        raise reader.error(f"{where}.{field}", str(error).split(":", 1)[-1].strip()) from error
+        return motion_from_dict(value, "motion")
+    except MotionDictError as error:  # its path, e.g. motion.x.hurst, names the field
+        raise reader.error(error.where, error.reason) from error
 
 
 def _read_texture(

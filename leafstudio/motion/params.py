@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from leafstudio._checks import check_finite
 from leafstudio.noise import NoiseChannel
+
+__all__ = ["MAX_ANGLE_RAD", "MAX_HELIX_COUPLING", "MAX_SHIFT_CM", "MotionParams"]
 
 #: Largest swing, flap or roll amplitude accepted, in radians (a quarter turn).
 MAX_ANGLE_RAD = math.pi / 2
@@ -94,21 +96,14 @@ class MotionParams:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain-data form: amplitudes as floats, channels as dicts of their five settings."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, NoiseChannel):
-                out[f.name] = {
-                    "hurst": value.hurst,
-                    "period_s": value.period_s,
-                    "phase_s": value.phase_s,
-                    "seed": value.seed,
-                    "method": value.method,
-                }
-            else:
-                out[f.name] = value
-        return out
+        """Plain-data form keyed by field name: amplitudes as floats, channels as dicts.
+
+        The same as ``motion_to_dict(self, channel_keys="field")``
+        (:mod:`leafstudio.motion.codec`, which also reads it back).
+        """
+        from leafstudio.motion.codec import motion_to_dict  # codec imports this module
+
+        return motion_to_dict(self, channel_keys="field")
 
 
 def _amplitude(value: float, name: str, maximum: float) -> float:
