@@ -68,18 +68,15 @@ def stages(path: Path) -> list[tuple[str, float]]:
         out.append(("petiole", time.perf_counter() - t))
         del split
         t = time.perf_counter()
-        if factor == 1:
-            build.model_from_region(scan, region, scale)
-        else:  # (a region of the working copy)
-            build._model_from_region(
-                scan,
-                factor,
-                region,
-                lambda: build._Job.done(scale),
-                pool,
-                tolerance_mm=None,
-                motion=None,
-            )
+        build._model_from_region(  # (a region of the working copy)
+            scan,
+            factor,
+            region,
+            lambda: build._Job.done(scale),
+            pool,
+            tolerance_mm=None,
+            motion=None,
+        )
         out.append(("model (petiole again, outline, mesh, texture)", time.perf_counter() - t))
     return out
 

@@ -1,9 +1,11 @@
-"""A leaf scan becomes a leaf model: the digitizer's stages put together.
+"""A leaf scan becomes a leaf model: the digitizer's stages, scheduled on two threads.
 
 read (:mod:`.read`) -> segment (:mod:`.segment`) -> scale (:mod:`.scale`) -> petiole and blade
 (:mod:`.petiole`) -> outline polygon (:mod:`leafstudio.geometry.outline`) -> lamina mesh
 (:mod:`leafstudio.geometry.mesh`) -> texture (:mod:`.texture`) -> :class:`~leafstudio.model.
-LeafModel`, with measurements and the landmarks drawn over the scan.
+LeafModel`, with measurements and the landmarks drawn over the scan. This module decides what
+runs where (the build's second thread takes the scale and the texture); the model itself is
+put together from the stages' parts by :func:`~leafstudio.digitize.assemble.assemble_model`.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
 from leafstudio.digitize.doubt import region_warnings
-from leafstudio.digitize.petiole import PetioleSplit, split_component, split_petiole
+from leafstudio.digitize.petiole import split_component, split_petiole
 from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
 from leafstudio.digitize.segment import (
@@ -32,22 +35,14 @@ from leafstudio.digitize.segment import (
     pick_region,
     segment_leaves,
 )
-from leafstudio.digitize.texture import TextureParts, texture_coordinates, texture_parts
-from leafstudio.digitize.work import reduced, to_scan_px, work_factor
+from leafstudio.digitize.texture import TextureParts, texture_parts
+from leafstudio.digitize.work import reduced, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
-from leafstudio.model import (
-    LaminaMesh,
-    Landmarks,
-    LeafFrame,
-    LeafModel,
-    Measurements,
-    Petiole,
-    ScaleInfo,
-    SourceScan,
-    nominal_px_per_cm,
-)
+from leafstudio.model import LeafModel, SourceScan
 from leafstudio.motion import MotionParams
+
+__all__ = ["Progress", "ScanInput", "build_leaf", "build_leaves"]
 
 #: ``progress(fraction, stage)``: called as the stages of a build complete.
 Progress = Callable[[float, str], None]
@@ -85,9 +80,9 @@ def build_leaf(
         ``progress(fraction, stage)`` after each stage.
     full_resolution : bool, keyword-only, optional
         Segment, split and outline a scan over
-        :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` at its own resolution too, not
-        on a reduced working copy (:mod:`~leafstudio.digitize.work`; slower, and the same
-        to a fraction of a percent on the project's scans).
+        :data:`~leafstudio.digitize.work.WORKING_COPY_MAX_PIXELS` at its own resolution
+        too, not on a reduced working copy (:mod:`~leafstudio.digitize.work`; slower, and
+        the same to a fraction of a percent on the project's scans).
 
     Returns
     -------
@@ -109,7 +104,7 @@ def build_leaf(
     NumPy and shapely release the GIL, so the two overlap on a two-core machine. Before
     that, a large JPEG is decoded on the second thread while the segmentation's coarse half
     is done on a copy of it decoded at a reduced scale, and a scan over
-    :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` is segmented on its working copy
+    :data:`~leafstudio.digitize.work.WORKING_COPY_MAX_PIXELS` is segmented on its working copy
     (:func:`~leafstudio.digitize.read.read_scan_staged`).
 
     Examples
@@ -199,7 +194,7 @@ def _read_and_segment(
     (:mod:`~leafstudio.digitize.work`): their regions are in its pixels. A large JPEG is
     looked at while the full picture is decoded in ``pool``
     (:func:`~leafstudio.digitize.read.read_scan_staged`), the two overlapping on two
-    cores: one past :data:`~leafstudio.digitize.work.WORK_MAX_PIXELS` is decoded at its
+    cores: one past :data:`~leafstudio.digitize.work.WORKING_COPY_MAX_PIXELS` is decoded at its
     working scale and segmented; a smaller one decoded at its coarse scale and given the
     segmentation's coarse half (:func:`~leafstudio.digitize.segment.coarse_look`).
     """
@@ -358,38 +353,6 @@ def _pick_region(
     return pick_region(regions, ((row - half) / factor, (col - half) / factor))
 
 
-def scale_info(estimate: ScaleEstimate, nominal_px_per_cm: float) -> ScaleInfo:
-    """The model's scale record of a scale estimate (unknown -> nominal geometry)."""
-    if estimate.px_per_cm is None:
-        unknown = ScaleInfo.unknown(nominal_px_per_cm)
-        return ScaleInfo(None, "none", f"{estimate.note} {unknown.note}".strip())
-    return ScaleInfo(estimate.px_per_cm, estimate.source, estimate.note)
-
-
-def model_from_region(
-    scan: Scan,
-    region: LeafRegion,
-    scale: ScaleEstimate,
-    *,
-    tolerance_mm: float | None = None,
-    motion: MotionParams | None = None,
-) -> LeafModel:
-    """The leaf model of one segmented leaf (the stages after segmentation and scale).
-
-    ``region`` is one of ``segment_leaves(scan.rgb)`` (found at the scan's resolution).
-    """
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        return _model_from_region(
-            scan,
-            1,
-            region,
-            lambda: _Job.done(scale),
-            pool,
-            tolerance_mm=tolerance_mm,
-            motion=motion,
-        )
-
-
 def _model_from_region(
     scan: Scan,
     factor: int,
@@ -400,31 +363,19 @@ def _model_from_region(
     tolerance_mm: float | None,
     motion: MotionParams | None,
 ) -> LeafModel:
-    """:func:`model_from_region` of a region found at working ``factor``.
+    """The leaf model of one region found at working ``factor``: its stages, scheduled.
 
-    The scale comes from ``scale_job()``, asked for before the texture is queued in ``pool``
-    (made there when the region is one piece: it needs only the leaf's tissue, which is then
-    all of the region).
+    The stages after segmentation run on the leaf's neighbourhood, and
+    :func:`~leafstudio.digitize.assemble.assemble_model` puts their parts together. The scale
+    comes from ``scale_job()``, asked for before the texture is queued in ``pool`` (made
+    there when the region is one piece: it needs only the leaf's tissue, which is then all of
+    the region); what the other thread has not started when this one is done with the
+    geometry is made here (:meth:`_Job.steal`).
     """
     # Work on the leaf's neighbourhood, not the whole page.
-    pad = 8
-    rows, cols = region.image_shape
-    r0, c0, r1, c1 = region.bbox
-    r0, c0, r1, c1 = max(0, r0 - pad), max(0, c0 - pad), min(rows, r1 + pad), min(cols, c1 + pad)
-    offset = np.array([r0, c0], dtype=np.float64)
-    tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
-    rr, cc = region.slices
-    tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
+    (r0, c0, r1, c1), tissue = _neighbourhood(region)
     # The texture is cut from the scan itself (at the working copy's box).
     rgb = scan.rgb[factor * r0 : factor * r1, factor * c0 : factor * c1]
-
-    def scan_px(points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Points of the leaf's neighbourhood (working pixels) in the scan's pixels."""
-        return to_scan_px(points + offset, factor)
-
-    def scan_point(point: tuple[float, float]) -> tuple[float, float]:
-        row, col = scan_px(np.asarray([point], dtype=np.float64))[0]
-        return (float(row), float(col))
 
     def parts_of(leaf: NDArray[np.bool_]) -> TextureParts:
         return texture_parts(rgb, leaf, factor)
@@ -440,6 +391,7 @@ def _model_from_region(
     texture = None if colour is None else _Job(pool, lambda: colour.result().rgba())
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
+        rr, cc = region.slices
         origin = (rr.start - r0, cc.start - c0)
         split = split_component(region.crop_mask, region.crop_filled, origin, tissue.shape)
     else:
@@ -452,94 +404,51 @@ def _model_from_region(
         _outer_contour(split.blade_mask),
         split.blade_mask,
         tolerance_mm=tolerance_mm,
-        px_per_cm=None if scale is None else _geometric_px_per_cm(scale, split, factor) / factor,
+        px_per_cm=None if scale is None else geometric_px_per_cm(scale, split, factor) / factor,
     )
-    vertices_local, triangles = triangulate_lamina(outline.polygon)
-    leaf_contour, filled_area_px = _outline_and_filled_area(leaf)
+    vertices_px, triangles = triangulate_lamina(outline.polygon)
+    outer = leaf_outline(leaf)
     # What the other thread has not started yet is done here.
     if not scale_queued.steal() and texture is not None:
         texture.steal()
     if scale is None:
         scale = scale_queued.result()
-    geometric_px_per_cm = _geometric_px_per_cm(scale, split, factor)
-    frame = LeafFrame(scan_point(split.base_px), split.axis_px, geometric_px_per_cm)
-    petiole = _petiole(split, frame, scan_px, factor)
-    # Only the mesh's texture coordinates wait for the texture (made on the other thread).
+    # Only the texture, made on the other thread, is waited for.
     if colour is None or texture is None:
         parts = parts_of(leaf)
         rgba = parts.rgba()
     else:
         parts, rgba = colour.result(), texture.result()
-    texture_origin = (parts.origin[0] + factor * r0, parts.origin[1] + factor * c0)
-    vertices_px = scan_px(vertices_local)
-    mesh = LaminaMesh(
-        frame.to_leaf_cm(vertices_px),
-        texture_coordinates(vertices_px, texture_origin, rgba.shape),
-        triangles,
-    )
-    area = float(factor * factor)
-    measurements = Measurements.from_px(
-        blade_length_px=split.blade_length_px * factor,
-        blade_width_px=split.blade_width_px * factor,
-        tissue_area_px=float(np.count_nonzero(leaf)) * area,
-        filled_area_px=filled_area_px * area,
-        perimeter_px=_perimeter_px(leaf_contour) * factor,
-        petiole_length_px=split.length_px * factor,
-        px_per_cm=scale.px_per_cm,
-    )
-    landmarks = Landmarks(
-        contour_px=scan_px(leaf_contour),
-        polygon_px=scan_px(outline.exterior_px),
-        petiole_centreline_px=scan_px(split.centreline_px)
-        if split.centreline_px.size
-        else split.centreline_px,
-        junction_px=scan_point(split.junction_px),
-        base_px=frame.base_px,
-        tip_px=scan_point(split.tip_px),
-        midrib_px=scan_px(split.midrib_px),
-        polygon_holes_px=tuple(scan_px(h) for h in outline.holes_px),
-    )
-    return LeafModel(
-        outline_cm=frame.to_leaf_cm(scan_px(outline.exterior_px)),
-        mesh=mesh,
-        petiole=petiole,
+    return assemble_model(
+        split=split,
+        outline=outline,
+        vertices_px=vertices_px,
+        triangles=triangles,
+        leaf=outer,
+        texture=parts,
         texture_rgba=rgba,
-        measurements=measurements,
-        scale=scale_info(scale, geometric_px_per_cm),
+        scale=scale,
         source=SourceScan(
             None if scan.path is None else str(scan.path), (scan.height, scan.width), scan.sha256
         ),
-        landmarks=landmarks,
-        frame=frame,
-        motion=MotionParams() if motion is None else motion,
-        texture_origin_px=texture_origin,
+        factor=factor,
+        origin_px=(r0, c0),
         warnings=region_warnings(region),
+        motion=motion,
     )
 
 
-def _geometric_px_per_cm(scale: ScaleEstimate, split: PetioleSplit, factor: int) -> float:
-    """The scan's px/cm, or a nominal one from the blade's length when it is unknown."""
-    return scale.px_per_cm or nominal_px_per_cm(max(split.blade_length_px * factor, 1.0))
-
-
-def _petiole(
-    split: PetioleSplit,
-    frame: LeafFrame,
-    scan_px: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    factor: int,
-) -> Petiole:
-    if not split.present:
-        return Petiole.absent()
-    line = frame.to_leaf_cm(scan_px(split.centreline_px))
-    s = frame.px_per_cm / factor  # working px per cm
-    return Petiole(
-        True,
-        float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()),
-        split.base_width_px / 2 / s,
-        split.top_width_px / 2 / s,
-        line,
-        stacks=min(64, max(8, round(split.length_px / max(split.mean_width_px, 1.0)))),
-    )
+def _neighbourhood(
+    region: LeafRegion, pad: int = 8
+) -> tuple[tuple[int, int, int, int], NDArray[np.bool_]]:
+    """The box ``(r0, c0, r1, c1)`` of a region grown by ``pad`` (in its image), its tissue."""
+    rows, cols = region.image_shape
+    r0, c0, r1, c1 = region.bbox
+    r0, c0, r1, c1 = max(0, r0 - pad), max(0, c0 - pad), min(rows, r1 + pad), min(cols, c1 + pad)
+    tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+    rr, cc = region.slices
+    tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
+    return (r0, c0, r1, c1), tissue
 
 
 def _outer_contour(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -549,34 +458,3 @@ def _outer_contour(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
         raise NoLeafFoundError("the leaf mask is empty")
     longest = max(contours, key=len)
     return longest[:, 0, ::-1].astype(np.float64)
-
-
-def _outline_and_filled_area(mask: NDArray[np.bool_]) -> tuple[NDArray[np.float64], float]:
-    """The longest outer contour and the pixel count of the outline's interior.
-
-    As :func:`_outer_contour`, and the pixels inside all outer contours (holes filled), from
-    one tracing.
-    """
-    contours, _ = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        raise NoLeafFoundError("the leaf mask is empty")
-    filled = np.zeros(mask.shape, dtype=np.uint8)
-    cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
-    longest = max(contours, key=len)
-    return longest[:, 0, ::-1].astype(np.float64), float(cv2.countNonZero(filled))
-
-
-def _perimeter_px(contour_px: NDArray[np.float64]) -> float:
-    """Perimeter of the outer boundary, from the pixel-centre contour smoothed over 3 px.
-
-    A raw 8-connected pixel contour overstates a smooth edge's length by up to ~8 %
-    (staircase); a light smoothing along the contour removes most of that bias.
-    """
-    n = contour_px.shape[0]
-    if n < 3:
-        return 0.0
-    kernel = np.ones(5) / 5.0
-    padded = np.concatenate([contour_px[-2:], contour_px, contour_px[:2]])
-    smooth = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)], axis=1)
-    closed = np.concatenate([smooth, smooth[:1]])
-    return float(np.linalg.norm(np.diff(closed, axis=0), axis=1).sum())

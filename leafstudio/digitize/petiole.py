@@ -3,7 +3,7 @@
 The petiole is a thin, elongated, roughly constant-width protrusion of the tissue. It is
 found on the medial axis of the leaf with its holes filled (holes do not change the outline,
 and specks of background inside the tissue would pinch the distance transform): a skeleton
-(computed at a working resolution of at most :data:`WORK_MAX_PX` pixels, for speed) is turned
+(computed on a copy at most :data:`SKELETON_MAX_SIDE_PX` pixels a side, for speed) is turned
 into a graph, and from every free end of the skeleton the path towards the blade's centre
 (the skeleton point farthest from the background) is followed while the local width
 ``2 d - 1`` (``d`` = Euclidean distance to the background, pixel-centre convention) stays
@@ -55,8 +55,9 @@ from skimage.morphology import skeletonize
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: Longest side (px) of the working image the skeleton is computed on.
-WORK_MAX_PX = 800
+#: Longest side (px) of the reduced copy of a leaf its skeleton is computed on (a larger
+#: tissue image over twice that is first searched for its leaf on a copy this size).
+SKELETON_MAX_SIDE_PX = 800
 #: Width (relative to the blade's widest inscribed disc) above which tissue is blade.
 DEFAULT_MAX_WIDTH_RATIO = 0.2
 #: A petiole is at least this many times as long as it is wide.
@@ -81,7 +82,7 @@ __all__ = [
     "MAX_TAPER_SLOPE",
     "MIN_END_RATIO",
     "MIN_UNIFORMITY",
-    "WORK_MAX_PX",
+    "SKELETON_MAX_SIDE_PX",
     "PetioleSplit",
     "split_component",
     "split_petiole",
@@ -410,10 +411,10 @@ def _leaf_crop(tissue: NDArray[np.uint8], pad: int) -> tuple[NDArray[np.uint8], 
         return np.pad(tissue[y : y + bh, x : x + bw] > 0, pad).view(np.uint8), (y - pad, x - pad)
     h, w = tissue.shape
     r0, r1, c0, c1 = 0, h, 0, w
-    if max(h, w) > 2 * WORK_MAX_PX:
+    if max(h, w) > 2 * SKELETON_MAX_SIDE_PX:
         # Locate the leaf on a coarse copy first ("any tissue" keeps connectivity), so the
         # full-resolution labelling only runs over the leaf's box.
-        f = WORK_MAX_PX / max(h, w)
+        f = SKELETON_MAX_SIDE_PX / max(h, w)
         size = (max(1, round(w * f)), max(1, round(h * f)))
         coarse = (cv2.resize(tissue, size, interpolation=cv2.INTER_AREA) > 0).view(np.uint8)
         n, _, stats, _ = cv2.connectedComponentsWithStats(coarse, connectivity=8)
@@ -445,14 +446,13 @@ class _Candidate:
 def _find_petiole(
     crop: NDArray[np.uint8], max_width_ratio: float, min_elongation: float
 ) -> _Candidate | None:
+    """The longest petiole-like path of the crop's working copy's skeleton, if any.
+
+    Every free end of the skeleton is followed towards the blade's centre (:class:`_Tree`);
+    the longest path whose width profile passes :func:`_is_petiole` wins.
+    """
     h, w = crop.shape
-    scale = min(1.0, WORK_MAX_PX / max(h, w))
-    if scale < 1.0:
-        size = (max(1, round(w * scale)), max(1, round(h * scale)))
-        small = cv2.resize(crop * np.uint8(255), size, interpolation=cv2.INTER_AREA) > 127
-        small = _largest_component(small.view(np.uint8)).view(bool)
-    else:
-        small = crop.view(bool)
+    small = _skeleton_copy(crop)
     sy, sx = small.shape[0] / h, small.shape[1] / w
     if small.sum() < 16:
         return None
@@ -461,59 +461,120 @@ def _find_petiole(
     rr, cc, graph = _skeleton_graph(skeleton)
     if rr.size < 8:
         return None
-    node_width = np.asarray(2.0 * dist[rr, cc] - 1.0, dtype=np.float64)
-    degree = np.diff(graph.indptr)
-    if core_depth is None:  # the whole skeleton: its widest point is the blade's centre
-        centre = int(np.argmax(node_width))
-        wide = max_width_ratio * float(node_width[centre])
-    else:
-        # The rim's skeleton: every node next to the removed core stands for the centre
-        # (one extra node joined to them all).
-        wide = max_width_ratio * (2.0 * float(dist.max()) - 1.0)
-        centre = rr.size
-        inner = np.flatnonzero(dist[rr, cc] >= core_depth)
-        if inner.size == 0:
-            return None
-        link = sparse.csr_matrix(
-            (np.full(inner.size, 1e-9), (inner, np.full(inner.size, centre))),
-            shape=(rr.size + 1, rr.size + 1),
-        )
-        graph = sparse.block_diag([graph, sparse.csr_matrix((1, 1))], format="csr")
-        graph = (graph + link + link.T).tocsr()
-    _, pred = csgraph.dijkstra(graph, indices=centre, return_predecessors=True)
-    pred = pred[: rr.size]
-    ends = np.nonzero((degree == 1) & (pred >= 0))[0]
+    tree = _Tree.of(rr, cc, graph, dist, core_depth, max_width_ratio)
+    if tree is None:
+        return None
+    best = tree.longest_petiole(min_elongation)
+    if best is None:
+        return None
+    path, sec = best
+    pts = tree.points(path)
+    # Working pixel (i, j) covers crop pixels around ((i + 0.5) / s - 0.5).
+    path_crop = np.stack([(pts[:, 0] + 0.5) / sy - 0.5, (pts[:, 1] + 0.5) / sx - 0.5], axis=1)
+    scale = min(sy, sx)
+    return _Candidate(path_crop=path_crop, wide_crop=tree.wide / scale, section=sec, scale=scale)
 
-    best: tuple[float, list[int], _Section] | None = None
-    for end in ends.tolist():
+
+def _skeleton_copy(crop: NDArray[np.uint8]) -> BoolArray:
+    """The crop the skeleton is found on: at most :data:`SKELETON_MAX_SIDE_PX` a side.
+
+    A larger crop is reduced (area average cut at one half) and its largest component kept.
+    """
+    h, w = crop.shape
+    scale = min(1.0, SKELETON_MAX_SIDE_PX / max(h, w))
+    if scale >= 1.0:
+        return crop.view(bool)
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    small = cv2.resize(crop * np.uint8(255), size, interpolation=cv2.INTER_AREA) > 127
+    return _largest_component(small.view(np.uint8)).view(bool)
+
+
+@dataclass(frozen=True)
+class _Tree:
+    """The skeleton's nodes and the shortest path from each to the blade's centre."""
+
+    rr: NDArray[np.intp]  # node rows
+    cc: NDArray[np.intp]  # node columns
+    width: FloatArray  # the tissue's width ``2 d - 1`` at each node
+    degree: NDArray[np.intp]  # neighbours of each node in the skeleton
+    pred: NDArray[np.int32]  # each node's next node towards the centre (< 0: none)
+    centre: int  # the centre's node (``rr.size``: an extra node, see `through_core`)
+    through_core: bool  # the rim's skeleton: the centre stands for the removed core
+    wide: float  # width (working px) above which tissue is blade
+
+    @classmethod
+    def of(
+        cls,
+        rr: NDArray[np.intp],
+        cc: NDArray[np.intp],
+        graph: sparse.csr_matrix,
+        dist: NDArray[Any],
+        core_depth: float | None,
+        max_width_ratio: float,
+    ) -> _Tree | None:
+        """The tree of a skeleton graph (:func:`_skeleton_of_rim`'s ``core_depth``).
+
+        None when the rim's skeleton has no node next to the removed core.
+        """
+        node_width = np.asarray(2.0 * dist[rr, cc] - 1.0, dtype=np.float64)
+        degree = np.diff(graph.indptr)
+        if core_depth is None:  # the whole skeleton: its widest point is the blade's centre
+            centre = int(np.argmax(node_width))
+            wide = max_width_ratio * float(node_width[centre])
+        else:
+            # The rim's skeleton: every node next to the removed core stands for the centre
+            # (one extra node joined to them all).
+            wide = max_width_ratio * (2.0 * float(dist.max()) - 1.0)
+            centre = rr.size
+            inner = np.flatnonzero(dist[rr, cc] >= core_depth)
+            if inner.size == 0:
+                return None
+            link = sparse.csr_matrix(
+                (np.full(inner.size, 1e-9), (inner, np.full(inner.size, centre))),
+                shape=(rr.size + 1, rr.size + 1),
+            )
+            graph = sparse.block_diag([graph, sparse.csr_matrix((1, 1))], format="csr")
+            graph = (graph + link + link.T).tocsr()
+        _, pred = csgraph.dijkstra(graph, indices=centre, return_predecessors=True)
+        return cls(
+            rr, cc, node_width, degree, pred[: rr.size], centre, core_depth is not None, wide
+        )
+
+    def points(self, path: list[int]) -> FloatArray:
+        """The ``(row, col)`` points of the nodes ``path``."""
+        return np.stack([self.rr[path], self.cc[path]], axis=1).astype(np.float64)
+
+    def path_from(self, end: int) -> list[int]:
+        """The nodes from ``end`` towards the centre, until 8 of them are blade-wide."""
         path = [end]
         node = end
         beyond = 0
         while beyond < 8:
-            node = int(pred[node])
-            if node == centre and core_depth is not None:
+            node = int(self.pred[node])
+            if node == self.centre and self.through_core:
                 break
             path.append(node)
-            if node == centre:
+            if node == self.centre:
                 break
-            if node_width[node] > wide:
+            if self.width[node] > self.wide:
                 beyond += 1
-        pts = np.stack([rr[path], cc[path]], axis=1).astype(np.float64)
-        sec = _petiole_section(node_width[path], _arc_length(pts), wide, smooth=1.0)
-        if (
-            sec is not None
-            and _is_petiole(sec, min_elongation)
-            and (best is None or sec.length > best[0])
-        ):
-            best = (sec.length, path, sec)
-    if best is None:
-        return None
-    _, path, sec = best
-    pts = np.stack([rr[path], cc[path]], axis=1).astype(np.float64)
-    # Working pixel (i, j) covers crop pixels around ((i + 0.5) / s - 0.5).
-    path_crop = np.stack([(pts[:, 0] + 0.5) / sy - 0.5, (pts[:, 1] + 0.5) / sx - 0.5], axis=1)
-    scale = min(sy, sx)
-    return _Candidate(path_crop=path_crop, wide_crop=wide / scale, section=sec, scale=scale)
+        return path
+
+    def longest_petiole(self, min_elongation: float) -> tuple[list[int], _Section] | None:
+        """The path from a free end whose start is the longest petiole, and that section."""
+        ends = np.nonzero((self.degree == 1) & (self.pred >= 0))[0]
+        best: tuple[float, list[int], _Section] | None = None
+        for end in ends.tolist():
+            path = self.path_from(end)
+            pts = self.points(path)
+            sec = _petiole_section(self.width[path], _arc_length(pts), self.wide, smooth=1.0)
+            if (
+                sec is not None
+                and _is_petiole(sec, min_elongation)
+                and (best is None or sec.length > best[0])
+            ):
+                best = (sec.length, path, sec)
+        return None if best is None else (best[1], best[2])
 
 
 #: Depth (working px) kept beyond the deepest tissue a petiole's path is read in (see
@@ -621,7 +682,7 @@ def _with_petiole(
     )
     # The working skeleton wanders up to a working pixel off the ridge (more in a flared
     # end): snap the path onto the distance ridge, then smooth it over half a petiole width.
-    reach = max(1, math.ceil(max(h, w) / WORK_MAX_PX))
+    reach = max(1, math.ceil(max(h, w) / SKELETON_MAX_SIDE_PX))
     est = candidate.section.median_width / candidate.scale
     path = _snap_to_ridge(path, dist, lo - 1, min(margin - 2, reach + math.ceil(est)))
     path = ndimage.gaussian_filter1d(path, max(2.0, 0.5 * est), axis=0, mode="nearest")

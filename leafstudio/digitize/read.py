@@ -1,7 +1,7 @@
 """Read a leaf scan from disk (or take an array) into one well-defined RGB image.
 
 :func:`read_scan` is the only door through which pixels enter the digitizer
-(:func:`read_scan_previewed` reads through it too, on another thread, while a reduced copy of
+(:func:`read_scan_staged` reads through it too, on another thread, while a reduced copy of
 a large JPEG is looked at first). Whatever the file holds — 8- or 16-bit, greyscale,
 palette, RGBA, CMYK, EXIF-rotated — what comes out is an ``(H, W, 3)`` ``uint8`` sRGB array
 the right way up, plus what the file says about its physical scale (the DPI tag) and where the
@@ -45,7 +45,6 @@ __all__ = [
     "Scan",
     "ScanError",
     "read_scan",
-    "read_scan_previewed",
     "read_scan_staged",
 ]
 
@@ -178,55 +177,6 @@ _REDUCED: Final[dict[int, tuple[int, int]]] = {
 _T = TypeVar("_T")
 
 
-def read_scan_previewed(
-    path: str | os.PathLike[str],
-    factor_of: Callable[[tuple[int, int]], int],
-    look_at: Callable[[NDArray[np.uint8], tuple[int, int]], _T],
-    pool: Executor,
-) -> tuple[Scan, _T | None]:
-    """:func:`read_scan` of a file in ``pool``, and meanwhile here a look at a reduced copy.
-
-    A large JPEG can be decoded at 1/2, 1/4 or 1/8 scale in a fraction of the time of a full
-    decode (libjpeg scales in the DCT domain: each pixel is, to within a few levels, the
-    average of a block of the picture's). That copy is decoded and handed to ``look_at`` on
-    the calling thread while the full picture is decoded in ``pool`` (OpenCV's decoder
-    releases the GIL, so the two overlap on two cores).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file, as for :func:`read_scan`.
-    factor_of : callable
-        ``factor_of((H, W))``: the reduction wanted for a picture of that size; a copy is
-        made only when it is 2, 4 or 8 (and the copy at least 8 px a side).
-    look_at : callable
-        ``look_at(copy, (H, W))`` with the copy, ``(H // f, W // f, 3)`` uint8 RGB.
-    pool : Executor
-        Where the full picture is decoded.
-
-    Returns
-    -------
-    scan : Scan
-        As :func:`read_scan` gives it.
-    look : object or None
-        What ``look_at`` returned; None when there was no copy to look at: only a complete
-        8-bit RGB or grey JPEG the right way up (no EXIF rotation or mirroring) gives one,
-        any other file is read here as :func:`read_scan` reads it.
-
-    Raises
-    ------
-    ScanError
-        As :func:`read_scan`.
-
-    See Also
-    --------
-    read_scan_staged : the same with a second, larger copy decoded in ``pool`` first.
-    """
-    return read_scan_staged(
-        path, lambda shape: (factor_of(shape), 1), lambda copy, _, shape: look_at(copy, shape), pool
-    )
-
-
 def read_scan_staged(
     path: str | os.PathLike[str],
     factors_of: Callable[[tuple[int, int]], tuple[int, int]],
@@ -235,13 +185,44 @@ def read_scan_staged(
     ],
     pool: Executor,
 ) -> tuple[Scan, _T | None]:
-    """:func:`read_scan_previewed`, with a second reduced copy decoded in ``pool`` first.
+    """:func:`read_scan` of a file in ``pool``, and meanwhile here a look at reduced copies.
 
-    ``factors_of((H, W))`` gives ``(p, w)``: the copy at ``1 / p`` is decoded here and
-    handed to ``look_at(copy, working, (H, W))``, and ``working()`` gives the copy at
-    ``1 / w`` (``(H // w, W // w, 3)``), decoded in ``pool`` before the full picture (the
-    preview itself when ``w == p``; None when ``w`` is 1 or it cannot be decoded so). The
-    full picture is decoded in ``pool`` meanwhile; this returns once it is.
+    A large JPEG can be decoded at 1/2, 1/4 or 1/8 scale in a fraction of the time of a full
+    decode (libjpeg scales in the DCT domain: each pixel is, to within a few levels, the
+    average of a block of the picture's). Such a copy is decoded and handed to ``look_at``
+    on the calling thread while the full picture is decoded in ``pool`` (OpenCV's decoder
+    releases the GIL, so the two overlap on two cores), and a second, larger copy can be
+    decoded in ``pool`` before the full picture.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file, as for :func:`read_scan`.
+    factors_of : callable
+        ``factors_of((H, W))`` gives ``(p, w)``: the reduction of the copy looked at here, and
+        that of the second copy. A copy is made only when ``p`` is 2, 4 or 8 (and the copy at
+        least 8 px a side).
+    look_at : callable
+        ``look_at(copy, working, (H, W))`` with the copy at ``1 / p``, ``(H // p, W // p, 3)``
+        uint8 RGB; ``working()`` gives the copy at ``1 / w``, ``(H // w, W // w, 3)``
+        (the first copy itself when ``w == p``; None when ``w`` is 1 or it cannot be decoded
+        so).
+    pool : Executor
+        Where the full picture (and the second copy) is decoded.
+
+    Returns
+    -------
+    scan : Scan
+        As :func:`read_scan` gives it, once the full picture is decoded.
+    look : object or None
+        What ``look_at`` returned; None when there was no copy to look at: only a complete
+        8-bit RGB or grey JPEG the right way up (no EXIF rotation or mirroring) gives one,
+        any other file is read here as :func:`read_scan` reads it.
+
+    Raises
+    ------
+    ScanError
+        As :func:`read_scan` (an error of the file wins over ``look_at``'s).
     """
     file = Path(os.fspath(path))
     data = _read_bytes(file)

@@ -184,52 +184,83 @@ def find_scale(
     >>> find_scale(scan, dpi=254).px_per_cm
     100.0
     """
+    user = _user_scale(px_per_cm, dpi)
+    if user is not None:
+        return user
+    leaf, f = _checked_mask(mask, scan.rgb.shape[:2], mask_factor)
+    tag_ok, tag_why = _dpi_tag_believable(scan, leaf, f)
+    tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
+
+    grid = _detect_grid(scan.rgb, leaf, f)
+    if grid is not None and grid.major_multiple is not None:
+        return _grid_scale(grid, grid.major_multiple, tag_px_per_cm)
+    grid_why = _why_no_grid(grid)
+    if tag_ok and tag_px_per_cm is not None and scan.dpi is not None:
+        note = f"file's DPI tag {_dpi_text(scan.dpi)} ({tag_why}); {grid_why}"
+        return ScaleEstimate(tag_px_per_cm, "dpi-tag", note)
+    return ScaleEstimate(None, "unknown", f"scale unknown: {grid_why}; DPI tag not used: {tag_why}")
+
+
+def _user_scale(px_per_cm: float | None, dpi: float | None) -> ScaleEstimate | None:
+    """The scale the caller gave (``px_per_cm`` before ``dpi``), checked; None if neither."""
     if px_per_cm is not None:
         value = _positive(px_per_cm, "px_per_cm")
         return ScaleEstimate(value, "user", f"{value:.4g} px/cm, as given")
     if dpi is not None:
         value = _positive(dpi, "dpi")
         return ScaleEstimate(value / CM_PER_INCH, "user", f"{value:.4g} dpi, as given")
-    height, width = scan.rgb.shape[:2]
-    leaf = None
+    return None
+
+
+def _checked_mask(
+    mask: NDArray[np.bool_] | None, shape: tuple[int, ...], mask_factor: int
+) -> tuple[NDArray[np.bool_] | None, int]:
+    """:func:`find_scale`'s ``mask`` as a bool array and its factor, checked against ``shape``.
+
+    The factor ``f = int(mask_factor)`` must be at least 1 and the mask ``(H // f, W // f)``.
+    """
+    height, width = shape[:2]
     f = int(mask_factor)
     if f < 1:
         raise ValueError(f"mask_factor: must be a positive integer, got {mask_factor!r}")
-    if mask is not None:
-        leaf = np.asarray(mask, dtype=bool)
-        if leaf.shape != (height // f, width // f):
-            raise ValueError(
-                f"mask shape {leaf.shape} does not match the scan ({height}, {width})"
-                + (f" reduced by {f}" if f > 1 else "")
-            )
-    tag_ok, tag_why = _dpi_tag_believable(scan, leaf, f)
-    tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
+    if mask is None:
+        return None, f
+    leaf = np.asarray(mask, dtype=bool)
+    if leaf.shape != (height // f, width // f):
+        raise ValueError(
+            f"mask shape {leaf.shape} does not match the scan ({height}, {width})"
+            + (f" reduced by {f}" if f > 1 else "")
+        )
+    return leaf, f
 
-    grid = _detect_grid(scan.rgb, leaf, f)
-    grid_why = "no graph-paper grid in the background"
-    if grid is not None and grid.major_multiple is not None:
-        minor_mm, how = 1.0, "assumed 1 mm squares"
-        if tag_px_per_cm is not None:
-            tag_mm = grid.minor_period_px / (tag_px_per_cm / 10.0)
-            matches = [(mm, name) for mm, name in _MINOR_SIZES_MM if abs(tag_mm / mm - 1) < 0.03]
-            if matches:
-                minor_mm, name = matches[0]
-                how = f"{name} squares, as the DPI tag agrees"
-        value = 10.0 * grid.minor_period_px / minor_mm
-        note = (
-            f"graph paper: lines every {grid.minor_period_px:.3f} px, heavier lines every "
-            f"{grid.major_multiple}; {how} -> {value:.4g} px/cm"
-        )
-        return ScaleEstimate(value, "grid", note)
-    if grid is not None:
-        grid_why = (
-            f"a regular pattern every {grid.minor_period_px:.2f} px was found, but no heavier "
-            "lines at 5x or 10x to show it is 1 mm graph paper"
-        )
-    if tag_ok and tag_px_per_cm is not None and scan.dpi is not None:
-        note = f"file's DPI tag {_dpi_text(scan.dpi)} ({tag_why}); {grid_why}"
-        return ScaleEstimate(tag_px_per_cm, "dpi-tag", note)
-    return ScaleEstimate(None, "unknown", f"scale unknown: {grid_why}; DPI tag not used: {tag_why}")
+
+def _grid_scale(
+    grid: GridDetection, major_multiple: int, tag_px_per_cm: float | None
+) -> ScaleEstimate:
+    """The scale of graph paper with heavier lines: 1 mm squares, or the size the tag agrees."""
+    minor_mm, how = 1.0, "assumed 1 mm squares"
+    if tag_px_per_cm is not None:
+        tag_mm = grid.minor_period_px / (tag_px_per_cm / 10.0)
+        matches = [(mm, name) for mm, name in _MINOR_SIZES_MM if abs(tag_mm / mm - 1) < 0.03]
+        if matches:
+            minor_mm, name = matches[0]
+            how = f"{name} squares, as the DPI tag agrees"
+    value = 10.0 * grid.minor_period_px / minor_mm
+    note = (
+        f"graph paper: lines every {grid.minor_period_px:.3f} px, heavier lines every "
+        f"{major_multiple}; {how} -> {value:.4g} px/cm"
+    )
+    return ScaleEstimate(value, "grid", note)
+
+
+def _why_no_grid(grid: GridDetection | None) -> str:
+    """Why the grid (none, or a pattern without heavier lines) gave no scale."""
+    if grid is None:
+        return "no graph-paper grid in the background"
+    return (
+        f"a regular pattern every {grid.minor_period_px:.2f} px was found, but no heavier "
+        "lines at 5x or 10x to show it is 1 mm graph paper"
+    )
 
 
 def grid_period_px(rgb: NDArray[Any], background_mask: NDArray[np.bool_] | None) -> float | None:
@@ -329,23 +360,28 @@ def _detect_grid(
     if not found:
         return None
     if len(found) == 2:
-        a, b = found[0][0], found[1][0]
-        if abs(a.minor_period_px / b.minor_period_px - 1.0) < 0.02:
-            weight_a, weight_b = a.snr, b.snr
-            minor = (a.minor_period_px * weight_a + b.minor_period_px * weight_b) / (
-                weight_a + weight_b
-            )
-            multiple = a.major_multiple if a.major_multiple == b.major_multiple else None
-            if multiple is None:
-                multiple = a.major_multiple or b.major_multiple
-            return GridDetection(
-                minor_period_px=minor,
-                major_multiple=multiple,
-                pattern_period_px=minor * (multiple or 1),
-                snr=max(a.snr, b.snr),
-                axes="both",
-            )
+        both = _both_axes(found[0][0], found[1][0])
+        if both is not None:
+            return both
     return max((item[0] for item in found), key=lambda d: d.snr)
+
+
+def _both_axes(a: GridDetection, b: GridDetection) -> GridDetection | None:
+    """One grid of the rows' and the columns' detections when their periods agree (2 %)."""
+    if not abs(a.minor_period_px / b.minor_period_px - 1.0) < 0.02:  # (NaN: no)
+        return None
+    weight_a, weight_b = a.snr, b.snr
+    minor = (a.minor_period_px * weight_a + b.minor_period_px * weight_b) / (weight_a + weight_b)
+    multiple = a.major_multiple if a.major_multiple == b.major_multiple else None
+    if multiple is None:
+        multiple = a.major_multiple or b.major_multiple
+    return GridDetection(
+        minor_period_px=minor,
+        major_multiple=multiple,
+        pattern_period_px=minor * (multiple or 1),
+        snr=max(a.snr, b.snr),
+        axes="both",
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -593,6 +629,35 @@ def _fundamental(
     """
     weights = [math.log(p[2]) for p in peaks]
     total = sum(weights)
+    best = _best_base(peaks, weights, total)
+    if best is None or best[0] < 0.6 * total:
+        return None, []
+    base = best[1]
+    explained = [
+        (round(freq / base), freq, weight)
+        for (freq, _, _), weight in zip(peaks, weights, strict=True)
+        if _is_harmonic(freq, base)
+    ]
+    numerator = sum(w * m * f for m, f, w in explained)
+    denominator = sum(w * m * m for m, _, w in explained)
+    return numerator / denominator, explained
+
+
+def _is_harmonic(freq: float, base: float) -> bool:
+    """Whether ``freq`` lies on a multiple (>= 1) of ``base``, to a bin or 0.4 %."""
+    m = round(freq / base)
+    return m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq)
+
+
+def _best_base(
+    peaks: list[tuple[float, float, float]], weights: list[float], total: float
+) -> tuple[float, float] | None:
+    """``(score, fundamental)`` of the best-explaining candidate of at least 2 bins.
+
+    The candidates (each peak over 1 .. 12) are tried from the largest down; the score of
+    one is the weight of the peaks on its multiples, and the first to explain 90 % of
+    ``total`` wins at once; else the first of the highest score.
+    """
     best: tuple[float, float] | None = None  # (score, fundamental)
     candidates = sorted({p[0] / m for p in peaks for m in range(1, 13)}, reverse=True)
     for base in candidates:
@@ -600,25 +665,13 @@ def _fundamental(
             break
         score = 0.0
         for (freq, _, _), weight in zip(peaks, weights, strict=True):
-            m = round(freq / base)
-            if m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq):
+            if _is_harmonic(freq, base):
                 score += weight
         if best is None or score > best[0] + 1e-9:
             best = (score, base)
         if score >= 0.9 * total:
-            best = (score, base)
-            break
-    if best is None or best[0] < 0.6 * total:
-        return None, []
-    base = best[1]
-    explained = []
-    for (freq, _, _), weight in zip(peaks, weights, strict=True):
-        m = round(freq / base)
-        if m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq):
-            explained.append((m, freq, weight))
-    numerator = sum(w * m * f for m, f, w in explained)
-    denominator = sum(w * m * m for m, _, w in explained)
-    return numerator / denominator, explained
+            return (score, base)
+    return best
 
 
 def _minor_multiple(power: dict[int, float]) -> int:

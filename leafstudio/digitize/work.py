@@ -5,8 +5,9 @@ than the model keeps: its outline polygon departs from the mask by up to 0.86 mm
 simplification that keeps IoU >= 0.99; a working pixel is 0.13 mm), and the LeafArea
 reference areas (the accuracy test) come from 100 dpi scans. Segmentation, the petiole split
 and the outline cost in proportion to the pixels they look at, so scans larger than
-:data:`WORK_MAX_PIXELS` are worked on a copy reduced by the smallest power of two that brings
-them under it (the 400 dpi page at 200 dpi; measured effect in ``docs/digitize.md``). The
+:data:`WORKING_COPY_MAX_PIXELS` are worked on a copy reduced by the smallest power of two
+that brings them under it (the 400 dpi page at 200 dpi; measured effect in
+``docs/digitize.md``). The
 texture is still cut from the scan itself at full resolution, the mask upsampled to it; every
 point, length and area in the model is in the scan's own pixels.
 
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
-    "WORK_MAX_PIXELS",
+    "WORKING_COPY_MAX_PIXELS",
     "reduced",
     "to_scan_px",
     "upsampled_mask",
@@ -31,9 +32,10 @@ __all__ = [
     "work_factor",
 ]
 
-#: Largest image digitized at its own resolution: an A4 page at 300 dpi (8.7 Mpx) and a
-#: 12 Mpx camera photo are; a 400 dpi A4 page (15.5 Mpx) is worked at half resolution.
-WORK_MAX_PIXELS: Final[int] = 12_000_000
+#: Most pixels of the working copy (up to a reduction of 8), so the largest image digitized
+#: at its own resolution: an A4 page at 300 dpi (8.7 Mpx) and a 12 Mpx camera photo are; a
+#: 400 dpi A4 page (15.5 Mpx) is worked at half resolution.
+WORKING_COPY_MAX_PIXELS: Final[int] = 12_000_000
 #: The reductions the working copy is made at (a JPEG decodes at 1/2, 1/4, 1/8 directly).
 _FACTORS: Final[tuple[int, ...]] = (1, 2, 4, 8)
 
@@ -42,7 +44,7 @@ def work_factor(shape: tuple[int, ...]) -> int:
     """The factor a scan of ``shape`` ``(H, W, ...)`` is worked at (1: its own resolution).
 
     The smallest of 1, 2, 4, 8 that brings ``H * W / f**2`` to at most
-    :data:`WORK_MAX_PIXELS` (8 for anything larger still).
+    :data:`WORKING_COPY_MAX_PIXELS` (8 for anything larger still).
 
     Examples
     --------
@@ -51,7 +53,7 @@ def work_factor(shape: tuple[int, ...]) -> int:
     """
     pixels = int(shape[0]) * int(shape[1])
     for f in _FACTORS:
-        if pixels <= WORK_MAX_PIXELS * f * f:
+        if pixels <= WORKING_COPY_MAX_PIXELS * f * f:
             return f
     return _FACTORS[-1]
 

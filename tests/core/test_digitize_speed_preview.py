@@ -1,7 +1,7 @@
 """The reduced-scale JPEG look of the digitizer's speed work gives the results of the long way.
 
 A large JPEG is decoded at 1/f scale first and the coarse half of the segmentation done on
-that copy while the full picture decodes (``read_scan_previewed``, ``coarse_look``,
+that copy while the full picture decodes (``read_scan_staged``, ``coarse_look``,
 ``segment_leaves(..., look=)``); the scan itself and the leaves must come out as without it.
 """
 
@@ -17,8 +17,8 @@ from PIL import Image
 
 from leafstudio.digitize import build
 from leafstudio.digitize.petiole import _centroid
-from leafstudio.digitize.read import read_scan, read_scan_previewed
-from leafstudio.digitize.segment import coarse_factor, coarse_look, segment_leaves
+from leafstudio.digitize.read import read_scan, read_scan_staged
+from leafstudio.digitize.segment import CoarseLook, coarse_factor, coarse_look, segment_leaves
 
 
 def _scan(height: int, width: int, seed: int = 0) -> np.ndarray:
@@ -41,6 +41,16 @@ def _scan(height: int, width: int, seed: int = 0) -> np.ndarray:
     return np.clip(scan + noise, 0, 255).astype(np.uint8)
 
 
+def _coarse_only(shape: tuple[int, int]) -> tuple[int, int]:
+    """The factors of a staged read with one copy, at the segmentation's coarse scale."""
+    return coarse_factor(shape), 1
+
+
+def _coarse_look(copy: np.ndarray, working: object, shape: tuple[int, int]) -> CoarseLook:
+    """The segmentation's coarse half of the copy (the second copy unused)."""
+    return coarse_look(copy, shape)
+
+
 def _jpeg(path: Path, rgb: np.ndarray, **save: object) -> Path:
     Image.fromarray(rgb).save(path, quality=92, dpi=(300, 300), **save)  # type: ignore[arg-type]
     return path
@@ -58,7 +68,7 @@ def test_previewed_read_is_read_scan_and_its_look_segments_alike(
 ) -> None:
     path = _jpeg(tmp_path / "leaf.jpg", _scan(height, width))
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, look = read_scan_previewed(path, coarse_factor, coarse_look, pool)
+        scan, look = read_scan_staged(path, _coarse_only, _coarse_look, pool)
     plain = read_scan(path)
     _same_scan(scan, plain)
     assert look is not None and look.shape == (height, width)
@@ -74,12 +84,12 @@ def test_the_reduced_decode_is_close_to_the_box_average(tmp_path: Path) -> None:
     path = _jpeg(tmp_path / "leaf.jpg", rgb)
     seen: list[np.ndarray] = []
 
-    def keep(preview: np.ndarray, shape: tuple[int, int]) -> tuple[int, int]:
+    def keep(preview: np.ndarray, working: object, shape: tuple[int, int]) -> tuple[int, int]:
         seen.append(preview)
         return shape
 
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, shape = read_scan_previewed(path, coarse_factor, keep, pool)
+        scan, shape = read_scan_staged(path, _coarse_only, keep, pool)
     f = coarse_factor(scan.rgb.shape)
     h, w = scan.rgb.shape[0] // f, scan.rgb.shape[1] // f
     box = cv2.resize(scan.rgb[: h * f, : w * f], (w, h), interpolation=cv2.INTER_AREA)
@@ -104,7 +114,7 @@ def test_files_without_a_usable_copy_read_as_before(tmp_path: Path, kind: str) -
         path = tmp_path / "leaf.jpg"
         Image.fromarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)).save(path, quality=92)
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, look = read_scan_previewed(path, coarse_factor, coarse_look, pool)
+        scan, look = read_scan_staged(path, _coarse_only, _coarse_look, pool)
     _same_scan(scan, read_scan(path))
     if kind == "grey":  # a grey JPEG has its copy too, grey made RGB
         assert look is not None
@@ -126,9 +136,9 @@ def test_read_errors_still_come_from_the_file(tmp_path: Path) -> None:
             plain = read_scan(broken)
         except ValueError as exc:
             with pytest.raises(type(exc)):
-                read_scan_previewed(broken, coarse_factor, coarse_look, pool)
+                read_scan_staged(broken, _coarse_only, _coarse_look, pool)
         else:
-            scan, _ = read_scan_previewed(broken, coarse_factor, coarse_look, pool)
+            scan, _ = read_scan_staged(broken, _coarse_only, _coarse_look, pool)
             _same_scan(scan, plain)
 
 

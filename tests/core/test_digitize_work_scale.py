@@ -2,8 +2,8 @@
 
 The model must still be the scan's: points in its pixels, lengths and areas at its scale,
 the texture cut from it at full resolution with texture coordinates that land on the leaf.
-``WORK_MAX_PIXELS`` is lowered here so that a 2.6 Mpx synthetic scan takes the path a
-15 Mpx one takes, and the two builds of one file are compared with each other and with the
+``WORKING_COPY_MAX_PIXELS`` is lowered here so that a 2.6 Mpx synthetic scan takes the path
+a 15 Mpx one takes, and the two builds of one file are compared with each other and with the
 generator's truth.
 """
 
@@ -22,15 +22,15 @@ from leafstudio.digitize import work
 from leafstudio.digitize.build import build_leaf, build_leaves
 from leafstudio.digitize.read import read_scan, read_scan_staged
 from leafstudio.digitize.scale import find_scale
-from leafstudio.digitize.synthetic import (
+from leafstudio.digitize.texture import leaf_texture, leaf_texture_of_working
+from leafstudio.model import LeafModel
+from leafstudio.testing import (
     LeafSpec,
     ScanSpec,
     side_by_side,
     synthesize_scan,
     write_scan,
 )
-from leafstudio.digitize.texture import leaf_texture, leaf_texture_of_working
-from leafstudio.model import LeafModel
 
 LEAF = LeafSpec(petiole_curvature_per_cm=0.1, holes=2)
 SCAN = ScanSpec(dpi=300, dust=6, shadow=True)
@@ -53,7 +53,7 @@ def files(truth, tmp_path_factory):  # type: ignore[no-untyped-def]
 def _build(path: Path, limit: int | None) -> LeafModel:
     with pytest.MonkeyPatch.context() as patch:
         if limit is not None:
-            patch.setattr(work, "WORK_MAX_PIXELS", limit)
+            patch.setattr(work, "WORKING_COPY_MAX_PIXELS", limit)
         return build_leaf(path)
 
 
@@ -64,7 +64,7 @@ def pair(request, files):  # type: ignore[no-untyped-def]
 
 
 def test_the_factor_is_the_smallest_power_of_two_under_the_limit() -> None:
-    limit = work.WORK_MAX_PIXELS
+    limit = work.WORKING_COPY_MAX_PIXELS
     assert work.work_factor((3000, 4000)) == 1  # a 12 Mpx photo: exactly at the limit
     assert work.work_factor((4677, 3307)) == 2  # a 400 dpi A4 scan
     assert work.work_factor((1, limit + 1)) == 2
@@ -182,7 +182,7 @@ def test_a_point_picks_its_leaf_in_scan_pixels() -> None:
     page = side_by_side(small, large)
     at = small.tip_px  # in the left (small) leaf
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(work, "WORK_MAX_PIXELS", page.shape[0] * page.shape[1] // 3)
+        patch.setattr(work, "WORKING_COPY_MAX_PIXELS", page.shape[0] * page.shape[1] // 3)
         default = build_leaf(page, dpi=200)
         picked = build_leaf(page, dpi=200, pick=at)
         every = build_leaves(page, dpi=200)
@@ -197,7 +197,7 @@ def test_a_silhouette_is_worked_at_its_own_resolution(truth) -> None:  # type: i
     silhouette = np.where(truth.mask[:, :, None], np.uint8(0), np.uint8(255)).repeat(3, axis=2)
     own = build_leaf(silhouette, dpi=300)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
+        patch.setattr(work, "WORKING_COPY_MAX_PIXELS", 1_000_000)
         lowered = build_leaf(silhouette, dpi=300)
     assert lowered.measurements == own.measurements
     np.testing.assert_array_equal(lowered.landmarks.contour_px, own.landmarks.contour_px)
@@ -251,7 +251,7 @@ def test_a_large_worked_jpeg_looks_coarsely_first_and_finds_the_same_leaf(tmp_pa
     h, w = truth.image_rgb.shape[:2]
     limit = h * w // 3
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(work, "WORK_MAX_PIXELS", limit)
+        patch.setattr(work, "WORKING_COPY_MAX_PIXELS", limit)
         assert work.work_factor((h, w)) == 2
         staged = build_leaf(path)
         plain = build_leaf(read_scan(path))
@@ -278,7 +278,7 @@ def test_full_resolution_on_request(files, tmp_path) -> None:  # type: ignore[no
     # the scan is under the limit anyway; from the command line too.
     own = build_leaf(files["jpeg"])
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
+        patch.setattr(work, "WORKING_COPY_MAX_PIXELS", 1_000_000)
         worked = build_leaf(files["jpeg"])
         full = build_leaf(files["jpeg"], full_resolution=True)
         (every,) = build_leaves(files["jpeg"], full_resolution=True)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import cv2
@@ -11,15 +10,16 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 from PIL import Image
-from scipy import ndimage
 
+from leafstudio.digitize.assemble import assemble_model, leaf_outline
+from leafstudio.digitize.build import build_leaf
 from leafstudio.digitize.petiole import split_petiole
-from leafstudio.digitize.texture import leaf_texture, texture_coordinates
+from leafstudio.digitize.scale import ScaleEstimate
+from leafstudio.digitize.texture import texture_parts
 from leafstudio.geometry import petiole_tube, simplify_outline, triangulate_lamina
 from leafstudio.model import (
     NOMINAL_BLADE_LENGTH_CM,
     LaminaMesh,
-    Landmarks,
     LeafFrame,
     LeafModel,
     Measurements,
@@ -28,7 +28,6 @@ from leafstudio.model import (
     SourceScan,
     nominal_px_per_cm,
 )
-from leafstudio.motion import MotionParams
 
 # ---------------------------------------------------------------------------------------------
 # the frame
@@ -89,7 +88,9 @@ def test_frame_rejects_bad_values() -> None:
 def test_scale_info() -> None:
     s = ScaleInfo.from_dpi(300.0, "JFIF tag")
     assert s.px_per_cm == pytest.approx(118.110236, rel=1e-6)
-    assert s.known and s.source == "dpi"
+    assert s.known and s.source == "dpi-tag"
+    with pytest.raises(ValueError, match='source: must be one of "user", "grid"'):
+        ScaleInfo(10.0, "ruler")  # not a source the digitizer has
     none = ScaleInfo(None, "none", "no reference in the scan")
     assert not none.known
     with pytest.raises(ValueError):
@@ -170,74 +171,36 @@ def test_nominal_scale() -> None:
 # putting the parts together (what the digitiser does)
 
 
-def build_model(
-    mask: NDArray[np.bool_], rgb: NDArray[np.uint8], scale: ScaleInfo, path: str | None = None
+def assembled(
+    mask: NDArray[np.bool_],
+    rgb: NDArray[np.uint8],
+    scale: ScaleEstimate,
+    *,
+    factor: int = 1,
+    origin_px: tuple[int, int] = (0, 0),
 ) -> LeafModel:
-    """Mask + scan -> LeafModel, with the parts this suite tests."""
-    split = split_petiole(mask, px_per_cm=scale.px_per_cm)
-    blade = split.blade_mask
-    contours, _ = cv2.findContours(blade.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    blade_contour = max(contours, key=len)[:, 0, ::-1].astype(np.float64)
-    outline = simplify_outline(blade_contour, blade)
+    """The product's assembly of the digitizer's stages run one after another on a mask.
+
+    ``mask`` is in working pixels (``rgb`` reduced by ``factor``), its first pixel the
+    working copy's ``origin_px``; ``rgb`` is the scan's box of it.
+    """
+    split = split_petiole(mask)
+    outline = simplify_outline(leaf_outline(split.blade_mask).contour_px, split.blade_mask)
     vertices_px, triangles = triangulate_lamina(outline.polygon)
-    geometric_scale = scale.px_per_cm or nominal_px_per_cm(split.blade_length_px)
-    frame = LeafFrame(split.base_px, split.axis_px, geometric_scale)
     leaf = split.blade_mask | split.petiole_mask
-    rgba, origin = leaf_texture(rgb, leaf)
-    mesh = LaminaMesh(
-        frame.to_leaf_cm(vertices_px),
-        texture_coordinates(vertices_px, origin, rgba.shape),
-        triangles,
-    )
-    if split.present:
-        line = frame.to_leaf_cm(split.centreline_px)
-        petiole = Petiole(
-            True,
-            float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()),
-            split.base_width_px / 2 / geometric_scale,
-            split.top_width_px / 2 / geometric_scale,
-            line,
-            stacks=min(64, max(8, round(split.length_px / max(split.mean_width_px, 1.0)))),
-        )
-    else:
-        petiole = Petiole.absent()
-    leaf_contours, _ = cv2.findContours(
-        leaf.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
-    )
-    leaf_contour = max(leaf_contours, key=len)
-    x, y, bw, bh = cv2.boundingRect(leaf_contour)
-    rows, cols = slice(y, y + bh), slice(x, x + bw)
-    measurements = Measurements.from_px(
-        blade_length_px=split.blade_length_px,
-        blade_width_px=split.blade_width_px,
-        tissue_area_px=float(leaf.sum()),
-        filled_area_px=float(ndimage.binary_fill_holes(leaf[rows, cols]).sum()),
-        perimeter_px=float(cv2.arcLength(leaf_contour, True)),
-        petiole_length_px=split.length_px,
-        px_per_cm=scale.px_per_cm,
-    )
-    landmarks = Landmarks(
-        contour_px=leaf_contour[:, 0, ::-1],
-        polygon_px=outline.exterior_px,
-        petiole_centreline_px=split.centreline_px,
-        junction_px=split.junction_px,
-        base_px=split.base_px,
-        tip_px=split.tip_px,
-        midrib_px=split.midrib_px,
-        polygon_holes_px=outline.holes_px,
-    )
-    return LeafModel(
-        outline_cm=frame.to_leaf_cm(outline.exterior_px),
-        mesh=mesh,
-        petiole=petiole,
-        texture_rgba=rgba,
-        measurements=measurements,
+    parts = texture_parts(rgb, leaf, factor)
+    return assemble_model(
+        split=split,
+        outline=outline,
+        vertices_px=vertices_px,
+        triangles=triangles,
+        leaf=leaf_outline(leaf),
+        texture=parts,
+        texture_rgba=parts.rgba(),
         scale=scale,
-        source=SourceScan(path, mask.shape[:2]),
-        landmarks=landmarks,
-        frame=frame,
-        motion=MotionParams(),
-        texture_origin_px=origin,
+        source=SourceScan(None, rgb.shape[:2]),
+        factor=factor,
+        origin_px=origin_px,
     )
 
 
@@ -288,7 +251,7 @@ def test_model_from_a_real_silhouette(scans_dir: Path) -> None:
     if not path.is_file():
         pytest.skip(f"{path.name} missing")
     mask = np.asarray(Image.open(path).convert("L")) > 127
-    model = build_model(mask, paint(mask), ScaleInfo.from_dpi(300.0), str(path))
+    model = build_leaf(paint(mask), dpi=300.0)
     split_blade = split_petiole(mask).blade_mask
     check_model(model, split_blade)
     m = model.measurements
@@ -304,10 +267,12 @@ def test_model_without_scale_uses_a_nominal_size() -> None:
     cv2.ellipse(mask, (250, 280), (150, 220), 0, 0, 360, 1, -1)
     cv2.line(mask, (250, 500), (250, 680), 1, 9)
     leaf = mask.astype(bool)
-    model = build_model(leaf, paint(leaf), ScaleInfo.unknown(note="no reference"))
+    model = assembled(leaf, paint(leaf), ScaleEstimate(None, "unknown", "no reference"))
     assert model.measurements.unit == "px"
-    assert "nominal" not in model.scale.note and "no reference" in model.scale.note
-    assert "px/cm" in ScaleInfo.unknown(model.frame.px_per_cm).note
+    assert not model.scale.known and model.scale.source == "none"
+    # The finder's note, then the nominal scale the geometry uses.
+    assert model.scale.note == f"no reference {ScaleInfo.unknown(model.frame.px_per_cm).note}"
+    assert "px/cm" in model.scale.note
     assert model.measurements.blade_length == pytest.approx(440.0, abs=8.0)
     # The geometry is sized so that the blade is the nominal length.
     tip = model.frame.to_leaf_cm([model.landmarks.tip_px])[0]
@@ -316,11 +281,61 @@ def test_model_without_scale_uses_a_nominal_size() -> None:
     check_model(model, split_petiole(leaf).blade_mask)
 
 
+def test_model_of_a_scan_without_scale_is_nominal_too() -> None:
+    mask = np.zeros((700, 500), np.uint8)
+    cv2.ellipse(mask, (250, 280), (150, 220), 0, 0, 360, 1, -1)
+    cv2.line(mask, (250, 500), (250, 680), 1, 9)
+    leaf = mask.astype(bool)
+    model = build_leaf(paint(leaf))  # an array: no DPI tag, no graph paper
+    assert model.measurements.unit == "px" and model.scale.source == "none"
+    assert ScaleInfo.unknown(model.frame.px_per_cm).note in model.scale.note
+    tip = model.frame.to_leaf_cm([model.landmarks.tip_px])[0]
+    junction = model.frame.to_leaf_cm([model.landmarks.junction_px])[0]
+    assert np.linalg.norm(tip - junction) == pytest.approx(NOMINAL_BLADE_LENGTH_CM)
+    check_model(model, split_petiole(leaf).blade_mask)
+
+
+def test_assembly_maps_the_working_box_into_the_scan() -> None:
+    """The same parts at another origin, or on a copy reduced by 2, land where they should."""
+    mask = np.zeros((350, 250), np.uint8)
+    cv2.ellipse(mask, (125, 140), (75, 110), 0, 0, 360, 1, -1)
+    cv2.line(mask, (125, 250), (125, 340), 1, 5)
+    leaf = mask.astype(bool)
+    rgb = paint(leaf)
+    unknown = ScaleEstimate(None, "unknown", "")
+    here = assembled(leaf, rgb, unknown)
+    moved = assembled(leaf, rgb, unknown, origin_px=(40, 30))
+    shift = np.array([40.0, 30.0])
+    np.testing.assert_allclose(moved.landmarks.contour_px, here.landmarks.contour_px + shift)
+    np.testing.assert_allclose(np.subtract(moved.frame.base_px, here.frame.base_px), (40, 30))
+    assert moved.texture_origin_px == (
+        here.texture_origin_px[0] + 40,
+        here.texture_origin_px[1] + 30,
+    )
+    # In the leaf frame nothing moved, and the texture coordinates are the same.
+    np.testing.assert_allclose(moved.mesh.vertices_cm, here.mesh.vertices_cm, atol=1e-9)
+    np.testing.assert_allclose(moved.mesh.uv, here.mesh.uv, atol=1e-12)
+    assert moved.measurements == here.measurements
+    # A working copy at 1/2: the scan's pixels are twice the working ones, areas four times.
+    big = np.repeat(np.repeat(rgb, 2, axis=0), 2, axis=1)
+    half = assembled(leaf, big, unknown, factor=2)
+    m, n = half.measurements, here.measurements
+    assert m.unit == n.unit == "px"
+    assert m.blade_length == pytest.approx(2 * n.blade_length)
+    assert m.tissue_area == pytest.approx(4 * n.tissue_area)
+    assert m.petiole_length == pytest.approx(2 * n.petiole_length)
+    np.testing.assert_allclose(half.landmarks.contour_px, 2 * here.landmarks.contour_px + 0.5)
+    assert half.frame.px_per_cm == pytest.approx(2 * here.frame.px_per_cm)
+    blade = split_petiole(leaf).blade_mask
+    check_model(here, blade)
+    check_model(half, np.repeat(np.repeat(blade, 2, axis=0), 2, axis=1))
+
+
 def test_model_consistency_checks() -> None:
     mask = np.zeros((400, 300), np.uint8)
     cv2.ellipse(mask, (150, 180), (90, 130), 0, 0, 360, 1, -1)
     leaf = mask.astype(bool)
-    model = build_model(leaf, paint(leaf), ScaleInfo(50.0, "user"))
+    model = build_leaf(paint(leaf), px_per_cm=50.0)
     assert not model.petiole.present
     with pytest.raises(ValueError, match="cm exactly"):
         LeafModel(
@@ -347,27 +362,3 @@ def test_model_consistency_checks() -> None:
             frame=model.frame,
         )
     assert not model.texture_rgba.flags.writeable
-
-
-def test_full_size_scan_is_fast_enough(scans_dir: Path) -> None:
-    """Split, outline, mesh and texture of a 3307 x 4677 px (A4 at 400 dpi) leaf mask."""
-    scan = scans_dir / "leafareavision__prepared_img1.jpg"
-    tool = scans_dir / "leafareavision__prepared_img1_toolmask.jpg"
-    if not (scan.is_file() and tool.is_file()):
-        pytest.skip("leafareavision prepared image or its mask missing")
-    # The prepared image is the 3307 x 4677 raw scan cropped by 30 px a side: pad it back.
-    mask = np.pad(np.asarray(Image.open(tool).convert("L")) > 127, 30)
-    rgb = np.pad(
-        np.asarray(Image.open(scan).convert("RGB")),
-        ((30, 30), (30, 30), (0, 0)),
-        constant_values=255,
-    )
-    assert mask.shape == (4677, 3307)
-    build_model(mask, rgb, ScaleInfo.from_dpi(400.0))  # warm-up (imports, caches)
-    start = time.perf_counter()
-    model = build_model(mask, rgb, ScaleInfo.from_dpi(400.0))
-    elapsed = time.perf_counter() - start
-    # The brief asks for < 1.5 s; the bound here leaves room for a loaded CI machine.
-    assert elapsed < 3.0, f"{elapsed:.2f} s"
-    assert model.petiole.present
-    assert 2.0 < model.petiole.length_cm < 6.0

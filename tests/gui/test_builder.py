@@ -10,11 +10,11 @@ from pytestqt.qtbot import QtBot
 
 from leafstudio.digitize import work
 from leafstudio.digitize.build import build_leaf
-from leafstudio.digitize.synthetic import LeafSpec, ScanSpec, synthesize_scan, write_scan
 from leafstudio.gui.builder import ScanBuilder, is_leaf_model
 from leafstudio.gui.tasks import DigitizeSettings, build_task
 from leafstudio.gui.worker import worker_process
 from leafstudio.paths import samples_dir
+from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan, write_scan
 
 SAMPLE_SCAN = samples_dir() / "cornus_sample_scan.png"
 
@@ -63,7 +63,7 @@ def test_the_task_passes_full_resolution_on(
     path = tmp_path / "leaf.png"
     write_scan(truth, path, dpi=300)
     own = build_leaf(path)
-    monkeypatch.setattr(work, "WORK_MAX_PIXELS", 1_000_000)
+    monkeypatch.setattr(work, "WORKING_COPY_MAX_PIXELS", 1_000_000)
     full = build_task(_silent, path, DigitizeSettings(full_resolution=True))
     worked = build_task(_silent, path, DigitizeSettings())
     assert full.model.measurements == own.measurements
