@@ -247,16 +247,19 @@ def _petiole(
 
 
 def _perimeter_px(contour_px: FloatArray) -> float:
-    """Perimeter of the outer boundary, from the pixel-centre contour smoothed over 3 px.
+    """Perimeter of the outer boundary, from the pixel-centre contour smoothed over 3 points.
 
-    A raw 8-connected pixel contour overstates a smooth edge's length by up to ~8 %
-    (staircase); a light smoothing along the contour removes most of that bias.
+    A raw 8-connected pixel contour overstates a smooth edge's length by about 4 %
+    (its staircase); a running mean over 3 contour points removes that bias and keeps sharp
+    points (a tip, a marginal tooth) better than a wider one. ImageJ's traced perimeter
+    follows the staircase with a corner correction and reads 3-8 % more on the same leaf
+    (docs/digitize.md).
     """
     n = contour_px.shape[0]
     if n < 3:
         return 0.0
-    kernel = np.ones(5) / 5.0
-    padded = np.concatenate([contour_px[-2:], contour_px, contour_px[:2]])
+    kernel = np.ones(3) / 3.0
+    padded = np.concatenate([contour_px[-1:], contour_px, contour_px[:1]])
     smooth = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)], axis=1)
     closed = np.concatenate([smooth, smooth[:1]])
     return float(np.linalg.norm(np.diff(closed, axis=0), axis=1).sum())
