@@ -12,7 +12,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -27,6 +26,9 @@ pytestmark = pytest.mark.core
 
 #: A hang fails the test instead of hanging the run.
 TIMEOUT_S = 60.0
+#: For the commands whose point is to finish soon: generous, so only a hang (or minutes of
+#: work where a refusal was due) fails on time, never a slow shared machine.
+HANG_TIMEOUT_S = 120.0
 BIG = "9" * 400  # a 400-digit number: float() makes it inf
 LEAF = str(samples_dir() / "cornus_sample_leaf.json")
 SCAN = str(samples_dir() / "cornus_sample_scan.png")
@@ -114,6 +116,8 @@ def bad_time_runs(
         yield {key: (future.result(), cases[key][1]) for key, future in futures.items()}
 
 
+# Slow: its module fixture runs all 30 commands (about 20 s) for whichever case comes first.
+@pytest.mark.slow
 @pytest.mark.parametrize("command", list(COMMANDS))
 @pytest.mark.parametrize(("argv", "option"), BAD_TIMES)
 def test_bad_seconds_and_fps_are_one_line_errors(
@@ -156,15 +160,23 @@ def test_bad_motion_options_are_one_line_errors(
 
 def test_a_long_sparse_span_is_refused_at_once(tmp_path: Path) -> None:
     """``--seconds 100000 --fps 0.1`` drew noise for 41 s; now it is refused (MAX_SECONDS)."""
-    start = time.monotonic()
-    done = leafstudio("motion", "--seconds", "100000", "--fps", "0.1", cwd=tmp_path, timeout=30)
-    assert_one_line_error(done, "--seconds", "3600")
-    assert time.monotonic() - start < 30
-
-
-def test_the_longest_sparse_span_is_quick(tmp_path: Path) -> None:
     done = leafstudio(
-        "motion", "--seconds", str(MAX_SECONDS), "--fps", "0.1", cwd=tmp_path, timeout=30
+        "motion", "--seconds", "100000", "--fps", "0.1", cwd=tmp_path, timeout=HANG_TIMEOUT_S
+    )
+    assert_one_line_error(done, "--seconds", "3600")
+    assert done.stdout == ""  # refused before drawing a single sample
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_longest_sparse_span_is_drawn_in_full(tmp_path: Path) -> None:
+    done = leafstudio(
+        "motion",
+        "--seconds",
+        str(MAX_SECONDS),
+        "--fps",
+        "0.1",
+        cwd=tmp_path,
+        timeout=HANG_TIMEOUT_S,
     )
     assert done.returncode == 0, done.stderr
     assert len(done.stdout.splitlines()) == 1 + 361
@@ -208,11 +220,13 @@ def test_a_bad_digitize_option_is_reported_once_per_batch(
 
 
 def test_sheet_refuses_an_unknown_suffix_before_digitizing(tmp_path: Path) -> None:
-    scans = [SCAN] * 20  # digitizing these would take many seconds
-    start = time.monotonic()
-    done = leafstudio("sheet", *scans, "-o", "out.xyz", cwd=tmp_path)
-    assert_one_line_error(done, "out.xyz", ".png")
-    assert time.monotonic() - start < 20
+    # Digitizing these would take many seconds, and reading the missing one would add a line
+    # of its own to stderr: the single line about the output shows that no scan was read.
+    scans = ["missing-scan.png"] + [SCAN] * 20
+    done = leafstudio("sheet", *scans, "-o", "out.xyz", cwd=tmp_path, timeout=HANG_TIMEOUT_S)
+    line = assert_one_line_error(done, "out.xyz", ".png")
+    assert "missing-scan" not in line
+    assert done.stdout == ""
     assert list(tmp_path.iterdir()) == []
 
 

@@ -184,7 +184,6 @@ def test_display_problem_does_not_probe_macos_or_windows() -> None:
 
 
 def test_help_says_what_no_arguments_and_file_open(capsys: pytest.CaptureFixture[str]) -> None:
-    qt_was_loaded = "PySide6" in sys.modules
     for flag in ("--help", "-h"):
         with pytest.raises(SystemExit) as done:
             main([flag])
@@ -196,4 +195,32 @@ def test_help_says_what_no_arguments_and_file_open(capsys: pytest.CaptureFixture
         assert "a scan" in text and ".json leaf model" in text
         for command in ("motion", "digitize", "export", "render", "sheet"):
             assert command in out
-    assert qt_was_loaded or "PySide6" not in sys.modules  # help starts no Qt
+
+
+#: Prints the Qt modules loaded by ``main([FLAG])`` (its help text goes to a buffer).
+_QT_AFTER_HELP = """
+import contextlib, io, sys
+from leafstudio.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        main([sys.argv[1]])
+    except SystemExit as done:
+        assert done.code == 0, done.code
+print(sorted(m for m in sys.modules if m == "PySide6" or m.startswith("PySide6.")))
+"""
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_starts_no_qt(tmp_path: Path, flag: str) -> None:
+    # In a fresh process: this one may have loaded Qt for other tests.
+    done = subprocess.run(
+        [sys.executable, "-c", _QT_AFTER_HELP, flag],
+        env=_headless_env(tmp_path),
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "[]\n"

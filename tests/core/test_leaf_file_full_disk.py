@@ -6,6 +6,8 @@ with EFBIG, as a write to a full disk fails with ENOSPC, at whatever point of th
 
 from __future__ import annotations
 
+import errno
+import os
 import subprocess
 import sys
 import textwrap
@@ -61,7 +63,8 @@ def test_a_save_that_runs_out_of_room_leaves_the_old_file_and_no_orphans(
         check=False,
     )
     assert run.returncode == 3, run.stdout + run.stderr
-    assert "could not save" in run.stdout or "File too large" in run.stdout
+    # LeafModelError's one line: the file, then the OS's words for the failed write (EFBIG).
+    assert run.stdout == f"refused: {target}: could not save ({os.strerror(errno.EFBIG)})\n"
     assert "Traceback" not in run.stderr
     after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     assert after == before  # the old model whole, and not one file more or less

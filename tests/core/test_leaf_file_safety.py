@@ -32,6 +32,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from PIL import Image
 
 from leafstudio.cli import main
 from leafstudio.digitize.build import build_leaf
@@ -236,6 +237,7 @@ def _reader(path: Path, stop: Any, out: Connection, variants: list[LeafModel]) -
     out.close()
 
 
+@pytest.mark.slow
 def test_two_writers_and_a_reader_never_see_a_broken_model(
     small_model: LeafModel, tmp_path: Path
 ) -> None:
@@ -281,6 +283,7 @@ def _keep_saving(variants: list[LeafModel], path: Path, mode: str, start: int) -
         i += 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["embedded", "external"])
 def test_random_kills_mid_save_leave_the_old_or_the_new_model(
     small_model: LeafModel, tmp_path: Path, mode: str
@@ -423,6 +426,7 @@ json_values = st.recursive(
 )
 
 
+@pytest.mark.slow
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
@@ -475,7 +479,7 @@ def _bomb_png(side: int) -> bytes:
 
 @pytest.mark.parametrize("mode", ["embedded", "external"])
 def test_a_png_bomb_is_refused_from_its_header(
-    small_model: LeafModel, tmp_path: Path, mode: str
+    small_model: LeafModel, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, mode: str
 ) -> None:
     side = MAX_TEXTURE_SIDE_PX + 1000  # 1.2 GB as RGBA, 2.2 MB as a file
     bomb = _bomb_png(side)
@@ -488,10 +492,17 @@ def test_a_png_bomb_is_refused_from_its_header(
     else:
         (tmp_path / doc["texture"]["path"]).write_bytes(bomb)
     (tmp_path / "leaf.json").write_text(json.dumps(doc))
-    started = time.perf_counter()
+    opened: list[object] = []
+    pil_open = Image.open
+
+    def open_image(*args: Any, **kwargs: Any) -> Image.Image:
+        opened.append(args[0])
+        return pil_open(*args, **kwargs)
+
+    monkeypatch.setattr(Image, "open", open_image)
     with pytest.raises(LeafModelError, match=r"PNG header says .* not decoded"):
         load_leaf(tmp_path / "leaf.json")
-    assert time.perf_counter() - started < 2.0
+    assert opened == []  # refused from the header: Pillow never saw the image
     # a header that disagrees with texture.size_px is refused before decoding too
     doc["texture"]["size_px"] = [10, 10]
     small = _bomb_png(4000)
@@ -504,6 +515,7 @@ def test_a_png_bomb_is_refused_from_its_header(
         LeafModelError, match=re.escape("the image is 4000x4000, texture.size_px says 10x10")
     ):
         load_leaf(tmp_path / "leaf.json")
+    assert opened == []
 
 
 def test_a_texture_too_large_to_load_is_not_saved(small_model: LeafModel, tmp_path: Path) -> None:

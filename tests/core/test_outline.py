@@ -102,9 +102,10 @@ def test_disc_is_simplified_to_a_few_vertices() -> None:
     assert out.polygon.is_valid
     assert ring_signed_area(out.exterior_px) > 0
     assert out.iou == pytest.approx(polygon_iou(out.polygon, mask_polygons_px(mask)[0]))
-    # The bisection kept the largest tolerance that holds the target (to its 5 % step).
+    # The bisection kept the largest tolerance that holds the target (to its 5 % step): one
+    # 10 % looser (1 mm is 10 px here) misses it.
     looser = simplify_outline(contour, mask, tolerance_mm=out.tolerance_px * 1.1, px_per_cm=10.0)
-    assert looser.iou < 0.99 or looser.n_vertices == out.n_vertices
+    assert looser.iou < 0.99
 
 
 def test_stricter_target_keeps_more_vertices() -> None:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import hashlib
 import struct
-import time
 import zlib
 from pathlib import Path
+from typing import Any
 
+import cv2
 import numpy as np
 import pytest
 from PIL import Image, ImageFile, ImageOps, TiffImagePlugin, features
@@ -452,19 +453,37 @@ def test_refuses_when_truncated_loading_was_switched_on(
         read_scan(path)
 
 
-@pytest.mark.parametrize(("width", "height"), [(30_000, 30_000), (15_000, 14_000), (400_000, 1)])
-def test_decompression_bomb_header_fails_fast(tmp_path: Path, width: int, height: int) -> None:
-    assert width * height > MAX_PIXELS or width * height > 178_956_970 or height == 1
+@pytest.mark.parametrize(
+    ("width", "height", "words"),
+    [
+        (30_000, 30_000, ("too large", "900 mpx")),
+        (15_000, 14_000, ("too large", "210 mpx")),  # over MAX_PIXELS by 5 %
+        (400_000, 1, ("truncated", "400000 x 1 px")),  # 0.4 Mpx header, 10 bytes of data
+    ],
+)
+def test_decompression_bomb_is_refused_from_its_header(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, width: int, height: int, words: tuple[str, ...]
+) -> None:
+    assert (width * height > MAX_PIXELS) == (words[0] == "too large")
     path = tmp_path / "bomb.png"
     path.write_bytes(png_bytes(width, height))
-    start = time.perf_counter()
+    decoded: list[str] = []
+    pil_load, cv2_decode = ImageFile.ImageFile.load, cv2.imdecode
+
+    def load(image: ImageFile.ImageFile) -> Any:
+        decoded.append("Pillow")
+        return pil_load(image)
+
+    def imdecode(*args: Any) -> Any:
+        decoded.append("OpenCV")
+        return cv2_decode(*args)
+
+    monkeypatch.setattr(ImageFile.ImageFile, "load", load)
+    monkeypatch.setattr(cv2, "imdecode", imdecode)
     with pytest.raises(ScanError) as error:
         read_scan(path)
-    assert time.perf_counter() - start < 1.0  # refused from the header, nothing decoded
-    if width * height > MAX_PIXELS:
-        assert_clear(error, path, "too large")
-    else:
-        assert_clear(error, path)  # 0.4 Mpx header, 10 bytes of data: truncated
+    assert decoded == []  # refused from the header: no decoder ran
+    assert_clear(error, path, *words)
 
 
 def test_zero_size_header(tmp_path: Path) -> None:

@@ -186,10 +186,11 @@ def test_plain_paper_has_no_grid(quality: int | None) -> None:
         paper = jpeg_round_trip(paper, quality)
     rgb, leaf = with_leaf(paper)
     assert detect_grid(rgb, ~leaf) is None
-    assert grid_period_px(rgb, None) is None or grid_period_px(rgb, ~leaf) is None
+    assert grid_period_px(rgb, None) is None  # not on the whole page
+    assert grid_period_px(rgb, ~leaf) is None  # nor on the paper around the leaf
 
 
-@pytest.mark.parametrize("dpi", [100, 150, 300, 600])
+@pytest.mark.parametrize("dpi", [100, 150, 300, pytest.param(600, marks=pytest.mark.slow)])
 def test_synthetic_graph_paper_scans(dpi: float, tmp_path: Path) -> None:
     spec = synthetic.ScanSpec(
         dpi=dpi, background="graph-paper", jpeg_quality=90, rotation_deg=25, margin_cm=1.5

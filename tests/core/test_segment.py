@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from functools import cache
 from pathlib import Path
 
@@ -366,19 +365,14 @@ def test_leafarea_areas_within_3_percent_of_imagej(scans_dir: Path, name: str) -
     assert max(abs(e) for e in errors) < 3.0, report
 
 
-def test_leafareavision_matches_its_tool_mask_and_is_fast(scans_dir: Path) -> None:
+def test_leafareavision_matches_its_tool_mask(scans_dir: Path) -> None:
     prepared = read_scan(scans_dir / "leafareavision__prepared_img1.jpg").rgb
     tool = np.asarray(Image.open(scans_dir / "leafareavision__prepared_img1_toolmask.jpg")) > 127
     region = pick_leaf(prepared)
     assert iou(region.mask, tool) >= 0.95
     raw = read_scan(scans_dir / "leafareavision__raw_img1.jpg").rgb  # 3307 x 4677
-    best = np.inf
-    for _ in range(2):
-        start = time.perf_counter()
-        regions = segment_leaves(raw)
-        best = min(best, time.perf_counter() - start)
+    regions = segment_leaves(raw)  # its speed: benchmarks/bench_segment.py
     assert len(regions) == 1
-    assert best < 2.0, f"{best:.2f} s for a 15-megapixel scan"
     # Same leaf as the prepared crop (cropped ~30 px per side): same area within 0.5 %.
     assert regions[0].area_px == pytest.approx(region.area_px, rel=0.005)
 
@@ -429,10 +423,7 @@ def test_six_leaves_on_grey_lid_with_white_padding(scans_dir: Path) -> None:
 def test_camera_photo_of_many_leaves_on_black_cloth(scans_dir: Path) -> None:
     name = "plantcvmulti__O_HLP_1_P_LEAF_2022-12-07_09_32_15.jpg"
     rgb = read_scan(scans_dir / name).rgb  # 4608 x 3456
-    start = time.perf_counter()
-    regions = segment_leaves(rgb)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 4.0
+    regions = segment_leaves(rgb)  # its speed: benchmarks/bench_segment.py
     tool = json.loads((scans_dir / name.replace(".jpg", "_toolresults.json")).read_text())
     leaves = [v for k, v in tool["observations"].items() if k.startswith("default") and "area" in v]
     assert len(leaves) == 15 and len(regions) == 15  # the colour card and tape are dropped

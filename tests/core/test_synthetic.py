@@ -233,7 +233,7 @@ def test_background_statistics(background: str, check: object) -> None:
     s = scan_of(LeafSpec(), ScanSpec(background=background))
     mean = background_pixels(s).mean(axis=0)
     assert callable(check) and check(mean), (background, mean)
-    assert s.grid_period_px is None or background == "graph-paper"
+    assert (s.grid_period_px is not None) == (background == "graph-paper")
 
 
 def test_every_background_and_colour_separates_leaf_from_page() -> None:

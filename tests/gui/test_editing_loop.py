@@ -39,6 +39,7 @@ def _spin(win: MainWindow, path: str):  # type: ignore[no-untyped-def]
     return spin
 
 
+@pytest.mark.slow
 def test_an_edit_made_while_digitizing_is_kept_with_its_undo(
     qtbot: QtBot, window: MainWindow
 ) -> None:
@@ -60,6 +61,7 @@ def test_the_worker_is_sent_no_motion_parameters(window: MainWindow) -> None:
     assert "motion" not in build_task.__code__.co_varnames[: build_task.__code__.co_argcount]
 
 
+@pytest.mark.slow
 def test_a_changed_tolerance_rebuilds_keeping_the_wind_and_is_undoable(
     qtbot: QtBot, window: MainWindow
 ) -> None:
@@ -84,6 +86,7 @@ def test_a_changed_tolerance_rebuilds_keeping_the_wind_and_is_undoable(
     assert REBUILD_DELAY_MS < 1000
 
 
+@pytest.mark.slow
 def test_picking_a_leaf_is_an_undo_step(qtbot: QtBot, window: MainWindow) -> None:
     leaf = window.document.leaf
     assert leaf is not None
@@ -265,14 +268,20 @@ def test_the_helix_comparison_labels_its_two_leaves(qtbot: QtBot, window: MainWi
     qtbot.waitUntil(lambda: "a = 1.25" in left.text(), timeout=5000)
 
 
-def test_all_measurements_are_visible_at_the_default_size(window: MainWindow) -> None:
+def test_every_measurement_can_be_scrolled_into_view_at_the_default_size(
+    window: MainWindow,
+) -> None:
     table = window.scan_panel.table
     rows = table.rowCount()
     assert rows >= 9
     last = rows - 1
-    bottom = table.rowViewportPosition(last) + table.rowHeight(last)
-    scrolls = table.verticalScrollBar().isVisible()
-    assert bottom <= table.viewport().height() or scrolls
+    # At the default size the scan takes most of the dock: the last rows are below the fold
+    # and the table scrolls to them (it does not cut them off).
+    assert table.rowViewportPosition(last) + table.rowHeight(last) > table.viewport().height()
+    assert table.verticalScrollBar().isVisible()
+    table.scrollToBottom()
+    assert table.rowViewportPosition(last) >= 0
+    assert table.rowViewportPosition(last) + table.rowHeight(last) <= table.viewport().height()
 
 
 def test_digitizing_on_a_fresh_start_shows_the_scan_and_a_state(

@@ -189,7 +189,9 @@ def test_an_export_of_another_shape_shows_everything_the_view_shows(
     # The same view direction and centre: only the field of view may widen.
     np.testing.assert_allclose(export.eye_cm, view.eye_cm)
     assert export.fov_y_deg >= view.fov_y_deg
-    # And no wider than needed: one axis of the view's frame touches the export's edges.
+    # And no wider than needed: the view's frame spans the export's full height when the
+    # export is wider than the view, its full width when it is narrower.
     touches_x = np.ptp(shot[:, 0]) == pytest.approx(w, rel=1e-3)
     touches_y = np.ptp(shot[:, 1]) == pytest.approx(h, rel=1e-3)
-    assert touches_x or touches_y
+    export_is_wider = w / h > view_size[0] / view_size[1]
+    assert (touches_x, touches_y) == (not export_is_wider, export_is_wider)
