@@ -89,7 +89,9 @@ class Scan:
         when the file carries no resolution, or only an aspect ratio. *Not* vetted: whether the
         tag can be believed is :func:`leafstudio.digitize.scale.find_scale`'s call.
     size_px : tuple of int
-        ``(width, height)`` of :attr:`rgb` in pixels (the same axis order as :attr:`dpi`).
+        ``(rows, cols)`` of :attr:`rgb`, i.e. (height, width): the axis order of every
+        ``size_px`` in LeafStudio (the model's source and texture, the file format). :attr:`dpi`
+        keeps the file's own (x, y) order.
     sha256 : str
         Hex SHA-256 of the file's bytes (for an array: of the RGB pixel bytes and shape), to
         tie a leaf model to the exact scan it was built from.
@@ -114,12 +116,12 @@ class Scan:
     @property
     def width(self) -> int:
         """Width of :attr:`rgb` in pixels."""
-        return self.size_px[0]
+        return self.size_px[1]
 
     @property
     def height(self) -> int:
         """Height of :attr:`rgb` in pixels."""
-        return self.size_px[1]
+        return self.size_px[0]
 
     @property
     def name(self) -> str:
@@ -154,7 +156,7 @@ def read_scan(path_or_array: str | os.PathLike[str] | NDArray[Any]) -> Scan:
     >>> import numpy as np
     >>> scan = read_scan(np.full((4, 6, 3), 255, np.uint8))
     >>> scan.size_px, scan.rgb.dtype.name, scan.dpi
-    ((6, 4), 'uint8', None)
+    ((4, 6), 'uint8', None)
     """
     if isinstance(path_or_array, np.ndarray):
         return _scan_from_array(path_or_array)
@@ -623,7 +625,7 @@ def _scan(rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path, d
         rgb=rgb,
         path=path,
         dpi=dpi,
-        size_px=(rgb.shape[1], rgb.shape[0]),
+        size_px=(rgb.shape[0], rgb.shape[1]),
         sha256=hashlib.sha256(data).hexdigest(),
         format=image.format,
         exif=MappingProxyType(exif_tags),
@@ -949,7 +951,7 @@ def _scan_from_array(array: NDArray[Any]) -> Scan:
         rgb=rgb,
         path=None,
         dpi=None,
-        size_px=(rgb.shape[1], rgb.shape[0]),
+        size_px=(rgb.shape[0], rgb.shape[1]),
         sha256=digest.hexdigest(),
         format=None,
         exif=MappingProxyType({}),

@@ -159,9 +159,13 @@ def test_build_from_a_path_matches_the_build_from_its_scan(scans_dir: Path) -> N
     path = scans_dir / "leafareavision__raw_img1.jpg"
     quick = build.build_leaf(path)
     slow = build.build_leaf(read_scan(path))  # a Scan: no reduced copy
-    for name in ("tissue_area", "filled_area", "perimeter", "blade_length", "petiole_length"):
+    # The path decodes the JPEG at 1/2 by DCT scaling, the Scan is box-reduced: a few edge
+    # pixels of the working mask differ. Areas and lengths agree to 2e-4; the perimeter, a
+    # 3-point-smoothed contour that follows those pixels, to 1e-3 (0.06 % measured).
+    for name in ("tissue_area", "filled_area", "blade_length", "petiole_length"):
         a, b = getattr(quick.measurements, name), getattr(slow.measurements, name)
         assert a == pytest.approx(b, rel=2e-4), name
+    assert quick.measurements.perimeter == pytest.approx(slow.measurements.perimeter, rel=1e-3)
     assert quick.petiole.present == slow.petiole.present
     assert quick.scale == slow.scale
 

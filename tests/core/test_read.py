@@ -118,8 +118,8 @@ def test_8bit_rgb_formats_round_trip(
     Image.fromarray(rgb).save(path, **options)  # type: ignore[arg-type]
     scan = read_scan(path)
     assert scan.rgb.dtype == np.uint8 and scan.rgb.shape == rgb.shape
-    assert scan.size_px == (rgb.shape[1], rgb.shape[0])
-    assert (scan.width, scan.height) == scan.size_px
+    assert scan.size_px == rgb.shape[:2]  # (rows, cols), as everywhere
+    assert (scan.height, scan.width) == scan.size_px
     assert scan.path == path and scan.name == path.name
     if lossless:
         np.testing.assert_array_equal(scan.rgb, rgb)
@@ -273,10 +273,10 @@ def test_exif_orientation_matches_pillow_exif_transpose(tmp_path: Path, orientat
         expected = np.asarray(ImageOps.exif_transpose(image).convert("RGB"))
     np.testing.assert_array_equal(scan.rgb, expected)
     if orientation in (5, 6, 7, 8):  # turned by 90 degrees: the axes swap, and so do the DPIs
-        assert scan.size_px == (24, 36)
+        assert scan.size_px == (36, 24)
         assert scan.dpi == pytest.approx((150, 300), abs=0.05)
     else:
-        assert scan.size_px == (36, 24)
+        assert scan.size_px == (24, 36)
         assert scan.dpi == pytest.approx((300, 150), abs=0.05)
 
 
@@ -500,11 +500,11 @@ def test_zero_size_header(tmp_path: Path) -> None:
 
 def test_real_scans_metadata(scans_dir: Path) -> None:
     leafarea = read_scan(scans_dir / "leafarea__A1-01.jpeg")
-    assert leafarea.dpi == (100.0, 100.0) and leafarea.size_px == (823, 1169)
+    assert leafarea.dpi == (100.0, 100.0) and leafarea.size_px == (1169, 823)
     assert leafarea.exif.get("Model") == "LiDE 200"
     camera = read_scan(scans_dir / "plantcvmulti__O_HLP_1_P_LEAF_2022-12-07_09_32_15.jpg")
     assert camera.dpi == (300.0, 300.0) and "ExposureTime" in camera.exif
-    assert camera.size_px == (4608, 3456)
+    assert camera.size_px == (3456, 4608)
     assert read_scan(scans_dir / "leafscanr__demo_image.jpg").dpi == (2400.0, 2400.0)
     assert read_scan(scans_dir / "plimanimages__leaf.jpg").dpi == (96.0, 96.0)
     assert read_scan(scans_dir / "leafareavision__prepared_img1.jpg").dpi is None
