@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 import numpy as np
@@ -187,7 +187,76 @@ def _run_motion(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_digitize(args: argparse.Namespace) -> int:
+    from leafstudio.batch import run_digitize
+
+    return run_digitize(
+        args.scans,
+        out_dir=args.out_dir,
+        dpi=args.dpi,
+        px_per_cm=args.px_per_cm,
+        all_leaves=args.all,
+        csv_path=args.csv,
+        tolerance_mm=args.tolerance_mm,
+        full_resolution=args.full_resolution,
+    )
+
+
+def _run_export(args: argparse.Namespace) -> int:
+    from leafstudio.io import export_gltf, load_leaf
+    from leafstudio.io.gltf import MAX_KEYFRAMES
+    from leafstudio.render_cli import check_seconds_fps
+
+    check_seconds_fps(args.seconds, args.fps, MAX_KEYFRAMES, endpoint=True)
+    export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _run_render(args: argparse.Namespace) -> int:
+    from leafstudio.render_cli import run_render
+
+    return run_render(
+        args.model, args.out, seconds=args.seconds, fps=args.fps, size=args.size, t=args.t
+    )
+
+
+def _run_sheet(args: argparse.Namespace) -> int:
+    from leafstudio.digitize.overlay import contact_sheet
+
+    lines = contact_sheet(args.scans, args.out)
+    for line in lines:
+        if line.ok:
+            print(line.text)
+        else:
+            print(f"leafstudio sheet: {line.text}", file=sys.stderr)
+    failed = sum(not line.ok for line in lines)
+    if failed:
+        print(
+            f"leafstudio sheet: wrote {args.out}; {failed} of {len(lines)} scans failed",
+            file=sys.stderr,
+        )
+        return 2
+    return 0
+
+
 SUBCOMMANDS = ("motion", "digitize", "export", "render", "sheet")
+
+#: The function that runs each subcommand on its parsed arguments and returns the exit code.
+_RUNNERS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "motion": _run_motion,
+    "digitize": _run_digitize,
+    "export": _run_export,
+    "render": _run_render,
+    "sheet": _run_sheet,
+}
+
+
+def _opens_gui(arguments: Sequence[str]) -> bool:
+    """Whether `arguments` open the application: none, or one that is no option or subcommand."""
+    return not arguments or (
+        len(arguments) == 1 and not arguments[0].startswith("-") and arguments[0] not in SUBCOMMANDS
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -197,62 +266,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     neither an option nor a subcommand opens that scan or leaf model in the application.
     """
     arguments = list(sys.argv[1:] if argv is None else argv)
-    if not arguments or (
-        len(arguments) == 1 and not arguments[0].startswith("-") and arguments[0] not in SUBCOMMANDS
-    ):
+    if _opens_gui(arguments):
         from leafstudio.gui.app import main as gui_main
 
         return gui_main(arguments)
     parser = build_parser()
     args = parser.parse_args(arguments)
+    runner = _RUNNERS.get(args.command)
     try:
-        if args.command == "motion":
-            return _run_motion(args)
-        if args.command == "digitize":
-            from leafstudio.batch import run_digitize
-
-            return run_digitize(
-                args.scans,
-                out_dir=args.out_dir,
-                dpi=args.dpi,
-                px_per_cm=args.px_per_cm,
-                all_leaves=args.all,
-                csv_path=args.csv,
-                tolerance_mm=args.tolerance_mm,
-                full_resolution=args.full_resolution,
-            )
-        if args.command == "export":
-            from leafstudio.io import export_gltf, load_leaf
-            from leafstudio.io.gltf import MAX_KEYFRAMES
-            from leafstudio.render_cli import check_seconds_fps
-
-            check_seconds_fps(args.seconds, args.fps, MAX_KEYFRAMES, endpoint=True)
-            export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
-            print(f"wrote {args.out}")
-            return 0
-        if args.command == "render":
-            from leafstudio.render_cli import run_render
-
-            return run_render(
-                args.model, args.out, seconds=args.seconds, fps=args.fps, size=args.size, t=args.t
-            )
-        if args.command == "sheet":
-            from leafstudio.digitize.overlay import contact_sheet
-
-            lines = contact_sheet(args.scans, args.out)
-            for line in lines:
-                if line.ok:
-                    print(line.text)
-                else:
-                    print(f"leafstudio sheet: {line.text}", file=sys.stderr)
-            failed = sum(not line.ok for line in lines)
-            if failed:
-                print(
-                    f"leafstudio sheet: wrote {args.out}; {failed} of {len(lines)} scans failed",
-                    file=sys.stderr,
-                )
-                return 2
-            return 0
+        if runner is not None:
+            return runner(args)
     except (ValueError, OSError, OverflowError, MemoryError) as error:
         print(f"leafstudio {args.command}: {error}", file=sys.stderr)
         return 2

@@ -15,16 +15,10 @@ it as is.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
 import os
-import re
 import stat
-import struct
-import sys
-import tempfile
-import threading
 import warnings
 import zlib
 from collections.abc import Callable, Mapping
@@ -32,12 +26,30 @@ from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final, TypeVar
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from PIL import ExifTags, Image, ImageFile, UnidentifiedImageError
+from PIL import Image, ImageFile, UnidentifiedImageError
+
+from leafstudio.digitize._file_checks import (
+    _JPEG_FILLER,
+    MAX_FILE_BYTES,
+    MAX_PIXELS,
+    _decode_plain,
+    _file_kind,
+    _grey_corner,
+    _jpeg_end,
+    _limit,
+    _one_line,
+    _png_header,
+    _size,
+    _too_large,
+    _unreadable,
+)
+from leafstudio.digitize._jpeg import _QUIET, _REDUCED, _decode_reduced, _jpeg_header
+from leafstudio.digitize._tags import _bit_depth, _dpi, _exif, _orient
 
 __all__ = [
     "MAX_FILE_BYTES",
@@ -47,24 +59,6 @@ __all__ = [
     "read_scan",
     "read_scan_staged",
 ]
-
-#: Largest image accepted, in pixels (200 megapixels: an A3 page at 1200 dpi is ~ 270 Mpx,
-#: an A4 page at 1200 dpi ~ 140 Mpx). Larger files are refused *before* decoding, from the
-#: header alone, so a decompression bomb can neither hang the reader nor exhaust memory.
-#: Pillow's own guard (twice ``PIL.Image.MAX_IMAGE_PIXELS``, ~179 Mpx by default) is left as
-#: it is and may refuse a file earlier; both report the same kind of :class:`ScanError`.
-MAX_PIXELS: Final[int] = 200_000_000
-
-#: Largest scan file read, in bytes (1 GiB: a 200 Mpx 8-bit RGB image stored raw is 600 MB).
-#: A larger file is refused from its size before any of it is read, and no more than this
-#: plus one byte is ever read from a file (so ``/dev/zero``-like sources cannot exhaust
-#: memory). Only regular files are read: FIFOs, devices and sockets are refused at once.
-MAX_FILE_BYTES: Final[int] = 1 << 30
-
-#: The EXIF tag that says which way up the picture is (TIFF/EXIF tag 274).
-_ORIENTATION_TAG: Final[int] = 0x0112
-#: The EXIF sub-IFD (exposure, lens, ...) pointer.
-_EXIF_IFD: Final[int] = 0x8769
 
 
 class ScanError(ValueError):
@@ -169,13 +163,6 @@ def read_scan(path_or_array: str | os.PathLike[str] | NDArray[Any]) -> Scan:
     return _scan_from_bytes(data, path)
 
 
-#: ``cv2.imdecode`` flags of the scales a JPEG can be decoded at (colour, grey).
-_REDUCED: Final[dict[int, tuple[int, int]]] = {
-    2: (cv2.IMREAD_REDUCED_COLOR_2, cv2.IMREAD_REDUCED_GRAYSCALE_2),
-    4: (cv2.IMREAD_REDUCED_COLOR_4, cv2.IMREAD_REDUCED_GRAYSCALE_4),
-    8: (cv2.IMREAD_REDUCED_COLOR_8, cv2.IMREAD_REDUCED_GRAYSCALE_8),
-}
-
 _T = TypeVar("_T")
 
 
@@ -251,61 +238,6 @@ def read_scan_staged(
     return scan, look
 
 
-def _jpeg_header(data: bytes) -> tuple[tuple[int, int], bool] | None:
-    """``((H, W), grey)`` of a JPEG that :func:`_decode_jpeg_fast` decodes as it lies, else None.
-
-    A complete 8-bit RGB or grey JPEG within :data:`MAX_PIXELS` with no EXIF orientation
-    other than 1 (its pixels are then the scan's, row for row).
-    """
-    if ImageFile.LOAD_TRUNCATED_IMAGES or not data.startswith(b"\xff\xd8\xff"):
-        return None
-    if not data[-64:].rstrip(b"\x00\r\n ").endswith(b"\xff\xd9"):
-        return None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            image = Image.open(io.BytesIO(data))
-    except Exception:  # the full read says what is wrong
-        return None
-    with image:
-        width, height = image.size
-        if image.format != "JPEG" or image.mode not in ("RGB", "L"):
-            return None
-        if not 0 < width * height <= MAX_PIXELS or _bit_depth(image) != 8:
-            return None
-        if _exif(image)[1] != 1:
-            return None
-        return (height, width), image.mode == "L"
-
-
-def _decode_reduced(
-    data: bytes, shape: tuple[int, int], factor: int, grey: bool
-) -> NDArray[np.uint8] | None:
-    """The JPEG ``data`` of ``shape`` decoded at ``1 / factor`` scale, cut to whole blocks.
-
-    ``(H // factor, W // factor, 3)`` RGB, or None if OpenCV cannot decode it so.
-    """
-    colour, mono = _REDUCED[factor]
-    flags = cv2.IMREAD_IGNORE_ORIENTATION | (
-        mono if grey else (colour & ~cv2.IMREAD_COLOR) | cv2.IMREAD_COLOR_RGB
-    )
-    try:
-        with _QUIET:
-            decoded = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
-    except cv2.error:
-        return None
-    height, width = shape
-    expected = (-(-height // factor), -(-width // factor))
-    if decoded is None or decoded.shape[:2] != expected:
-        return None
-    array = np.asarray(decoded, dtype=np.uint8)[: height // factor, : width // factor]
-    if array.ndim == 2:
-        array = np.asarray(cv2.cvtColor(array, cv2.COLOR_GRAY2RGB), dtype=np.uint8)
-    if array.ndim != 3 or array.shape[2] != 3:
-        return None
-    return np.ascontiguousarray(array)
-
-
 # --------------------------------------------------------------------------------------------
 # Files
 
@@ -350,30 +282,6 @@ def _read_bytes(path: Path) -> bytes:
     if not data:
         raise ScanError(f"{path}: empty file (0 bytes)")
     return data
-
-
-def _file_kind(mode: int) -> str:
-    """What a non-regular file is, in words."""
-    if stat.S_ISFIFO(mode):
-        return "FIFO (named pipe)"
-    if stat.S_ISCHR(mode):
-        return "character device"
-    if stat.S_ISBLK(mode):
-        return "block device"
-    if stat.S_ISSOCK(mode):
-        return "socket"
-    return "special file"
-
-
-def _size(n_bytes: int) -> str:
-    """A byte count in words: ``"1.5 GiB"``, ``"12.0 MiB"``."""
-    if n_bytes >= 1 << 30:
-        return f"{n_bytes / (1 << 30):.1f} GiB"
-    return f"{n_bytes / (1 << 20):.1f} MiB"
-
-
-def _limit() -> str:
-    return f"scan files up to {_size(MAX_FILE_BYTES)} are read"
 
 
 def _scan_from_bytes(data: bytes, path: Path) -> Scan:
@@ -442,14 +350,6 @@ def _scan_from_image(image: Image.Image, data: bytes, path: Path) -> Scan:
 # --------------------------------------------------------------------------------------------
 # Truncated data behind a valid header
 
-#: Bytes (no 0xFF among them, so no marker) put before a JPEG's end-of-image marker to tell
-#: a complete stream (they are skipped as extraneous) from one that ends early (they are
-#: decoded as the missing picture data, and change the pixels).
-_JPEG_FILLER: Final[bytes] = bytes((i * 37 + 11) % 255 for i in range(4096))
-
-#: Markers without a length field: TEM, RST0..RST7, SOI, EOI.
-_STANDALONE: Final[frozenset[int]] = frozenset({0x01, *range(0xD0, 0xDA)})
-
 
 def _check_jpeg_complete(
     rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path
@@ -480,61 +380,6 @@ def _check_jpeg_complete(
             f"{path}: truncated or corrupt JPEG data (the picture's data ends before the "
             "picture does; the rest would come out grey or blurred)"
         )
-
-
-def _grey_corner(rgb: NDArray[np.uint8]) -> bool:
-    """Whether the last decoded pixels (bottom-right 2 x 2, as stored) are exactly grey 128."""
-    return bool(np.all(rgb[-2:, -2:] == 128))
-
-
-def _decode_plain(data: bytes) -> bytes | None:
-    """Pillow's pixels of ``data`` (Pillow's libjpeg prints no warnings), None if it fails."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            with Image.open(io.BytesIO(data)) as image:
-                image.load()
-                return image.tobytes()
-    except Exception:
-        return None
-
-
-def _jpeg_end(data: bytes) -> int | None:
-    """Offset of the end-of-image marker that closes the main picture's scans, or None.
-
-    Walks the marker segments from the start (so a thumbnail inside APP1 is skipped by its
-    length) and the entropy-coded data of each scan (where 0xFF is followed by 0x00, an RST
-    marker or more 0xFF fill); None when the stream is not well-formed enough to tell.
-    """
-    if not data.startswith(b"\xff\xd8"):
-        return None
-    pos, size, scanned = 2, len(data), False
-    while pos + 1 < size:
-        if data[pos] != 0xFF:
-            if not scanned:
-                return None
-            pos = data.find(b"\xff", pos)  # entropy-coded data (or junk) up to a marker
-            if pos < 0:
-                return None
-            continue
-        marker = data[pos + 1]
-        if marker == 0xFF:  # fill byte
-            pos += 1
-            continue
-        if marker == 0xD9:
-            return pos if scanned else None
-        if marker == 0x00 or marker in _STANDALONE:
-            pos += 2  # stuffed byte or restart marker inside a scan
-            continue
-        if pos + 4 > size:
-            return None
-        length = int.from_bytes(data[pos + 2 : pos + 4], "big")
-        if length < 2:
-            return None
-        pos += 2 + length
-        if marker == 0xDA:
-            scanned = True
-    return None
 
 
 def _check_png_complete(data: bytes, path: Path) -> None:
@@ -573,44 +418,6 @@ def _check_png_complete(data: bytes, path: Path) -> None:
             f"{path}: truncated or corrupt PNG (its header says {width} x {height} px, its "
             f"image data holds {100 * produced / expected:.0f} % of that)"
         )
-
-
-def _png_header(data: bytes) -> tuple[int, int, int, list[memoryview]] | None:
-    """``(width, height, raw bytes expected, IDAT payloads)`` of a plain PNG, else None."""
-    if not data.startswith(b"\x89PNG\r\n\x1a\n") or data[12:16] != b"IHDR" or len(data) < 33:
-        return None
-    width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", data[16:29])
-    channels = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}.get(colour)
-    if channels is None or depth not in (1, 2, 4, 8, 16) or width == 0 or height == 0:
-        return None
-    if width * height > MAX_PIXELS:
-        return None  # refused as too large elsewhere
-
-    def raw(w: int, h: int) -> int:
-        return 0 if w == 0 or h == 0 else h * (1 + (w * channels * depth + 7) // 8)
-
-    if interlace == 0:
-        expected = raw(width, height)
-    elif interlace == 1:  # Adam7: seven reduced images, each row with its filter byte
-        passes = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4),
-                  (1, 0, 2, 2), (0, 1, 1, 2))  # fmt: skip
-        expected = sum(
-            raw(-(-(width - x) // dx), -(-(height - y) // dy)) for x, y, dx, dy in passes
-        )
-    else:
-        return None
-    view = memoryview(data)
-    chunks: list[memoryview] = []
-    pos = 8
-    while pos + 8 <= len(data):
-        length = int.from_bytes(data[pos : pos + 4], "big")
-        kind = data[pos + 4 : pos + 8]
-        if kind == b"IDAT":
-            chunks.append(view[pos + 8 : min(pos + 8 + length, len(data))])
-        elif kind in (b"IEND", b"fcTL", b"fdAT"):
-            break  # (an APNG's later frames are not the picture read)
-        pos += 12 + length
-    return width, height, expected, chunks
 
 
 def _scan(rgb: NDArray[np.uint8], image: Image.Image, data: bytes, path: Path, depth: int) -> Scan:
@@ -658,137 +465,6 @@ def _decode_jpeg_fast(image: Image.Image, data: bytes, depth: int) -> NDArray[np
     if array.ndim == 2:
         array = np.asarray(cv2.cvtColor(array, cv2.COLOR_GRAY2RGB), dtype=np.uint8)
     return array
-
-
-class _QuietLibjpeg:
-    """While any thread is inside, file descriptor 2 goes to a temporary file.
-
-    OpenCV's libjpeg prints its warnings ("Corrupt JPEG data: ...", "Premature end of JPEG
-    file") straight to the process's stderr; the reader turns what they mean into its own
-    message instead (:func:`_check_jpeg_complete`). When the last thread leaves, stderr is
-    put back and whatever else was written meanwhile (by other threads) is passed on;
-    libjpeg's lines are dropped. Re-entrant across threads (a reference count), so two
-    decodes still overlap.
-    """
-
-    #: How libjpeg's warning and trace lines begin.
-    _LIBJPEG = re.compile(
-        rb"(Corrupt JPEG data|Premature end of JPEG file|Invalid SOS parameters|"
-        rb"Inconsistent progression sequence|Warning: unknown JFIF revision|"
-        rb"Application transferred too|Unsupported marker type|Invalid JPEG file structure)"
-    )
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._depth = 0
-        self._saved: int | None = None
-        self._sink: Any = None
-
-    def __enter__(self) -> None:
-        with self._lock:
-            if self._depth == 0:
-                self._redirect()
-            self._depth += 1
-
-    def __exit__(self, *_: object) -> None:
-        with self._lock:
-            self._depth -= 1
-            if self._depth == 0:
-                self._restore()
-
-    def _redirect(self) -> None:
-        try:
-            with contextlib.suppress(Exception):
-                sys.stderr.flush()
-            sink = tempfile.TemporaryFile()  # noqa: SIM115 - kept open until _restore
-            try:
-                saved = os.dup(2)
-                os.dup2(sink.fileno(), 2)
-            except OSError:
-                sink.close()
-                raise
-        except OSError:  # no stderr to redirect (or no temp dir): decode as before
-            return
-        self._saved, self._sink = saved, sink
-
-    def _restore(self) -> None:
-        saved, sink = self._saved, self._sink
-        self._saved = self._sink = None
-        if saved is None or sink is None:
-            return
-        with contextlib.suppress(Exception):
-            sys.stderr.flush()
-        try:
-            os.dup2(saved, 2)
-        finally:
-            os.close(saved)
-        with sink:
-            sink.seek(0)
-            text = sink.read(1 << 20)
-        kept = b"".join(
-            line for line in text.splitlines(keepends=True) if not self._LIBJPEG.match(line)
-        )
-        if kept:
-            with contextlib.suppress(OSError):
-                os.write(2, kept)
-
-
-_QUIET: Final = _QuietLibjpeg()
-
-
-_SIGNATURES: Final[tuple[tuple[bytes, str], ...]] = (
-    (b"\x89PNG\r\n\x1a\n", "PNG"),
-    (b"\xff\xd8\xff", "JPEG"),
-    (b"II*\x00", "TIFF"),
-    (b"MM\x00*", "TIFF"),
-    (b"BM", "BMP"),
-    (b"GIF8", "GIF"),
-)
-
-
-def _unreadable(data: bytes) -> str:
-    """Why Pillow could not identify ``data``: zero-size, a broken header, or not an image."""
-    kind = next((name for magic, name in _SIGNATURES if data.startswith(magic)), None)
-    if kind is None and data[:4] == b"RIFF" and data[8:12] == b"WEBP":
-        kind = "WebP"
-    if kind is None:
-        return "not an image (unrecognised file format)"
-    if kind == "PNG" and len(data) >= 24 and data[12:16] == b"IHDR":
-        width, height = struct.unpack(">II", data[16:24])
-        if width == 0 or height == 0:
-            return f"zero-size image ({width} x {height} px)"
-    return f"corrupt {kind} file (its header cannot be read)"
-
-
-def _too_large(exc: BaseException) -> str:
-    """A one-line "too large" message from Pillow's decompression-bomb error."""
-    numbers = [int(n) for n in re.findall(r"\d{6,}", str(exc))]
-    if len(numbers) >= 2:
-        return (
-            f"image too large ({numbers[0] / 1e6:.0f} Mpx; refusing to decode more than "
-            f"{numbers[1] / 1e6:.0f} Mpx)"
-        )
-    return f"image too large to read safely ({_one_line(exc)})"
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
-def _bit_depth(image: Image.Image) -> int:
-    """Bits per sample the file stores (Pillow reports 16-bit colour as 8-bit "RGB")."""
-    if image.mode == "1":
-        return 1
-    if image.mode.startswith("I;16"):
-        return 16
-    if image.mode in ("I", "F"):
-        return 32
-    for tile in getattr(image, "tile", None) or ():
-        args = tile.args
-        rawmode = args[0] if isinstance(args, tuple) and args else args
-        if isinstance(rawmode, str) and ";16" in rawmode:
-            return 16
-    return 8
 
 
 def _decode_16bit_colour(data: bytes, path: Path) -> NDArray[np.uint8]:
@@ -864,74 +540,6 @@ def _to_unit_float(array: NDArray[Any], source: Path | str) -> NDArray[np.float3
         unit: NDArray[np.float32] = np.clip(array, 0.0, 1.0).astype(np.float32)
         return unit
     raise ScanError(f"{source}: unsupported image dtype {dtype}")
-
-
-def _orient(rgb: NDArray[np.uint8], orientation: int) -> NDArray[np.uint8]:
-    """Apply an EXIF orientation (1..8) the way ``PIL.ImageOps.exif_transpose`` does."""
-    if orientation == 2:
-        out = rgb[:, ::-1]
-    elif orientation == 3:
-        out = rgb[::-1, ::-1]
-    elif orientation == 4:
-        out = rgb[::-1, :]
-    elif orientation == 5:
-        out = rgb.swapaxes(0, 1)
-    elif orientation == 6:
-        out = np.rot90(rgb, -1)
-    elif orientation == 7:
-        out = rgb.swapaxes(0, 1)[::-1, ::-1]
-    elif orientation == 8:
-        out = np.rot90(rgb, 1)
-    else:
-        return rgb
-    return np.ascontiguousarray(out)
-
-
-def _exif(image: Image.Image) -> tuple[dict[str, str], int]:
-    """Readable EXIF tags by name (main IFD + Exif sub-IFD) and the orientation (1 if none)."""
-    try:
-        exif = image.getexif()
-    except Exception:  # malformed EXIF must not make a good picture unreadable
-        return {}, 1
-    tags: dict[str, str] = {}
-    orientation = 1
-    items: list[tuple[int, Any]] = list(exif.items())
-    with contextlib.suppress(Exception):  # a broken sub-IFD only loses the exposure tags
-        items += list(exif.get_ifd(_EXIF_IFD).items())
-    for key, value in items:
-        if key == _ORIENTATION_TAG:
-            try:
-                orientation = int(value)
-            except (TypeError, ValueError):
-                orientation = 1
-        if isinstance(value, bytes | bytearray | dict):
-            continue
-        name = ExifTags.TAGS.get(key, str(key))
-        text = str(value).strip().strip("\x00").strip()
-        if text and len(text) <= 256:
-            tags[name] = text
-    if orientation not in range(1, 9):
-        orientation = 1
-    return tags, orientation
-
-
-def _dpi(image: Image.Image) -> tuple[float, float] | None:
-    """The file's resolution in dots per inch, or None if it states none (or only an aspect)."""
-    info = image.info
-    dpi = info.get("dpi")
-    if dpi is None and info.get("jfif_unit") == 2:  # JFIF density in dots per centimetre
-        density = info.get("jfif_density")
-        if isinstance(density, tuple) and len(density) == 2:
-            dpi = (density[0] * 2.54, density[1] * 2.54)
-    if dpi is None:
-        return None
-    try:
-        x, y = float(dpi[0]), float(dpi[1])
-    except (TypeError, ValueError, IndexError):
-        return None
-    if not (np.isfinite(x) and np.isfinite(y)) or x <= 1.0 or y <= 1.0:
-        return None  # (0, 0) and (1, 1) mean "no resolution" in practice
-    return (round(x, 4), round(y, 4))
 
 
 # --------------------------------------------------------------------------------------------

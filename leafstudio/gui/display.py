@@ -144,28 +144,45 @@ def _x11_problem(environ: Mapping[str, str]) -> str | None:
     if not display:
         return "DISPLAY is not set"
     if display.startswith("/"):  # a socket path (XQuartz style), maybe with ":N" after it
-        paths = [display]
-        head, colon, _tail = display.rpartition(":")
-        if colon and "/" not in _tail:
-            paths.append(head)
-        if any(_unix_accepts(path) for path in paths):
+        if _x11_path_answers(display):
             return None
         return f"no X server answers at DISPLAY={display}"
     parsed = _parse_x11_display(display)
     if parsed is None:
         return f"DISPLAY={display} is not an X display name"
-    protocol, host, number = parsed
+    if _x11_server_answers(*parsed):
+        return None
+    return f"no X server answers at DISPLAY={display}"
+
+
+def _x11_path_answers(display: str) -> bool:
+    """Whether an X server accepts a connection at the socket path `display`.
+
+    `display` starts with ``/``; a trailing ``:N`` (with no ``/`` after the colon) may be
+    part of the path or a display number, so the path without it is tried too.
+    """
+    paths = [display]
+    head, colon, tail = display.rpartition(":")
+    if colon and "/" not in tail:
+        paths.append(head)
+    return any(_unix_accepts(path) for path in paths)
+
+
+def _x11_server_answers(protocol: str | None, host: str, number: int) -> bool:
+    """Whether X display `number` answers on `host` by `protocol`, as libxcb would reach it.
+
+    A local name (no host, or ``unix``) is tried on the socket ``X11_SOCKET_DIR/XN`` (and,
+    on Linux, its abstract twin), then, for a bare ``:N``, on TCP port 6000 + N of this
+    machine; any other host on TCP port 6000 + N only.
+    """
     if protocol in (None, "unix") and host in ("", "unix"):
         path = f"{X11_SOCKET_DIR}/X{number}"
         if _unix_accepts(path) or (sys.platform.startswith("linux") and _unix_accepts("\0" + path)):
-            return None
+            return True
         # libxcb tries TCP on this machine when ":N" has no socket.
         local_tcp = protocol is None and host == ""
-        if local_tcp and _tcp_x11_answers("localhost", X11_TCP_PORT + number):
-            return None
-    elif _tcp_x11_answers(host or "localhost", X11_TCP_PORT + number):
-        return None
-    return f"no X server answers at DISPLAY={display}"
+        return local_tcp and _tcp_x11_answers("localhost", X11_TCP_PORT + number)
+    return _tcp_x11_answers(host or "localhost", X11_TCP_PORT + number)
 
 
 def _parse_x11_display(display: str) -> tuple[str | None, str, int] | None:

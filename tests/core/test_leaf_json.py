@@ -367,6 +367,7 @@ json_values = st.recursive(
 @settings(
     max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
+@pytest.mark.slow
 @given(data=st.data())
 def test_mutated_files_never_raise_anything_else(
     saved: Path, tmp_path: Path, data: st.DataObject
@@ -401,6 +402,7 @@ def test_mutated_files_never_raise_anything_else(
 # SIGKILL during saves: the file on disk always loads
 
 
+@pytest.mark.slow
 def test_killing_a_saving_process_never_breaks_the_file(
     small_model: LeafModel, tmp_path: Path
 ) -> None:

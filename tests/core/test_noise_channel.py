@@ -105,6 +105,7 @@ def _mean_abs_step(channel: NoiseChannel, fps: float) -> float:
     return float(np.mean(np.abs(np.diff(channel.sample(_frames(300.0, fps))))))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("hurst", [0.2, 0.5, 0.8])
 def test_no_seam_where_segments_join(method: str, hurst: float) -> None:

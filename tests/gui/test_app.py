@@ -447,6 +447,7 @@ def test_the_scan_fills_its_panel_once_the_window_is_laid_out(
     qtbot.waitUntil(lambda: fill() > 0.8, timeout=5_000)
 
 
+@pytest.mark.slow
 def test_a_changed_setting_rebuilds_by_itself(qtbot: QtBot, window: MainWindow) -> None:
     vertices_before = len(window.document.leaf.landmarks.polygon_px)  # type: ignore[union-attr]
     started: list[str] = []

@@ -139,6 +139,7 @@ def test_cli_unreadable_model_returns_2(tmp_path: Path) -> None:
     assert err.getvalue().count("\n") == 1
 
 
+@pytest.mark.slow
 def test_cli_png_and_clip_are_deterministic_across_processes(
     tmp_path: Path, model: LeafModel
 ) -> None:
