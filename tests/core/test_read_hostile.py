@@ -193,3 +193,27 @@ def _raised(call: object) -> list[BaseException]:
     except BaseException as exc:
         return [exc]
     return []
+
+
+def test_reading_a_scan_allocates_about_its_size_not_the_cap(tmp_path: Path) -> None:
+    # file.read(cap) would allocate the 1 GiB cap for every scan before shrinking it.
+    import tracemalloc
+
+    from leafstudio.digitize.read import _read_capped
+
+    path = tmp_path / "small.bin"
+    path.write_bytes(b"x" * 100_000)
+    tracemalloc.start()
+    try:
+        with path.open("rb") as handle:
+            data = _read_capped(handle, 100_000, (1 << 30) + 1)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert data == b"x" * 100_000
+    assert peak < 1_000_000
+    # A file that grew after its stat is read on to the cap, and no further.
+    with path.open("rb") as handle:
+        assert len(_read_capped(handle, 10, 50_001)) == 50_001
+    with path.open("rb") as handle:
+        assert len(_read_capped(handle, 10, 200_001)) == 100_000
