@@ -481,3 +481,21 @@ def test_a_number_of_thousands_of_digits_is_one_clear_line(saved: Path, tmp_path
         else:  # beyond Python's int() limit: the parser refuses the file
             assert "not valid JSON (a number of thousands of digits" in message
         assert "sys.set_int_max_str_digits" not in message and "\n" not in message
+
+
+def test_loading_allocates_about_the_file_not_the_cap(tmp_path: Path) -> None:
+    # read(256 MiB + 1) would allocate the whole cap for every model before shrinking it.
+    import tracemalloc
+
+    from leafstudio.io._regular_file import read_bounded
+
+    path = tmp_path / "m.json"
+    path.write_bytes(b"x" * 200_000)
+    tracemalloc.start()
+    try:
+        data = read_bounded(path, 256 * 1024 * 1024)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert data == b"x" * 200_000 and peak < 2_000_000
+    assert read_bounded(path, 199_999) is None and read_bounded(path, 200_000) == data
