@@ -34,6 +34,12 @@ CSV_COLUMNS = (
     "blade_width_cm",
     "petiole_length_cm",
     "perimeter_cm",
+    "area_px",
+    "filled_area_px",
+    "blade_length_px",
+    "blade_width_px",
+    "petiole_length_px",
+    "perimeter_px",
     "px_per_cm",
     "scale_source",
     "warnings",
@@ -42,6 +48,10 @@ CSV_COLUMNS = (
 
 def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
     """One CSV row of a leaf's measurements; cm columns are empty when the scale is unknown.
+
+    The ``_px`` columns give the same measurements in the scan's pixels (areas in px²)
+    whether or not the scale is known, so a batch of unscaled scans is still a table of
+    figures.
 
     ``warnings`` holds the leaf's warnings (:attr:`LeafModel.warnings`), ``"; "`` between
     them, empty when the digitiser is sure of it.
@@ -52,6 +62,13 @@ def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
     def cm(value: float) -> str:
         return f"{value:.4f}" if known else ""
 
+    k = model.scale.px_per_cm if known and model.scale.px_per_cm is not None else 1.0
+
+    def px(value: float, power: int = 1) -> str:
+        return f"{value * k**power:.2f}"
+
+    petiole = m.petiole_length if model.petiole.present else 0.0
+
     return {
         "file": file,
         "leaf": str(leaf),
@@ -61,6 +78,12 @@ def csv_row(file: str, leaf: int, model: LeafModel) -> dict[str, str]:
         "blade_width_cm": cm(m.blade_width),
         "petiole_length_cm": cm(m.petiole_length) if model.petiole.present else cm(0.0),
         "perimeter_cm": cm(m.perimeter),
+        "area_px": px(m.tissue_area, 2),
+        "filled_area_px": px(m.filled_area, 2),
+        "blade_length_px": px(m.blade_length),
+        "blade_width_px": px(m.blade_width),
+        "petiole_length_px": px(petiole),
+        "perimeter_px": px(m.perimeter),
         "px_per_cm": "" if model.scale.px_per_cm is None else f"{model.scale.px_per_cm:.4f}",
         "scale_source": model.scale.source,
         "warnings": "; ".join(w.message for w in model.warnings),

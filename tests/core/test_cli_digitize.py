@@ -6,6 +6,7 @@ import csv
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from leafstudio.batch import CSV_COLUMNS
@@ -89,3 +90,31 @@ def test_doubtful_leaves_are_flagged_in_the_csv_and_on_stderr(
     assert [w.code for w in load_leaf(tmp_path / "out" / "board.json").warnings] == [
         "regular_pattern"
     ]
+
+
+def test_the_csv_gives_pixel_values_with_or_without_a_scale(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2
+
+    from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
+
+    truth = synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=5)
+    unscaled = tmp_path / "unscaled.png"  # white bed, no DPI tag, no grid: no scale
+    cv2.imwrite(str(unscaled), truth.image_rgb[:, :, ::-1])
+    scan = samples_dir() / "cornus_sample_scan.png"  # graph paper: a scale
+    code = main(["digitize", str(scan), str(unscaled), "-o", str(tmp_path / "o"), "--csv", "-"])
+    assert code == 0
+    rows = {Path(r["file"]).name: r for r in csv.DictReader(capsys.readouterr().out.splitlines())}
+    scaled, bare = rows["cornus_sample_scan.png"], rows["unscaled.png"]
+    k = float(scaled["px_per_cm"])
+    area_px = float(scaled["area_cm2"]) * k * k
+    assert float(scaled["area_px"]) == pytest.approx(area_px, rel=1e-4)
+    assert float(scaled["perimeter_px"]) == pytest.approx(
+        float(scaled["perimeter_cm"]) * k, rel=1e-4
+    )
+    assert bare["scale_source"] == "none" and bare["area_cm2"] == "" and bare["px_per_cm"] == ""
+    # Unscaled, the pixel columns still hold the leaf: its true area in px, within 1 %.
+    assert float(bare["area_px"]) == pytest.approx(np.count_nonzero(truth.mask), rel=0.01)
+    for name in ("area", "filled_area", "blade_length", "blade_width", "petiole_length"):
+        assert float(bare[f"{name}_px"]) > 0, name
