@@ -52,6 +52,8 @@ from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 from skimage.morphology import skeletonize
 
+from leafstudio.digitize.imaging import fill_holes
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
@@ -334,7 +336,7 @@ def split_petiole(
     # Widths and the skeleton are measured on the leaf with its holes filled: a petiole is a
     # protrusion of the outline, and specks of background inside the tissue (glare, JPEG
     # noise, herbivory) would otherwise pinch the distance transform and fork the skeleton.
-    filled = _fill_holes(crop)
+    filled = fill_holes(crop.view(np.bool_)).view(np.uint8)
     return _split(crop, filled, origin, image.shape, px_per_cm, max_width_ratio, min_elongation)
 
 
@@ -390,14 +392,6 @@ def _split(
     if candidate is None:
         return _no_petiole(crop, origin, shape, px_per_cm)
     return _with_petiole(crop, filled, origin, shape, candidate, px_per_cm)
-
-
-def _fill_holes(crop: NDArray[np.uint8]) -> NDArray[np.uint8]:
-    """`crop` (0/1, with a background border) with every hole filled."""
-    outside = np.zeros((crop.shape[0] + 2, crop.shape[1] + 2), np.uint8)
-    flood = crop.copy()
-    cv2.floodFill(flood, outside, (0, 0), 2, flags=4)
-    return np.asarray(flood != 2, dtype=np.uint8)
 
 
 def _leaf_crop(tissue: NDArray[np.uint8], pad: int) -> tuple[NDArray[np.uint8], tuple[int, int]]:

@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from leafstudio.digitize.imaging import as_rgb8
 from leafstudio.digitize.work import upsampled_mask255
 
 FloatArray = NDArray[np.float64]
@@ -52,24 +53,15 @@ __all__ = [
 
 
 def _as_rgb8(image: ArrayLike) -> UInt8Array:
-    """RGB uint8 from uint8/uint16/bool/float ([0, 1]) images, grey or with alpha."""
+    """:func:`~leafstudio.digitize.imaging.as_rgb8`, integer types other than uint8/uint16 clipped.
+
+    The texture also takes any other integer samples as 0..255, clipped (the shared rule
+    refuses them).
+    """
     img = np.asarray(image)
-    if img.ndim == 2:
-        img = np.repeat(img[:, :, None], 3, axis=2)
-    if img.ndim != 3 or img.shape[2] not in (3, 4):
-        raise ValueError(f"rgb: must have shape (H, W), (H, W, 3) or (H, W, 4), got {img.shape}")
-    img = img[:, :, :3]
-    if img.dtype == np.uint8:
-        return img
-    if img.dtype == np.bool_:
-        return img.astype(np.uint8) * np.uint8(255)
-    if img.dtype == np.uint16:
-        return np.asarray((img.astype(np.float64) / 257.0).round(), dtype=np.uint8)
-    if np.issubdtype(img.dtype, np.floating):
-        return np.asarray((np.clip(img, 0.0, 1.0) * 255.0).round(), dtype=np.uint8)
-    if np.issubdtype(img.dtype, np.integer):
-        return np.asarray(np.clip(img, 0, 255), dtype=np.uint8)
-    raise ValueError(f"rgb: unsupported dtype {img.dtype}")
+    if np.issubdtype(img.dtype, np.integer) and img.dtype not in (np.uint8, np.uint16):
+        img = np.asarray(np.clip(img, 0, 255), dtype=np.uint8)
+    return as_rgb8(img)
 
 
 def leaf_texture(

@@ -23,6 +23,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from leafstudio.digitize.imaging import box_reduce
+
 __all__ = [
     "WORKING_COPY_MAX_PIXELS",
     "reduced",
@@ -59,13 +61,12 @@ def work_factor(shape: tuple[int, ...]) -> int:
 
 
 def reduced(rgb: NDArray[np.uint8], factor: int) -> NDArray[np.uint8]:
-    """``rgb`` box-averaged by ``factor``, cut to whole blocks: ``(H // f, W // f, 3)``."""
-    if factor == 1:
-        return rgb
-    height, width = rgb.shape[0] // factor, rgb.shape[1] // factor
-    whole = rgb[: height * factor, : width * factor]
-    small = cv2.resize(whole, (width, height), interpolation=cv2.INTER_AREA)
-    return np.ascontiguousarray(small, dtype=np.uint8)
+    """``rgb`` box-averaged by ``factor``, cut to whole blocks: ``(H // f, W // f, 3)``.
+
+    The working copy: :func:`~leafstudio.digitize.imaging.box_reduce` (``rgb`` itself when
+    ``factor`` is 1).
+    """
+    return box_reduce(rgb, factor)
 
 
 def to_scan_px(points: NDArray[np.float64], factor: int) -> NDArray[np.float64]:

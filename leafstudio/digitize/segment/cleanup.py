@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from leafstudio.digitize.imaging import fill_holes as _fill_holes
 from leafstudio.digitize.segment.foreground import _Thresholds
 
 __all__ = [
@@ -190,16 +191,6 @@ def _fill_pinholes(
     out = crop.copy()
     out.ravel()[pixels[small[which]]] = True
     return out, filled
-
-
-def _fill_holes(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """``mask`` with every hole filled (background not 4-connected to the border)."""
-    h, w = mask.shape
-    padded = np.zeros((h + 2, w + 2), np.uint8)
-    padded[1:-1, 1:-1] = mask
-    cv2.floodFill(padded, np.zeros((h + 4, w + 4), np.uint8), (0, 0), 2, flags=4)
-    filled: NDArray[np.bool_] = padded[1:-1, 1:-1] != 2
-    return filled
 
 
 def _tight(crop: NDArray[np.bool_]) -> tuple[NDArray[np.bool_], tuple[int, int]]:

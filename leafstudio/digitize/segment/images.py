@@ -1,10 +1,11 @@
 """The scan as the segmenter reads it: uint8 RGB, and its coarse and reduced copies.
 
-Any accepted image array becomes contiguous ``(H, W, 3)`` uint8 (:func:`_as_rgb_uint8`); a
-large scan gets a copy box-averaged by an integer factor (:func:`coarse_factor`,
-:func:`_coarse`) and a copy of :data:`WORK_SIDE` px the bed and the cuts are estimated on
-(:func:`_reduced`). Names with a leading underscore are for the other modules of
-:mod:`leafstudio.digitize.segment` only.
+Any accepted image array becomes contiguous ``(H, W, 3)`` uint8 (:func:`_as_rgb_uint8`, by
+the rule of :func:`~leafstudio.digitize.imaging.as_rgb8`); a large scan gets a copy
+box-averaged by an integer factor (:func:`coarse_factor`, :func:`_coarse`) and a copy of
+:data:`WORK_SIDE` px the bed and the cuts are estimated on (:func:`_reduced`, area
+resampling at a scale that is not a whole fraction). Names with a leading underscore are
+for the other modules of :mod:`leafstudio.digitize.segment` only.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from typing import Any, Final
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+
+from leafstudio.digitize.imaging import as_rgb8, box_reduce
 
 __all__ = [
     "WORK_SIDE",
@@ -33,26 +36,16 @@ _COARSE_SIDE: Final[int] = 1000
 
 
 def _as_rgb_uint8(rgb: NDArray[Any]) -> NDArray[np.uint8]:
-    """Any accepted image array as contiguous (H, W, 3) uint8."""
-    array = np.asarray(rgb)
-    if array.ndim == 2:
-        array = np.repeat(array[:, :, np.newaxis], 3, axis=2)
-    if array.ndim != 3 or array.shape[2] not in (3, 4):
-        raise ValueError(f"expected an (H, W, 3) image, got shape {array.shape}")
-    if array.shape[0] < 2 or array.shape[1] < 2:
-        raise ValueError(f"image too small to segment: {array.shape[1]} x {array.shape[0]} px")
-    array = array[:, :, :3]
-    out: NDArray[np.uint8]
-    if array.dtype == np.uint8:
-        out = np.ascontiguousarray(array)
-    elif array.dtype == np.uint16:
-        out = np.rint(array.astype(np.float32) * np.float32(255.0 / 65535.0)).astype(np.uint8)
-    elif array.dtype == np.bool_:
-        out = np.ascontiguousarray(array.astype(np.uint8) * np.uint8(255))
-    elif np.issubdtype(array.dtype, np.floating):
-        out = np.rint(np.clip(array, 0.0, 1.0) * 255.0).astype(np.uint8)
-    else:
-        raise ValueError(f"unsupported image dtype {array.dtype}")
+    """:func:`~leafstudio.digitize.imaging.as_rgb8` of an image of at least 2 x 2 px.
+
+    Raises
+    ------
+    ValueError
+        As :func:`~leafstudio.digitize.imaging.as_rgb8` does, and if the image is smaller.
+    """
+    out = as_rgb8(rgb)
+    if out.shape[0] < 2 or out.shape[1] < 2:
+        raise ValueError(f"image too small to segment: {out.shape[1]} x {out.shape[0]} px")
     return out
 
 
@@ -80,13 +73,8 @@ def _coarse(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], int]:
     :data:`_COARSE_SIDE` px; rows and columns past a multiple of ``f`` are left out. A scan
     that small already is returned as it is.
     """
-    height, width = image.shape[:2]
     f = coarse_factor(image.shape)
-    if f == 1:
-        return image, 1
-    hc, wc = height // f, width // f
-    coarse = cv2.resize(image[: hc * f, : wc * f], (wc, hc), interpolation=cv2.INTER_AREA)
-    return np.asarray(coarse, dtype=np.uint8), f
+    return box_reduce(image, f), f
 
 
 def _reduced(
