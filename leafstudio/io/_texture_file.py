@@ -15,6 +15,7 @@ import base64
 import binascii
 import hashlib
 import io
+import os
 import re
 import struct
 from pathlib import Path, PurePosixPath
@@ -24,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
-from leafstudio.io._atomic import write_new
+from leafstudio.io._atomic import remove_stale_temps, write_new
 from leafstudio.io._errors import LeafModelError
 from leafstudio.io._reader import Reader
 from leafstudio.io._regular_file import NotRegularError, holds, read_bounded
@@ -39,6 +40,7 @@ __all__ = [
     "encode_png",
     "png_size",
     "read_texture",
+    "remove_texture_temps",
     "write_external_texture",
 ]
 
@@ -94,6 +96,28 @@ def write_external_texture(target: Path, folder: Path, png: bytes, digest: str) 
         f"{target}: {TEXTURE_NAME.format(stem=target.stem, digest=digest[:16])} (and its "
         "long form) already exist with other content; they are not overwritten"
     )
+
+
+def remove_texture_temps(target: Path) -> list[Path]:
+    """Remove what killed saves of the model `target` left of its external textures.
+
+    A save killed while writing ``NAME.texture-<hex>.png`` leaves that file's hidden temporary
+    (:func:`~leafstudio.io._atomic.temp_pattern`); a later save writes that very name only if
+    its texture is the same, so the leftover is looked for under every texture name of the
+    model. Only temporaries no live writer holds are removed (see ``remove_stale_temps``).
+    """
+    texture_name = re.compile(
+        r"\." + re.escape(target.stem) + r"\.texture-(?:[0-9a-f]{16}|[0-9a-f]{64})\.png\."
+    )
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        names = {entry.name for entry in os.scandir(folder)}
+    except OSError:
+        return []
+    removed: list[Path] = []
+    for texture in sorted({n[1 : n.index(".png.") + 4] for n in names if texture_name.match(n)}):
+        removed += remove_stale_temps(folder / texture)
+    return removed
 
 
 # ---------------------------------------------------------------------------------------------

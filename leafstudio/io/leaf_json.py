@@ -11,7 +11,8 @@ its JSON Schema. The promises:
   written under a content-hash name, ``NAME.texture-<16 hex of its sha256>.png``, is never
   overwritten (an existing file of that name is reused only when it holds exactly those bytes)
   and is never deleted; no save deletes any file except the hidden temporary files of earlier
-  killed saves to the same name (``.NAME.<host>-<pid>.<random>.lstmp``).
+  killed saves of the same model (``.NAME.<host>-<pid>.<random>.lstmp``, and those of its
+  external textures).
 - **Round trip.** ``save -> load -> save`` writes byte-identical JSON (floats in their shortest
   round-tripping form, a fixed key order and layout), and every model that loads can be saved.
 - **Loading checks everything, bounded** and raises :class:`LeafModelError` naming the file and
@@ -56,6 +57,7 @@ from leafstudio.io._texture_file import (
     encode_png,
     png_size,
     read_texture,
+    remove_texture_temps,
     write_external_texture,
 )
 from leafstudio.model import (
@@ -253,6 +255,7 @@ def save_leaf(
         if extras:
             document["extras"] = extras
         atomic_write(target, dumps(document).encode("utf-8"))
+        remove_texture_temps(target)  # what killed saves left of other texture names
     except OSError as error:
         raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
 

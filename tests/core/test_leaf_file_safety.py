@@ -370,6 +370,36 @@ def test_only_our_dead_writers_temp_files_are_removed(tmp_path: Path) -> None:
     assert remove_stale_temps(path) == [held]
 
 
+def test_a_save_removes_what_killed_saves_left_of_other_textures(
+    small_model: LeafModel, tmp_path: Path
+) -> None:
+    # A save killed while writing leaf.texture-A.png leaves that file's temporary; the next
+    # save, with texture B, never writes name A again, so it must look under every texture
+    # name of the model (found by the random-kill test in CI: 1 leftover in 50 kills).
+    from leafstudio.io._atomic import _host_tag
+
+    path = tmp_path / "leaf.json"
+    here = _host_tag()
+    dead = FORK.Process(target=time.sleep, args=(0,))
+    dead.start()
+    dead.join()
+    texture = "leaf.texture-0123456789abcdef.png"
+    names = {
+        "dead": f".{texture}.{here}-{dead.pid}.0123456789abcdef{TEMP_SUFFIX}",
+        "alive": f".{texture}.{here}-{os.getpid()}.fedcba9876543210{TEMP_SUFFIX}",
+        "other_model": f".notes.texture-0123456789abcdef.png.{here}-{dead.pid}.0123456789abcdef"
+        f"{TEMP_SUFFIX}",
+        "user": f".{texture}.backup",
+    }
+    for name in names.values():
+        (tmp_path / name).write_bytes(b"x")
+    for mode in ("external", "embedded"):
+        save_leaf(small_model, path, texture=mode)  # type: ignore[arg-type]
+        left = {p.name for p in tmp_path.iterdir()}
+        assert names["dead"] not in left
+        assert {names["alive"], names["other_model"], names["user"]} <= left
+
+
 # --------------------------------------------------------------------------------------------
 # 4. what loads can be saved
 
