@@ -72,7 +72,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"leafstudio {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", prog="leafstudio")
+    _add_motion_parser(commands)
+    _add_digitize_parser(commands)
+    _add_export_parser(commands)
+    from leafstudio.render_cli import add_render_parser
 
+    add_render_parser(commands)
+    _add_sheet_parser(commands)
+    return parser
+
+
+def _add_motion_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     motion = commands.add_parser(
         "motion",
         help="print a leaf's pose over time as CSV (paper eq. 9-13)",
@@ -91,6 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
     motion.add_argument("--seed", type=int, help="seed of the x channel (y, roll get seed+1, +2)")
     motion.add_argument("--helix", type=float, help="helix coupling a of eq. (13) (default 0.5)")
 
+
+def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     digitize = commands.add_parser(
         "digitize",
         help="build leaf models from scans and write their measurements as CSV",
@@ -112,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="work scans over 12 Mpx at their own resolution, not on a half-size copy (slower)",
     )
 
+
+def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     export = commands.add_parser(
         "export",
         help="export a leaf model as binary glTF 2.0 with its wind motion baked in",
@@ -125,10 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     export.add_argument("--fps", type=float, default=30.0, help="keyframes per second (default 30)")
 
-    from leafstudio.render_cli import add_render_parser
 
-    add_render_parser(commands)
-
+def _add_sheet_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sheet = commands.add_parser(
         "sheet",
         help="write a contact sheet (PNG) of the digitizer's overlays for many scans",
@@ -139,7 +151,6 @@ def build_parser() -> argparse.ArgumentParser:
     sheet.add_argument(
         "-o", "--out", required=True, help="the image to write (.png, .jpg, .tif, .bmp, .webp)"
     )
-    return parser
 
 
 def _motion_params(args: argparse.Namespace) -> MotionParams:

@@ -6,7 +6,7 @@ The model, in the order the code applies it:
    image's border band, plus any light neutral mode of the whole image (a sheet of paper or a
    board that does not reach the border); the bed is the candidate that covers most of the
    image. Modes come from a coarse 3-D histogram in CIE Lab on a copy reduced to
-   :data:`WORK_SIDE` pixels (made from the coarse copy of step 3 on a large scan, and
+   :data:`BED_ESTIMATE_SIDE_PX` pixels (made from the coarse copy of step 3 on a large scan, and
    sampled on a regular grid down to about 120 000 pixels), refined by the median of every
    sampled pixel near the peak. One colour, ``(L_bg, a_bg, b_bg)``, and its
    noise.
@@ -94,7 +94,7 @@ from leafstudio.digitize.segment.foreground import _edge_reach as _edge_reach
 from leafstudio.digitize.segment.foreground import _leaf_rule as _leaf_rule
 from leafstudio.digitize.segment.foreground import _Planes as _Planes
 from leafstudio.digitize.segment.foreground import _thresholds as _thresholds
-from leafstudio.digitize.segment.images import WORK_SIDE, coarse_factor
+from leafstudio.digitize.segment.images import BED_ESTIMATE_SIDE_PX, coarse_factor
 from leafstudio.digitize.segment.images import _coarse as _coarse
 from leafstudio.digitize.segment.images import _reduced as _reduced
 from leafstudio.digitize.segment.pipeline import pick_leaf, segment_leaves
@@ -102,10 +102,10 @@ from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError, pi
 from leafstudio.digitize.segment.silhouette import is_two_level
 
 __all__ = [
+    "BED_ESTIMATE_SIDE_PX",
     "MIN_CHROMA_THRESHOLD",
     "PINHOLE_FRACTION",
     "SHADOW_FRACTION",
-    "WORK_SIDE",
     "BackgroundModel",
     "CoarseLook",
     "LeafRegion",

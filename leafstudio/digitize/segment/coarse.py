@@ -90,7 +90,8 @@ def coarse_look(
     factor : int, optional
         The copy's reduction, if not the scan's :func:`coarse_factor` (a coarser copy is
         quicker to look at; more of the scan is then classified in full). When the copy is
-        no longer than :data:`WORK_SIDE`, the bed and the cuts are estimated on it as it is.
+        no longer than :data:`BED_ESTIMATE_SIDE_PX`, the bed and the cuts are estimated on it
+        as it is.
 
     Returns
     -------

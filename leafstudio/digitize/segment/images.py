@@ -3,7 +3,7 @@
 Any accepted image array becomes contiguous ``(H, W, 3)`` uint8 (:func:`_as_rgb_uint8`, by
 the rule of :func:`~leafstudio.digitize.imaging.as_rgb8`); a large scan gets a copy
 box-averaged by an integer factor (:func:`coarse_factor`, :func:`_coarse`) and a copy of
-:data:`WORK_SIDE` px the bed and the cuts are estimated on (:func:`_reduced`, area
+:data:`BED_ESTIMATE_SIDE_PX` px the bed and the cuts are estimated on (:func:`_reduced`, area
 resampling at a scale that is not a whole fraction). Names with a leading underscore are
 for the other modules of :mod:`leafstudio.digitize.segment` only.
 """
@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from leafstudio.digitize.imaging import as_rgb8, box_reduce
 
 __all__ = [
-    "WORK_SIDE",
+    "BED_ESTIMATE_SIDE_PX",
     "_as_rgb_uint8",
     "_border",
     "_coarse",
@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 #: Longer side, in pixels, of the reduced copy the bed colour and the cuts are estimated on.
-WORK_SIDE: Final[int] = 800
+BED_ESTIMATE_SIDE_PX: Final[int] = 800
 #: A scan longer than this (px) is first classified on a copy reduced by an integer factor
 #: to at most about this size (see :class:`_Field`).
 _COARSE_SIDE: Final[int] = 1000
@@ -80,14 +80,14 @@ def _coarse(image: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], int]:
 def _reduced(
     image: NDArray[np.uint8], coarse: tuple[NDArray[np.uint8], int] | None = None
 ) -> NDArray[np.uint8]:
-    """The copy of :data:`WORK_SIDE` px the bed and the cuts are estimated on.
+    """The copy of :data:`BED_ESTIMATE_SIDE_PX` px the bed and the cuts are estimated on.
 
     Made from the coarse copy (:func:`_coarse`, passed in when already made), which costs
     a fraction of reducing the whole scan again and is the same box average to within
     rounding.
     """
     height, width = image.shape[:2]
-    if max(height, width) <= WORK_SIDE:
+    if max(height, width) <= BED_ESTIMATE_SIDE_PX:
         return image
     return _reduced_from((height, width), _coarse(image) if coarse is None else coarse)
 
@@ -95,11 +95,14 @@ def _reduced(
 def _reduced_from(
     shape: tuple[int, ...], coarse: tuple[NDArray[np.uint8], int]
 ) -> NDArray[np.uint8]:
-    """:func:`_reduced` of a scan of ``shape`` (longer than :data:`WORK_SIDE`), from ``coarse``."""
+    """:func:`_reduced` of a scan of ``shape`` (longer than :data:`BED_ESTIMATE_SIDE_PX`).
+
+    Made from ``coarse`` (the coarse copy and its factor).
+    """
     height, width = shape[:2]
-    scale = WORK_SIDE / max(height, width)
+    scale = BED_ESTIMATE_SIDE_PX / max(height, width)
     source, _ = coarse
-    if max(source.shape[:2]) <= WORK_SIDE:  # the coarse copy is small enough itself
+    if max(source.shape[:2]) <= BED_ESTIMATE_SIDE_PX:  # the coarse copy is small enough itself
         return source
     size = (max(2, round(width * scale)), max(2, round(height * scale)))
     small = np.asarray(cv2.resize(source, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
