@@ -72,7 +72,7 @@ def stages(path: Path) -> list[tuple[str, float]]:
             scan,
             factor,
             region,
-            lambda: build._Job.done(scale),
+            lambda: build._Stealable.done(scale),
             pool,
             tolerance_mm=None,
             motion=None,

@@ -127,8 +127,8 @@ def build_leaf(
         # The scale is only needed at the end: it is decided on the second core (queued by
         # _model_from_region before the texture) while the petiole and the outline are
         # found here.
-        def scale_job() -> _Job[ScaleEstimate]:
-            return _Job(pool, _scale_of, scan, factor, regions, px_per_cm, dpi)
+        def scale_job() -> _Stealable[ScaleEstimate]:
+            return _Stealable(pool, _scale_of, scan, factor, regions, px_per_cm, dpi)
 
         model = _model_from_region(
             scan, factor, region, scale_job, pool, tolerance_mm=tolerance_mm, motion=motion
@@ -155,7 +155,7 @@ def build_leaves(
         )
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        scale = _Job.done(_scale_of(scan, factor, regions, px_per_cm, dpi))
+        scale = _Stealable.done(_scale_of(scan, factor, regions, px_per_cm, dpi))
         models = []
         for i, region in enumerate(regions):
             models.append(
@@ -278,7 +278,7 @@ def _preview_look(
 _T = TypeVar("_T")
 
 
-class _Job(Generic[_T]):
+class _Stealable(Generic[_T]):
     """A call queued on the build's second thread, made here instead if it has not started.
 
     (A thread that would otherwise wait takes the work on: :meth:`steal`.)
@@ -292,9 +292,9 @@ class _Job(Generic[_T]):
         self._value: tuple[_T] | None = None
 
     @classmethod
-    def done(cls, value: _T) -> _Job[_T]:
+    def done(cls, value: _T) -> _Stealable[_T]:
         """A job whose result is known already."""
-        job: _Job[_T] = cls(None, lambda: value)
+        job: _Stealable[_T] = cls(None, lambda: value)
         job._value = (value,)
         return job
 
@@ -357,7 +357,7 @@ def _model_from_region(
     scan: Scan,
     factor: int,
     region: LeafRegion,
-    scale_job: Callable[[], _Job[ScaleEstimate]],
+    scale_job: Callable[[], _Stealable[ScaleEstimate]],
     pool: ThreadPoolExecutor,
     *,
     tolerance_mm: float | None,
@@ -370,7 +370,7 @@ def _model_from_region(
     comes from ``scale_job()``, asked for before the texture is queued in ``pool`` (made
     there when the region is one piece: it needs only the leaf's tissue, which is then all of
     the region); what the other thread has not started when this one is done with the
-    geometry is made here (:meth:`_Job.steal`).
+    geometry is made here (:meth:`_Stealable.steal`).
     """
     # Work on the leaf's neighbourhood, not the whole page.
     (r0, c0, r1, c1), tissue = _neighbourhood(region)
@@ -388,7 +388,7 @@ def _model_from_region(
     one_piece = region.is_one_piece
     scale_queued = scale_job()
     colour = pool.submit(parts_of, tissue) if one_piece else None
-    texture = None if colour is None else _Job(pool, lambda: colour.result().rgba())
+    texture = None if colour is None else _Stealable(pool, lambda: colour.result().rgba())
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
         rr, cc = region.slices

@@ -199,7 +199,7 @@ class _Signals(QObject):
     failed = Signal(int, str, str)
 
 
-class _Job(QRunnable):
+class _RelayedTask(QRunnable):
     """Submits one task to the worker process and relays its progress until it ends."""
 
     def __init__(
@@ -286,7 +286,7 @@ class TaskRunner(QObject):
         self._job = next(_job_numbers)  # unique across runners: the board is shared
         self.busy = True
         self.started.emit(path)
-        self._pool.start(_Job(self._job, path, task, args, self._expected, self._signals))
+        self._pool.start(_RelayedTask(self._job, path, task, args, self._expected, self._signals))
 
     def wait(self, msecs: int = -1) -> bool:
         """Block until every job has finished (for shutdown and tests)."""
