@@ -34,13 +34,24 @@ from typing import Any
 import moderngl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import gaussian_filter
 
 from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn, petiole_uv
 from leafstudio.model import LeafModel
 from leafstudio.motion import LeafPose
+from leafstudio.render._scene_gl import (
+    GAMMA,
+    GL_SAMPLE_ALPHA_TO_COVERAGE,
+    GL_SAMPLE_ALPHA_TO_ONE,
+    GROUND_SHADOW_TEXELS,
+    Mesh,
+    ScenePrograms,
+    ShadowTextures,
+    blade_texture,
+    ground_vertices,
+    pose_matrix,
+    set_uniform,
+)
 from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
-from leafstudio.render.shaders import DefineValue, shader_source
 
 __all__ = [
     "GROUND_SHADOW_TEXELS",
@@ -53,14 +64,6 @@ __all__ = [
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
-
-#: glEnable names moderngl has no flag for.
-GL_SAMPLE_ALPHA_TO_COVERAGE = 0x809E
-GL_SAMPLE_ALPHA_TO_ONE = 0x809F
-#: Texels per side of the ground-aligned texture holding the leaf's projected silhouette.
-GROUND_SHADOW_TEXELS = 256
-#: Gamma of the encoding the shaders multiply light in (sRGB is close to a 2.2 power law).
-GAMMA = 2.2
 
 
 def srgb_to_linear(rgb: ArrayLike) -> F64:
@@ -226,78 +229,6 @@ class Scene:
         return m.astype(np.float32)
 
 
-def _pose_matrix(pose: LeafPose | ArrayLike | None) -> F32:
-    if pose is None:
-        return np.eye(4, dtype=np.float32)
-    m = np.asarray(pose.transform if isinstance(pose, LeafPose) else pose, dtype=np.float64)
-    if m.shape != (4, 4):
-        raise ValueError(
-            f"pose: need one 4x4 transform (a LeafPose at one time), got shape {m.shape}"
-        )
-    if not np.all(np.isfinite(m)):
-        raise ValueError("pose: transform has NaN or infinite entries")
-    return m.astype(np.float32)
-
-
-def _set(program: moderngl.Program, name: str, value: Any) -> None:
-    """Set a uniform if the program has it (the compiler drops unused ones)."""
-    member = program.get(name, None)
-    if not isinstance(member, moderngl.Uniform):
-        return
-    if isinstance(value, np.ndarray) and value.ndim == 2:
-        member.write(np.ascontiguousarray(value.T, dtype=np.float32).tobytes())
-    elif isinstance(value, np.ndarray):
-        member.value = tuple(float(x) for x in value)
-    else:
-        member.value = value
-
-
-def _vertex_array(
-    ctx: moderngl.Context,
-    program: moderngl.Program,
-    buffer: moderngl.Buffer,
-    layout: list[tuple[str, int]],
-    index_buffer: moderngl.Buffer,
-) -> moderngl.VertexArray:
-    """A VAO for an interleaved float32 buffer; attributes the program lacks are skipped."""
-    fmt: list[str] = []
-    names: list[str] = []
-    for name, width in layout:
-        if isinstance(program.get(name, None), moderngl.Attribute):
-            fmt.append(f"{width}f")
-            names.append(name)
-        else:
-            fmt.append(f"{width}x4")
-    return ctx.vertex_array(
-        program, [(buffer, " ".join(fmt), *names)], index_buffer=index_buffer, index_element_size=4
-    )
-
-
-class _Mesh:
-    """One uploaded mesh: its buffers and a VAO for the colour and the shadow programs."""
-
-    def __init__(
-        self,
-        ctx: moderngl.Context,
-        programs: tuple[moderngl.Program, moderngl.Program],
-        data: F32,
-        triangles: NDArray[np.int32],
-        layout: list[tuple[str, int]],
-    ) -> None:
-        self.vbo = ctx.buffer(np.ascontiguousarray(data, dtype=np.float32).tobytes())
-        self.ibo = ctx.buffer(np.ascontiguousarray(triangles, dtype=np.int32).tobytes())
-        self.count = int(triangles.size)
-        self.vaos = tuple(_vertex_array(ctx, p, self.vbo, layout, self.ibo) for p in programs)
-
-    @property
-    def objects(self) -> tuple[Any, ...]:
-        return (*self.vaos, self.ibo, self.vbo)
-
-    def release(self) -> None:
-        for obj in self.objects:
-            obj.release()
-
-
 class LeafRenderer:
     """Draws one leaf model with moderngl; no Qt.
 
@@ -327,60 +258,26 @@ class LeafRenderer:
         self._model: LeafModel | None = None
         self._scene: Scene | None = None
         self._scene_key: tuple[int, float] | None = None
-        self._blade: _Mesh | None = None
-        self._petiole: _Mesh | None = None
+        self._blade: Mesh | None = None
+        self._petiole: Mesh | None = None
         self._texture: moderngl.Texture | None = None
         self._shadow_key: tuple[Any, ...] | None = None
         self._region = (0.0, 0.0, 1.0, 1.0)
         self._released = False
 
-        def program(vs: str, fs: str, defines: dict[str, DefineValue]) -> moderngl.Program:
-            prog = ctx.program(
-                vertex_shader=shader_source(vs, defines),
-                fragment_shader=shader_source(fs, defines),
-            )
-            self._static.append(prog)
-            return prog
-
-        self._blade_prog = program("scene.vert", "leaf.frag", {})
-        self._petiole_prog = program("scene.vert", "leaf.frag", {"PETIOLE": None})
-        self._blade_shadow_prog = program(
-            "scene.vert", "shadow.frag", {"SHADOW": None, "ALPHA_TEST": None}
-        )
-        self._petiole_shadow_prog = program(
-            "scene.vert", "shadow.frag", {"SHADOW": None, "PETIOLE": None}
-        )
-        self._ground_prog = program("ground.vert", "ground.frag", {"SHADOW_RECEIVER": None})
-        self._ground_plain_prog = program("ground.vert", "ground.frag", {})
-        for prog in (self._blade_prog, self._petiole_prog, self._blade_shadow_prog):
-            _set(prog, "u_texture", 0)
-        _set(self._petiole_shadow_prog, "u_texture", 0)
-        _set(self._ground_prog, "u_shadow", 1)
-
+        self._programs = ScenePrograms(ctx, self._static)
         # The ground, placed per model and sun (see _place_ground): the square the shadow
         # can fall on, drawn by the shadow-receiving program, and the frame around it, by
         # the plain one (texture lookups are what a software rasteriser pays most for).
         self._ground_vbo = ctx.buffer(reserve=30 * 3 * 4)
         self._ground_vaos = tuple(
             ctx.vertex_array(prog, [(self._ground_vbo, "3f", "in_position")])
-            for prog in (self._ground_prog, self._ground_plain_prog)
+            for prog in (self._programs.ground, self._programs.ground_plain)
         )
         self._ground_key: tuple[Any, ...] | None = None
+        self._static += [self._ground_vbo, *self._ground_vaos]
         # The leaf's silhouette projected onto the ground, and its blurred copy.
-        size = GROUND_SHADOW_TEXELS
-        self._silhouette = ctx.texture((size, size), 1, dtype="f1")
-        self._silhouette_fbo = ctx.framebuffer(color_attachments=[self._silhouette])
-        self._shadow_tex = ctx.texture((size, size), 1, dtype="f1")
-        self._shadow_tex.repeat_x = False
-        self._shadow_tex.repeat_y = False
-        self._shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        self._static += [
-            self._ground_vbo,
-            *self._ground_vaos,
-            self._silhouette,
-            self._silhouette_fbo,
-            self._shadow_tex,
-        ]
+        self._shadows = ShadowTextures(ctx, self._static)
 
     # -- model ----------------------------------------------------------------------------
 
@@ -428,32 +325,23 @@ class LeafRenderer:
             # Blade: position, normal, uv (v = 0 at the texture's first row: uploading the
             # array unflipped puts that row at t = 0, so the scan is right side up).
             verts, normals, uv, tris = blade_as_drawn(model)  # skirted (geometry.drawn)
-            self._blade = _Mesh(
+            self._blade = Mesh(
                 ctx,
-                (self._blade_prog, self._blade_shadow_prog),
+                (self._programs.blade, self._programs.blade_shadow),
                 np.hstack([verts, normals, uv]).astype(np.float32),
                 tris,
                 [("in_position", 3), ("in_normal", 3), ("in_uv", 2)],
             )
             if texture_rgba is None:
                 texture_rgba = capped_texture(model.texture_rgba, self.settings.max_texture_px)
-            tex = np.ascontiguousarray(texture_rgba)
-            h, w = tex.shape[:2]
-            # The sRGB values are sampled as they are: the lighting multiplies them with an
-            # encoded light factor (shaders/scene.vert), and mipmaps average them as stored.
-            self._texture = ctx.texture((w, h), 4, tex.tobytes())
-            self._texture.repeat_x = False
-            self._texture.repeat_y = False
-            self._texture.build_mipmaps()
-            self._texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            # No anisotropic filtering: on llvmpipe it doubles the blade's cost per pixel.
+            self._texture = blade_texture(ctx, texture_rgba)
 
             pet = model.petiole
             if pet.present:
                 v, n, t, s = petiole_as_drawn(pet)  # capped and tapered
-                self._petiole = _Mesh(
+                self._petiole = Mesh(
                     ctx,
-                    (self._petiole_prog, self._petiole_shadow_prog),
+                    (self._programs.petiole, self._programs.petiole_shadow),
                     np.hstack([v, n, petiole_uv(model, v), s[:, None]]).astype(np.float32),
                     t,
                     [("in_position", 3), ("in_normal", 3), ("in_uv", 2), ("in_arc", 1)],
@@ -492,34 +380,15 @@ class LeafRenderer:
         key = (region, self._scene.ground_y_cm, self._scene.radius_cm)
         if key == self._ground_key:
             return
-        scene = self._scene
-        half = 6.0 * scene.radius_cm
-        cx, cz = float(scene.centre_cm[0]), float(scene.centre_cm[2])
-        outer = (cx - half, cz - half, cx + half, cz + half)
-        x0, z0 = max(region[0], outer[0]), max(region[1], outer[1])
-        x1, z1 = min(region[0] + region[2], outer[2]), min(region[1] + region[3], outer[3])
-        rects = [
-            (x0, z0, x1, z1),  # the region
-            (outer[0], outer[1], x0, outer[3]),  # left of it
-            (x1, outer[1], outer[2], outer[3]),  # right
-            (x0, outer[1], x1, z0),  # in front
-            (x0, z1, x1, outer[3]),  # behind
-        ]
-        y = scene.ground_y_cm
-        tris = []
-        for a0, b0, a1, b1 in rects:
-            tris += [(a0, b0), (a1, b0), (a0, b1), (a1, b0), (a1, b1), (a0, b1)]
-        data = np.array([(a, y, b) for a, b in tris], dtype=np.float32)
-        self._ground_vbo.write(data.tobytes())
+        self._ground_vbo.write(ground_vertices(self._scene, region).tobytes())
         self._ground_key = key
 
     def _shadow_pass(self, model_m: F32, sun: F64) -> None:
         """The leaf's silhouette projected along the sun onto the ground, then blurred.
 
         The silhouette is rasterised into a ground-aligned texture, read back, blurred by a
-        Gaussian of the penumbra's width on the CPU (a fraction of a millisecond for 256 x
-        256 texels, and exact, where a blur shader would cost a software rasteriser more)
-        and uploaded for the ground to read with one bilinear lookup per pixel.
+        Gaussian of the penumbra's width on the CPU (:meth:`ShadowTextures.blur`) and
+        uploaded for the ground to read with one bilinear lookup per pixel.
         """
         assert self._scene is not None and self._blade is not None and self._texture is not None
         settings = self.settings
@@ -534,26 +403,20 @@ class LeafRenderer:
         if key == self._shadow_key:
             return  # the camera moved, the leaf did not: the shadow is still right
         projection = self._scene.shadow_projection(sun)
-        self._silhouette_fbo.use()
-        self._silhouette_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self._shadows.silhouette_fbo.use()
+        self._shadows.silhouette_fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.disable(moderngl.DEPTH_TEST)
         self._texture.use(0)
-        draws = [(self._blade_shadow_prog, self._blade)]
+        draws = [(self._programs.blade_shadow, self._blade)]
         if self._petiole is not None:
-            draws.append((self._petiole_shadow_prog, self._petiole))
+            draws.append((self._programs.petiole_shadow, self._petiole))
         for prog, mesh in draws:
-            _set(prog, "u_model", model_m)
-            _set(prog, "u_view_proj", projection)
-            _set(prog, "u_rigid", bool(settings.rigid_petiole))
+            set_uniform(prog, "u_model", model_m)
+            set_uniform(prog, "u_view_proj", projection)
+            set_uniform(prog, "u_rigid", bool(settings.rigid_petiole))
             mesh.vaos[1].render(moderngl.TRIANGLES, vertices=mesh.count)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        size = GROUND_SHADOW_TEXELS
-        cover = np.frombuffer(self._silhouette.read(alignment=1), dtype=np.uint8)
-        sigma = settings.shadow_softness_cm / (region[2] / size) / 2.0
-        blurred = gaussian_filter(
-            cover.reshape(size, size).astype(np.float32), sigma, mode="constant"
-        )
-        self._shadow_tex.write(np.clip(blurred + 0.5, 0, 255).astype(np.uint8).tobytes())
+        self._shadows.blur(settings.shadow_softness_cm / (region[2] / GROUND_SHADOW_TEXELS) / 2.0)
         self._region = region
         self._shadow_key = key
 
@@ -587,61 +450,71 @@ class LeafRenderer:
         or the petiole mode changed, not when only the camera moves.
         """
         self._check_alive()
-        ctx = self.ctx
         settings = self.settings
-        model_m = _pose_matrix(pose)
+        model_m = pose_matrix(pose)
         _, _, width, height = fbo.viewport
         view_proj = camera.view_projection(width / max(height, 1))
         sun = settings.sun_unit()
-        transparent = settings.transparent_background
         if self._model is not None and self._scene_key != (id(self._model), settings.ground_gap):
             self._update_scene()  # the ground gap setting changed
         scene = self._scene
-        ground = (
-            scene is not None
-            and settings.show_ground
-            and not transparent
-            # from below, the ground would hide the leaf: it is seen from above only
-            and float(camera.eye_cm[1]) > scene.ground_y_cm
-        )
+        ground = self._ground_visible(camera)
         shadow = ground and settings.show_shadow
 
-        ctx.enable_only(moderngl.DEPTH_TEST)
-        ctx.depth_func = "<"
+        self.ctx.enable_only(moderngl.DEPTH_TEST)
+        self.ctx.depth_func = "<"
         if shadow:
             self._shadow_pass(model_m, sun)
 
         fbo.use()
         if clear:
-            if transparent:
-                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            else:
-                fbo.clear(*settings.background_srgb, 1.0, depth=1.0)
+            self._clear(fbo)
         if self._blade is None or self._texture is None:
             return
+        self._draw_leaf(fbo, model_m, view_proj, camera, sun)
+        if ground and scene is not None:
+            self._draw_ground(view_proj, sun, shadow, scene)
 
+    def _ground_visible(self, camera: OrbitCamera) -> bool:
+        """Whether this frame draws the ground: a model, ground on, opaque, seen from above."""
+        scene = self._scene
+        return (
+            scene is not None
+            and self.settings.show_ground
+            and not self.settings.transparent_background
+            # from below, the ground would hide the leaf: it is seen from above only
+            and float(camera.eye_cm[1]) > scene.ground_y_cm
+        )
+
+    def _clear(self, fbo: moderngl.Framebuffer) -> None:
+        """Clear `fbo`'s colour (to the background, or transparent black) and depth."""
+        if self.settings.transparent_background:
+            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        else:
+            fbo.clear(*self.settings.background_srgb, 1.0, depth=1.0)
+
+    def _draw_leaf(
+        self,
+        fbo: moderngl.Framebuffer,
+        model_m: F32,
+        view_proj: F32,
+        camera: OrbitCamera,
+        sun: F64,
+    ) -> None:
+        """The colour pass: the petiole, then the blade (alpha-to-coverage when MSAA)."""
+        assert self._blade is not None and self._texture is not None
+        ctx = self.ctx
         sun_f = sun.astype(np.float32)
         eye = camera.eye_cm.astype(np.float32)
         self._texture.use(0)
         multisampled = fbo.samples > 0
-        draws = [(self._blade_prog, self._blade)]
+        draws = [(self._programs.blade, self._blade)]
         if self._petiole is not None:
-            draws.insert(0, (self._petiole_prog, self._petiole))
+            draws.insert(0, (self._programs.petiole, self._petiole))
         for prog, mesh in draws:
-            _set(prog, "u_model", model_m)
-            _set(prog, "u_view_proj", view_proj)
-            _set(prog, "u_rigid", bool(settings.rigid_petiole))
-            _set(prog, "u_eye", eye)
-            _set(prog, "u_sun_dir", sun_f)
-            _set(prog, "u_sun_rgb", tuple(settings.sun_rgb))
-            _set(prog, "u_sun_srgb", tuple(np.asarray(settings.sun_rgb) ** (1.0 / GAMMA)))
-            _set(prog, "u_sky_rgb", tuple(settings.sky_rgb))
-            _set(prog, "u_bounce_rgb", tuple(settings.bounce_rgb))
-            _set(prog, "u_translucency", float(settings.translucency))
-            _set(prog, "u_underside_saturation", float(settings.underside_saturation))
-            _set(prog, "u_underside_lift", float(settings.underside_lift) ** (1.0 / GAMMA))
-            a2c = multisampled and prog is self._blade_prog
-            _set(prog, "u_alpha_to_coverage", a2c)
+            self._set_leaf_uniforms(prog, model_m, view_proj, eye, sun_f)
+            a2c = multisampled and prog is self._programs.blade
+            set_uniform(prog, "u_alpha_to_coverage", a2c)
             if a2c:
                 ctx.enable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
                 ctx.enable_direct(GL_SAMPLE_ALPHA_TO_ONE)
@@ -650,8 +523,23 @@ class LeafRenderer:
                 ctx.disable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
                 ctx.disable_direct(GL_SAMPLE_ALPHA_TO_ONE)
 
-        if ground and scene is not None:
-            self._draw_ground(view_proj, sun, shadow, scene)
+    def _set_leaf_uniforms(
+        self, prog: moderngl.Program, model_m: F32, view_proj: F32, eye: F32, sun_f: F32
+    ) -> None:
+        """Pose, view and the lighting settings, for the blade's or the petiole's program."""
+        settings = self.settings
+        set_uniform(prog, "u_model", model_m)
+        set_uniform(prog, "u_view_proj", view_proj)
+        set_uniform(prog, "u_rigid", bool(settings.rigid_petiole))
+        set_uniform(prog, "u_eye", eye)
+        set_uniform(prog, "u_sun_dir", sun_f)
+        set_uniform(prog, "u_sun_rgb", tuple(settings.sun_rgb))
+        set_uniform(prog, "u_sun_srgb", tuple(np.asarray(settings.sun_rgb) ** (1.0 / GAMMA)))
+        set_uniform(prog, "u_sky_rgb", tuple(settings.sky_rgb))
+        set_uniform(prog, "u_bounce_rgb", tuple(settings.bounce_rgb))
+        set_uniform(prog, "u_translucency", float(settings.translucency))
+        set_uniform(prog, "u_underside_saturation", float(settings.underside_saturation))
+        set_uniform(prog, "u_underside_lift", float(settings.underside_lift) ** (1.0 / GAMMA))
 
     def _draw_ground(self, view_proj: F32, sun: F64, shadow: bool, scene: Scene) -> None:
         settings = self.settings
@@ -664,16 +552,16 @@ class LeafRenderer:
             albedo
             * (sky * (1.0 - settings.sky_occlusion) + sun_light * (1.0 - settings.shadow_strength))
         )
-        self._shadow_tex.use(1)
-        for prog in (self._ground_prog, self._ground_plain_prog):
-            _set(prog, "u_view_proj", view_proj)
-            _set(prog, "u_shadow_on", bool(shadow))
-            _set(prog, "u_region", self._region)
-            _set(prog, "u_lit_srgb", tuple(float(c) for c in lit))
-            _set(prog, "u_umbra_srgb", tuple(float(c) for c in umbra))
-            _set(prog, "u_background", tuple(settings.background_srgb))
-            _set(prog, "u_centre", (float(scene.centre_cm[0]), float(scene.centre_cm[2])))
-            _set(prog, "u_fade", (2.0 * scene.radius_cm, 5.5 * scene.radius_cm))
+        self._shadows.blurred.use(1)
+        for prog in (self._programs.ground, self._programs.ground_plain):
+            set_uniform(prog, "u_view_proj", view_proj)
+            set_uniform(prog, "u_shadow_on", bool(shadow))
+            set_uniform(prog, "u_region", self._region)
+            set_uniform(prog, "u_lit_srgb", tuple(float(c) for c in lit))
+            set_uniform(prog, "u_umbra_srgb", tuple(float(c) for c in umbra))
+            set_uniform(prog, "u_background", tuple(settings.background_srgb))
+            set_uniform(prog, "u_centre", (float(scene.centre_cm[0]), float(scene.centre_cm[2])))
+            set_uniform(prog, "u_fade", (2.0 * scene.radius_cm, 5.5 * scene.radius_cm))
         receiver, plain = self._ground_vaos
         if shadow:
             receiver.render(moderngl.TRIANGLES, vertices=6)
