@@ -1,0 +1,440 @@
+"""Graph paper in a scan's background, found in the spectra of its rows and columns.
+
+:func:`_detect_grid` is :func:`leafstudio.digitize.scale.detect_grid` with the leaf given
+instead of the background (see there for the method): along each axis (:func:`_detect_axis`)
+up to :data:`_MAX_LINES` lines that are mostly paper (:class:`_Lines`, the leaf and its rim
+kept off by :class:`_LeafRim`) are averaged into one power spectrum, whose strong peaks
+(:func:`_spectral_peaks`) give the pattern's fundamental (:func:`_fundamental`) and the
+minor line spacing (:func:`_minor_multiple`); the two axes are then merged
+(:func:`_both_axes`). The result is a :class:`GridDetection`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Final
+
+import cv2
+import numpy as np
+import scipy.fft
+from numpy.typing import NDArray
+from scipy import ndimage
+
+__all__ = [
+    "GridDetection",
+    "_detect_grid",
+]
+
+_MAX_LINES: Final[int] = 300  # rows (and columns) whose spectra are averaged
+_MIN_SNR: Final[float] = 12.0  # a spectral peak this far above its neighbourhood is real
+_MIN_PERIOD_PX: Final[float] = 2.5
+_PRECHECK_LINES: Final[int] = 32  # rows (and columns) of the first look for a grid
+_PRECHECK_SNR: Final[float] = 6.0  # a peak this strong in them is worth a proper look
+
+
+@dataclass(frozen=True)
+class GridDetection:
+    """A periodic line pattern (graph paper) found in the background.
+
+    Attributes
+    ----------
+    minor_period_px : float
+        Spacing of the finest lines, pixels.
+    major_multiple : int or None
+        Heavier lines every this many minor lines (5 or 10) when seen, else None.
+    pattern_period_px : float
+        The pattern's fundamental period (= ``minor_period_px * major_multiple`` when majors
+        are seen, else ``minor_period_px``).
+    snr : float
+        Strength of the minor peak over the spectrum's local median (dimensionless).
+    axes : str
+        ``"rows"``, ``"cols"`` or ``"both"``: along which image axes the grid was found.
+    """
+
+    minor_period_px: float
+    major_multiple: int | None
+    pattern_period_px: float
+    snr: float
+    axes: str
+
+
+def _detect_grid(
+    rgb: NDArray[Any], leaf: NDArray[np.bool_] | None, factor: int = 1
+) -> GridDetection | None:
+    """:func:`~leafstudio.digitize.scale.detect_grid`, the leaf (True) given, not the background.
+
+    ``leaf`` may be at the image's scale reduced by ``factor`` (see
+    :func:`~leafstudio.digitize.scale.find_scale`).
+    """
+    array = np.asarray(rgb)
+    if array.ndim not in (2, 3):
+        raise ValueError(f"expected an (H, W, 3) or (H, W) image, got shape {array.shape}")
+    height, width = array.shape[:2]
+    if leaf is not None and leaf.shape != (height // factor, width // factor):
+        raise ValueError(f"leaf mask shape {leaf.shape} != image {(height, width)} / {factor}")
+    # A plain background (the common case) shows no strong spectral peak even in a few lines:
+    # look at those first, and measure the spectrum properly only when something is there.
+    rough = _LeafRim.of(leaf, (height, width), exact=False, factor=factor)
+    if not any(_has_peak(_Lines(array, rough, axis), _PRECHECK_LINES) for axis in ("rows", "cols")):
+        return None
+    rim = _LeafRim.of(leaf, (height, width), factor=factor)
+    found: list[tuple[GridDetection, str]] = []
+    for name in ("rows", "cols"):
+        detection = _detect_axis(_Lines(array, rim, name), name)
+        if detection is not None:
+            found.append((detection, name))
+    if not found:
+        return None
+    if len(found) == 2:
+        both = _both_axes(found[0][0], found[1][0])
+        if both is not None:
+            return both
+    return max((item[0] for item in found), key=lambda d: d.snr)
+
+
+def _both_axes(a: GridDetection, b: GridDetection) -> GridDetection | None:
+    """One grid of the rows' and the columns' detections when their periods agree (2 %)."""
+    if not abs(a.minor_period_px / b.minor_period_px - 1.0) < 0.02:  # (NaN: no)
+        return None
+    weight_a, weight_b = a.snr, b.snr
+    minor = (a.minor_period_px * weight_a + b.minor_period_px * weight_b) / (weight_a + weight_b)
+    multiple = a.major_multiple if a.major_multiple == b.major_multiple else None
+    if multiple is None:
+        multiple = a.major_multiple or b.major_multiple
+    return GridDetection(
+        minor_period_px=minor,
+        major_multiple=multiple,
+        pattern_period_px=minor * (multiple or 1),
+        snr=max(a.snr, b.snr),
+        axes="both",
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Grid detection along one axis
+
+
+@dataclass(frozen=True)
+class _LeafRim:
+    """Where the leaf and its rim (blurred edge, shadow) keep the grid search off the paper.
+
+    Only the leaf's bounding box (grown by the rim) is dilated; every line outside it is
+    all paper.
+    """
+
+    near: NDArray[np.bool_]  # leaf dilated by the rim, inside `box`
+    box: tuple[int, int, int, int]  # (r0, r1, c0, c1) of `near` in the image
+    shape: tuple[int, int]
+
+    @classmethod
+    def of(
+        cls,
+        leaf: NDArray[np.bool_] | None,
+        shape: tuple[int, int],
+        *,
+        exact: bool = True,
+        factor: int = 1,
+    ) -> _LeafRim:
+        """The rim of ``leaf``: a disc of ~0.25 % of the image round it.
+
+        Not ``exact``: the square around that disc, several times quicker to grow, which
+        keeps a little more off the paper (good enough for a first look). A ``leaf`` at the
+        image's scale reduced by ``factor`` is grown there (by the rim's reach in its
+        pixels, rounded up) and the result enlarged to the image's pixels.
+        """
+        empty = cls(np.zeros((0, 0), bool), (0, 0, 0, 0), shape)
+        if leaf is None:
+            return empty
+        x, y, w, h = cv2.boundingRect(np.ascontiguousarray(leaf).view(np.uint8))
+        if w == 0 or h == 0:
+            return empty
+        height, width = shape[0] // factor, shape[1] // factor
+        reach = max(2, round(max(shape) / 400.0))
+        reach = -(-reach // factor)
+        r0, r1 = max(0, y - reach), min(height, y + h + reach)
+        c0, c1 = max(0, x - reach), min(width, x + w + reach)
+        shape_of = cv2.MORPH_ELLIPSE if exact else cv2.MORPH_RECT
+        kernel = cv2.getStructuringElement(shape_of, (2 * reach + 1, 2 * reach + 1))
+        crop = np.ascontiguousarray(leaf[r0:r1, c0:c1]).view(np.uint8)
+        near = np.asarray(cv2.dilate(crop, kernel), dtype=np.uint8)
+        if factor > 1:
+            near = np.asarray(
+                cv2.resize(
+                    near,
+                    (near.shape[1] * factor, near.shape[0] * factor),
+                    interpolation=cv2.INTER_NEAREST,
+                ),
+                dtype=np.uint8,
+            )
+            r0, r1, c0, c1 = (factor * v for v in (r0, r1, c0, c1))
+        return cls(near.view(bool), (r0, r1, c0, c1), shape)
+
+    def usable_fraction(self, axis: str) -> NDArray[np.float64]:
+        """Fraction of paper (not leaf or rim) along each row (``"rows"``) or column."""
+        height, width = self.shape
+        r0, r1, c0, c1 = self.box
+        rows = axis == "rows"
+        fraction = np.ones(height if rows else width)
+        if self.near.size:
+            near = self.near.view(np.uint8)
+            counts = cv2.reduce(near, 1 if rows else 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+            if rows:
+                fraction[r0:r1] -= counts.ravel() / width
+            else:
+                fraction[c0:c1] -= counts.ravel() / height
+        return fraction
+
+    def usable(self, index: NDArray[np.intp], axis: str) -> NDArray[np.bool_]:
+        """Paper pixels of the rows (or columns) ``index``, shape ``(len(index), length)``."""
+        height, width = self.shape
+        r0, r1, c0, c1 = self.box
+        length = width if axis == "rows" else height
+        keep = np.ones((index.size, length), bool)
+        lo, hi, a, b = (r0, r1, c0, c1) if axis == "rows" else (c0, c1, r0, r1)
+        inside = (index >= lo) & (index < hi)
+        if inside.any():
+            near = self.near if axis == "rows" else self.near.T
+            keep[inside, a:b] = ~near[index[inside] - lo]
+        return keep
+
+
+@dataclass(frozen=True)
+class _Lines:
+    """The rows (or columns) of a scan the grid is searched along, read only when picked."""
+
+    image: NDArray[Any]
+    rim: _LeafRim
+    axis: str
+
+    @property
+    def count(self) -> int:
+        return int(self.image.shape[0 if self.axis == "rows" else 1])
+
+    @property
+    def length(self) -> int:
+        return int(self.image.shape[1 if self.axis == "rows" else 0])
+
+    def read(self, index: NDArray[np.intp]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """The darkest channel of lines ``index``, and where they show paper.
+
+        A coloured line on white paper darkens at least one channel strongly.
+        """
+        lines = self.image[index] if self.axis == "rows" else self.image[:, index].swapaxes(0, 1)
+        if lines.ndim == 3:  # (the darkest of three channels, without a slow 3-wide reduce)
+            lines = np.minimum(np.minimum(lines[..., 0], lines[..., 1]), lines[..., 2])
+        return lines.astype(np.float64), self.rim.usable(index, self.axis)
+
+
+def _picked_lines(lines: _Lines, most: int) -> NDArray[np.intp] | None:
+    """Up to ``most`` lines, evenly spread over those that are at least 30 % paper."""
+    candidates = np.flatnonzero(lines.rim.usable_fraction(lines.axis) >= 0.3)
+    if candidates.size < 4:
+        return None
+    spread = np.linspace(0, candidates.size - 1, min(most, candidates.size)).astype(int)
+    picked: NDArray[np.intp] = candidates[spread]
+    return picked
+
+
+def _has_peak(lines: _Lines, most: int) -> bool:
+    """Whether a few lines show any spectral peak a grid could make (a cheap first look).
+
+    A grid's harmonics stand as far above the spectrum's median in a few lines as in
+    :data:`_MAX_LINES` (only the noise floor is rougher), so a peak of :data:`_PRECHECK_SNR`,
+    well under the :data:`_MIN_SNR` a detection needs, is enough to look properly.
+    """
+    if lines.length < 32 or lines.count < 4:
+        return False
+    pick = _picked_lines(lines, most)
+    if pick is None:
+        return False
+    spectrum = _mean_power_spectrum(*lines.read(pick))
+    nfft = 2 * (len(spectrum) - 1)
+    return bool(_spectral_peaks(spectrum, nfft, lines.length, min_snr=_PRECHECK_SNR))
+
+
+def _detect_axis(lines: _Lines, axis: str) -> GridDetection | None:
+    length = lines.length
+    if length < 32 or lines.count < 4:
+        return None
+    pick = _picked_lines(lines, _MAX_LINES)
+    if pick is None:
+        return None
+    spectrum = _mean_power_spectrum(*lines.read(pick))
+    nfft = 2 * (len(spectrum) - 1)
+    peaks = _spectral_peaks(spectrum, nfft, length)
+    if not peaks:
+        return None
+    fundamental, explained = _fundamental(peaks)
+    if fundamental is None or not explained:
+        return None
+    band_top = nfft / _MIN_PERIOD_PX
+    harmonics = [m for m in range(1, int(band_top / fundamental) + 1)]
+    if not harmonics:
+        return None
+    power = {m: _power_near(spectrum, m * fundamental) for m in harmonics}
+    strongest = _minor_multiple(power)
+    minor_freq = strongest * fundamental
+    snr = _snr_near(spectrum, minor_freq)
+    if snr < _MIN_SNR or (len(explained) < 2 and snr < 4 * _MIN_SNR):
+        return None  # one lone or weak peak: texture, a ruler's edge, a row of paint chips
+    multiple = strongest if strongest in (5, 10) else None
+    minor_period = nfft / minor_freq
+    return GridDetection(
+        minor_period_px=float(minor_period),
+        major_multiple=multiple,
+        pattern_period_px=float(nfft / fundamental) if multiple else float(minor_period),
+        snr=float(snr),
+        axes=axis,
+    )
+
+
+def _mean_power_spectrum(rows: NDArray[np.float64], keep: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Average power spectrum of ``rows``, the leaf (``~keep``) filled with each row's median."""
+    length = rows.shape[1]
+    fill = np.median(rows, axis=1)
+    partial = np.flatnonzero(~keep.all(axis=1))
+    for i in partial.tolist():
+        fill[i] = np.median(rows[i, keep[i]])
+        rows[i, ~keep[i]] = fill[i]
+    rows -= rows.mean(axis=1, keepdims=True)
+    rows *= np.hanning(length)[np.newaxis, :]
+    nfft = scipy.fft.next_fast_len(length, real=True)
+    power = np.abs(scipy.fft.rfft(rows, n=nfft, axis=1)) ** 2
+    spectrum: NDArray[np.float64] = power.mean(axis=0)
+    return spectrum
+
+
+def _jpeg_bins(nfft: int) -> list[float]:
+    return [nfft * m / 16.0 for m in range(1, 8)]
+
+
+def _spectral_peaks(
+    spectrum: NDArray[np.float64], nfft: int, length: int, *, min_snr: float = _MIN_SNR
+) -> list[tuple[float, float, float]]:
+    """``(frequency_bin, power, snr)`` of the strong local maxima, strongest first."""
+    width = max(15, 2 * (nfft // 400) + 1)
+    baseline = ndimage.median_filter(spectrum, size=width, mode="nearest")
+    snr = spectrum / np.maximum(baseline, 1e-12 * max(float(spectrum.max()), 1e-300))
+    low = max(3, math.ceil(3.0 * nfft / length))  # at least three periods along a line
+    high = min(len(spectrum) - 2, math.floor(nfft / _MIN_PERIOD_PX))
+    if high <= low:
+        return []
+    for centre in _jpeg_bins(nfft):
+        lo, hi = math.floor(centre - 1.5), math.ceil(centre + 1.5)
+        snr[max(lo, 0) : hi + 1] = 0.0
+    # Local maxima at least min_snr over the baseline (found in one pass, not bin by bin).
+    at = spectrum[low : high + 1]
+    strong = (
+        (snr[low : high + 1] >= min_snr)
+        & (at >= spectrum[low - 1 : high])
+        & (at >= spectrum[low + 1 : high + 2])
+    )
+    peaks: list[tuple[float, float, float]] = [
+        (_refine(spectrum, k), float(spectrum[k]), float(snr[k]))
+        for k in (np.flatnonzero(strong) + low).tolist()
+    ]
+    peaks.sort(key=lambda p: -p[1])
+    return peaks[:16]
+
+
+def _refine(spectrum: NDArray[np.float64], k: int) -> float:
+    """Sub-bin peak position by a parabola through the log power at k-1, k, k+1."""
+    y0, y1, y2 = np.log(np.maximum(spectrum[k - 1 : k + 2], 1e-300))
+    denominator = y0 - 2.0 * y1 + y2
+    if denominator >= 0:
+        return float(k)
+    return float(k + 0.5 * (y0 - y2) / denominator)
+
+
+def _fundamental(
+    peaks: list[tuple[float, float, float]],
+) -> tuple[float | None, list[tuple[int, float, float]]]:
+    """The largest frequency whose multiples explain (nearly) all peaks, refined by least squares.
+
+    Returns the fundamental (in bins) and the explained peaks as ``(harmonic, bin, weight)``.
+    """
+    weights = [math.log(p[2]) for p in peaks]
+    total = sum(weights)
+    best = _best_base(peaks, weights, total)
+    if best is None or best[0] < 0.6 * total:
+        return None, []
+    base = best[1]
+    explained = [
+        (round(freq / base), freq, weight)
+        for (freq, _, _), weight in zip(peaks, weights, strict=True)
+        if _is_harmonic(freq, base)
+    ]
+    numerator = sum(w * m * f for m, f, w in explained)
+    denominator = sum(w * m * m for m, _, w in explained)
+    return numerator / denominator, explained
+
+
+def _is_harmonic(freq: float, base: float) -> bool:
+    """Whether ``freq`` lies on a multiple (>= 1) of ``base``, to a bin or 0.4 %."""
+    m = round(freq / base)
+    return m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq)
+
+
+def _best_base(
+    peaks: list[tuple[float, float, float]], weights: list[float], total: float
+) -> tuple[float, float] | None:
+    """``(score, fundamental)`` of the best-explaining candidate of at least 2 bins.
+
+    The candidates (each peak over 1 .. 12) are tried from the largest down; the score of
+    one is the weight of the peaks on its multiples, and the first to explain 90 % of
+    ``total`` wins at once; else the first of the highest score.
+    """
+    best: tuple[float, float] | None = None  # (score, fundamental)
+    candidates = sorted({p[0] / m for p in peaks for m in range(1, 13)}, reverse=True)
+    for base in candidates:
+        if base < 2.0:
+            break
+        score = 0.0
+        for (freq, _, _), weight in zip(peaks, weights, strict=True):
+            if _is_harmonic(freq, base):
+                score += weight
+        if best is None or score > best[0] + 1e-9:
+            best = (score, base)
+        if score >= 0.9 * total:
+            return (score, base)
+    return best
+
+
+def _minor_multiple(power: dict[int, float]) -> int:
+    """Which harmonic of the pattern's fundamental is the minor line spacing.
+
+    First, heavier lines every 5 or 10 minor lines: harmonic 5 (then 10) of the pattern is
+    the minor spacing if it stands out as a tooth, 3x above both neighbouring harmonics (5 is
+    tried first, so the second harmonic of 1 mm lines on a 5 mm pattern is not taken for
+    0.5 mm lines). Otherwise the finest lines are the harmonic ``r`` (1 for a plain grid, or
+    2) that is at least half the strongest and above which only multiples of ``r`` stay
+    strong (every other harmonic under half of ``r``'s); failing that, the strongest.
+    """
+    top = max(power.values())
+    for r in (5, 10):
+        if r not in power or r - 1 not in power or r + 1 not in power:
+            continue
+        tooth = power[r]
+        if tooth >= 0.05 * top and tooth >= 3.0 * max(power[r - 1], power[r + 1]):
+            return r
+    for r in (1, 2):
+        if r not in power or power[r] < 0.5 * top:
+            continue
+        others = [p for m, p in power.items() if m > r and m % r != 0]
+        if not others or max(others) < 0.5 * power[r]:
+            return r
+    return max(power, key=lambda m: power[m])
+
+
+def _power_near(spectrum: NDArray[np.float64], freq: float) -> float:
+    k = round(freq)
+    lo, hi = max(k - 1, 0), min(k + 2, len(spectrum))
+    return float(spectrum[lo:hi].max()) if hi > lo else 0.0
+
+
+def _snr_near(spectrum: NDArray[np.float64], freq: float) -> float:
+    k = round(freq)
+    width = max(15, 2 * (len(spectrum) // 200) + 1)
+    lo, hi = max(k - width, 0), min(k + width + 1, len(spectrum))
+    return _power_near(spectrum, freq) / max(float(np.median(spectrum[lo:hi])), 1e-300)
