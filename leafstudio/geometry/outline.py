@@ -518,41 +518,62 @@ def _largest_tolerance(
     target = math.log(max(1.0 - min_iou, 1e-12))
     lo_floor = math.log(floor)
 
-    def deficit(iou: float) -> float:
-        return math.log(max(1.0 - iou, 1e-12))
-
     iou, poly = iou_at(ceiling)
     if iou >= min_iou and poly is not None:
         return ceiling, poly
     passed: tuple[float, float, Polygon] | None = None  # (log tol, log deficit, polygon)
-    failed = [(math.log(ceiling), deficit(iou))]  # failing points, the lowest last
+    failed = [(math.log(ceiling), _log_deficit(iou))]  # failing points, the lowest last
     while True:
-        hi, d_hi = failed[-1]
         lo = passed[0] if passed is not None else lo_floor
-        if hi - lo <= stop:
+        if failed[-1][0] - lo <= stop:
             break
-        if passed is not None and passed[1] < d_hi:
-            slope = (d_hi - passed[1]) / (hi - passed[0])
-        elif len(failed) > 1 and failed[-2][1] > d_hi:
-            slope = (failed[-2][1] - d_hi) / (failed[-2][0] - hi)
-        else:
-            slope = 1.0
-        guess = hi - (d_hi - target) / min(max(slope, 0.25), 4.0)
-        if passed is None and guess <= lo_floor + 0.5 * stop:
-            guess = lo_floor  # the law says the answer is at the floor: try the floor itself
-        else:
-            guess = min(max(guess, lo + 0.5 * stop), hi - 0.5 * stop)
+        guess = _next_log_tolerance(passed, failed, lo_floor, target, stop)
         iou, poly = iou_at(math.exp(guess))
         if iou >= min_iou and poly is not None:
-            passed = (guess, deficit(iou), poly)
+            passed = (guess, _log_deficit(iou), poly)
         elif guess <= lo_floor:
             return 0.0, None  # not even the floor keeps the target
         else:
-            failed.append((guess, deficit(iou)))
+            failed.append((guess, _log_deficit(iou)))
     if passed is None:
         iou, poly = iou_at(floor)
         return (floor, poly) if iou >= min_iou and poly is not None else (0.0, None)
     return math.exp(passed[0]), passed[2]
+
+
+def _log_deficit(iou: float) -> float:
+    """``log(1 - iou)``, with the deficit floored at ``1e-12``."""
+    return math.log(max(1.0 - iou, 1e-12))
+
+
+def _next_log_tolerance(
+    passed: tuple[float, float, Polygon] | None,
+    failed: list[tuple[float, float]],
+    lo_floor: float,
+    target: float,
+    stop: float,
+) -> float:
+    """The next log-tolerance to try in :func:`_largest_tolerance`'s bracket search.
+
+    `passed` is the verified end ``(log tol, log deficit, polygon)`` or None, `failed` the
+    failing ``(log tol, log deficit)`` points with the lowest last, `lo_floor` the log of
+    the floor, `target` the log of the deficit allowed and `stop` the log of the stopping
+    ratio. The guess is where the power law through the bracket's ends meets `target`
+    (slope clamped to ``[0.25, 4]``), kept half of `stop` inside the bracket; without a
+    verified end, a guess within half of `stop` of the floor is the floor itself.
+    """
+    hi, d_hi = failed[-1]
+    lo = passed[0] if passed is not None else lo_floor
+    if passed is not None and passed[1] < d_hi:
+        slope = (d_hi - passed[1]) / (hi - passed[0])
+    elif len(failed) > 1 and failed[-2][1] > d_hi:
+        slope = (failed[-2][1] - d_hi) / (failed[-2][0] - hi)
+    else:
+        slope = 1.0
+    guess = hi - (d_hi - target) / min(max(slope, 0.25), 4.0)
+    if passed is None and guess <= lo_floor + 0.5 * stop:
+        return lo_floor  # the law says the answer is at the floor: try the floor itself
+    return min(max(guess, lo + 0.5 * stop), hi - 0.5 * stop)
 
 
 def _open_ring(ring: LinearRing) -> FloatArray:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import stat
 from collections.abc import Callable
 from concurrent.futures import Future
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings, QStandardPaths, Qt, QTimer, Signal
+from PySide6.QtCore import QByteArray, QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import (
     QAction,
     QCloseEvent,
@@ -38,6 +36,20 @@ from leafstudio.gui.about import install_help_menu
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.files import (
+    MAX_RECENT,
+    MODEL_FILTER,
+    MODEL_SUFFIXES,
+    SCAN_FILTER,
+    add_recent_file,
+    ask_open_file,
+    ask_save_file,
+    fill_recent_menu,
+    is_read_only,
+    suggested_save_path,
+    user_folder,
+)
+from leafstudio.gui.files import recent_files as _recent_files
 from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.params_panel import ParamsPanel
 from leafstudio.gui.scan_panel import ScanPanel
@@ -48,7 +60,7 @@ from leafstudio.gui.view3d import LeafView3D
 from leafstudio.gui.worker import TaskRunner
 from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
 from leafstudio.model import LeafModel
-from leafstudio.paths import is_bundled, resources_dir
+from leafstudio.paths import resources_dir
 
 __all__ = [
     "LAYOUT_VERSION",
@@ -64,16 +76,10 @@ __all__ = [
     "user_folder",
 ]
 
-#: Suffixes opened as leaf models; anything else is treated as a scan.
-MODEL_SUFFIXES = (".json",)
-SCAN_FILTER = "Scans (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.webp);;All files (*)"
-MODEL_FILTER = "Leaf models (*.json);;All files (*)"
-MAX_RECENT = 8
 #: Bump when the docks change, so a layout saved by an older version is not restored.
 LAYOUT_VERSION = 1
 _SETTINGS_STATE = "main_window/state"
 _SETTINGS_GEOMETRY = "main_window/geometry"
-_SETTINGS_RECENT = "recent_files"
 #: Milliseconds a status-bar message stays.
 MESSAGE_MS = 6000
 #: Milliseconds between looks at a model being loaded.
@@ -90,30 +96,6 @@ STAGE_TEXT = {
     "model": "leaf traced; cutting its texture",
     "built": "done",
 }
-
-
-def is_read_only(path: Path) -> bool:
-    """True when `path` must not be overwritten: a bundled file, or one without write permission.
-
-    The permission bits count even for a superuser, who could write anyway: a file the user
-    made read-only is treated as one.
-    """
-    if is_bundled(path):
-        return True
-    try:
-        mode = path.stat().st_mode
-    except OSError:
-        return False  # not there (yet): saving creates it
-    return not (mode & stat.S_IWUSR) or not os.access(path, os.W_OK)
-
-
-def user_folder() -> Path:
-    """Where a new document is suggested to go: the user's Documents folder, or home."""
-    documents = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.DocumentsLocation)
-    for candidate in (Path(documents) if documents else None, Path.home()):
-        if candidate is not None and candidate.is_dir() and os.access(candidate, os.W_OK):
-            return candidate
-    return Path.cwd()
 
 
 class MainWindow(QMainWindow):
@@ -342,26 +324,14 @@ class MainWindow(QMainWindow):
 
     def recent_files(self) -> list[str]:
         """Recently opened or saved files, newest first."""
-        value = QSettings().value(_SETTINGS_RECENT, [])
-        if isinstance(value, str):
-            return [value]
-        return [str(v) for v in value] if isinstance(value, list) else []
+        return _recent_files()
 
     def _add_recent(self, path: Path) -> None:
-        files = [str(path)] + [f for f in self.recent_files() if f != str(path)]
-        settings = QSettings()
-        settings.setValue(_SETTINGS_RECENT, files[:MAX_RECENT])
-        settings.sync()
+        add_recent_file(path)
         self._fill_recent()
 
     def _fill_recent(self) -> None:
-        self.menu_recent.clear()
-        for name in self.recent_files():
-            action = self.menu_recent.addAction(Path(name).name)
-            action.setToolTip(name)
-            action.setData(name)
-            action.triggered.connect(lambda _checked=False, n=name: self.open_path(Path(n)))
-        self.menu_recent.setEnabled(not self.menu_recent.isEmpty())
+        fill_recent_menu(self.menu_recent, self.open_path)
 
     # -- opening -----------------------------------------------------------------------------
     def open_path(self, path: Path) -> bool:
@@ -454,14 +424,14 @@ class MainWindow(QMainWindow):
             self.builder.build(scan, settings)
 
     def _open_scan_dialog(self) -> None:
-        name, _ = QFileDialog.getOpenFileName(self, "Open scan", "", SCAN_FILTER)
-        if name:
-            self.open_scan(Path(name))
+        chosen = ask_open_file(self, "Open scan", SCAN_FILTER)
+        if chosen is not None:
+            self.open_scan(chosen)
 
     def _open_model_dialog(self) -> None:
-        name, _ = QFileDialog.getOpenFileName(self, "Open leaf model", "", MODEL_FILTER)
-        if name:
-            self.open_model(Path(name))
+        chosen = ask_open_file(self, "Open leaf model", MODEL_FILTER)
+        if chosen is not None:
+            self.open_model(chosen)
 
     def _show_progress(self, text: str) -> None:
         self.progress.setValue(0)
@@ -521,25 +491,11 @@ class MainWindow(QMainWindow):
 
     def suggested_save_path(self) -> Path:
         """Where Save As proposes to save: the user's folder, named after the leaf."""
-        path, scan = self.document.path, self.document.scan
-        if path is not None:
-            stem = path.stem
-        elif scan is not None:
-            stem = f"{scan.stem}_leaf"
-        else:
-            stem = "leaf"
-        if path is not None and not self.document.read_only and not is_read_only(path):
-            return path
-        if scan is not None and not is_bundled(scan) and os.access(scan.parent, os.W_OK):
-            folder = scan.parent
-        else:
-            folder = user_folder()
-        return folder / f"{stem}.json"
+        return suggested_save_path(self.document.path, self.document.scan, self.document.read_only)
 
     def ask_save_path(self, suggested: Path) -> Path | None:
         """The file dialog of Save As, starting at `suggested`; None when cancelled."""
-        name, _ = QFileDialog.getSaveFileName(self, "Save leaf model", str(suggested), MODEL_FILTER)
-        return Path(name) if name else None
+        return ask_save_file(self, "Save leaf model", str(suggested), MODEL_FILTER)
 
     def save_as(self) -> bool:
         """Ask for a file (a name in the user's folder is suggested) and save there."""

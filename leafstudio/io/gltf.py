@@ -90,7 +90,7 @@ from scipy.spatial.transform import Rotation
 import leafstudio
 from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn
 from leafstudio.io._atomic import atomic_write
-from leafstudio.model import LeafModel
+from leafstudio.model import LeafModel, Petiole
 from leafstudio.motion import leaf_pose
 
 __all__ = [
@@ -390,14 +390,39 @@ class _GlbBuilder:
 
 
 def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
+    """Assemble the whole ``.glb``: asset, blade, petiole, node tree, scene and animation."""
     builder = _GlbBuilder()
     gltf = builder.gltf
     gltf.asset = pygltflib.Asset(
         version="2.0",
         generator=f"LeafStudio {leafstudio.__version__} (pygltflib {pygltflib.__version__})",
     )
+    children = [_add_lamina(builder, model)]
+    if model.petiole.present:
+        children.append(_add_petiole(builder, model.petiole))
 
-    # Blade: texture, material, mesh.
+    # Motion: M(t) = [R S; 0 1] per keyframe (eq. 9-13), rotation and shift (in metres).
+    transforms = leaf_pose(model.motion, times_s).transform
+    quaternions = rotation_quaternions_xyzw(transforms)
+    translations_m = transforms[:, :3, 3] * METRES_PER_CM
+    leaf = builder.node(
+        "leaf",
+        children=children,
+        rotation=[float(v) for v in quaternions[0].astype(np.float32)],
+        translation=[float(v) for v in translations_m[0].astype(np.float32)],
+    )
+    root = builder.node(
+        "leaf_frame", children=[leaf], rotation=[float(v) for v in LEAF_TO_GLTF_QUATERNION_XYZW]
+    )
+    gltf.scenes.append(pygltflib.Scene(name="leaf", nodes=[root]))
+    gltf.scene = 0
+    _add_wind_animation(builder, leaf, times_s, quaternions, translations_m)
+    return builder.to_bytes()
+
+
+def _add_lamina(builder: _GlbBuilder, model: LeafModel) -> int:
+    """Add the blade's sampler, texture, material (index 0), mesh and node; return the node."""
+    gltf = builder.gltf
     gltf.samplers.append(
         pygltflib.Sampler(
             magFilter=_LINEAR_FILTER,
@@ -431,53 +456,48 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
         triangles=blade_triangles,
         material=0,
     )
-    children = [builder.node("lamina", mesh=lamina_mesh)]
+    return builder.node("lamina", mesh=lamina_mesh)
 
-    petiole = model.petiole
-    if petiole.present:
-        gltf.materials.append(
-            pygltflib.Material(
-                name="petiole",
-                pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                    baseColorFactor=list(PETIOLE_BASE_COLOR),
-                    metallicFactor=0.0,
-                    roughnessFactor=ROUGHNESS,
-                ),
-                doubleSided=True,
-            )
+
+def _add_petiole(builder: _GlbBuilder, petiole: Petiole) -> int:
+    """Add the (present) petiole's material, mesh and node; return the node."""
+    gltf = builder.gltf
+    gltf.materials.append(
+        pygltflib.Material(
+            name="petiole",
+            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                baseColorFactor=list(PETIOLE_BASE_COLOR),
+                metallicFactor=0.0,
+                roughnessFactor=ROUGHNESS,
+            ),
+            doubleSided=True,
         )
-        # The petiole as the renderer draws it: capped base, taper into the midrib (its
-        # arc-length fractions drive the renderer's bend; the exported leaf is rigid).
-        vertices_cm, normals, triangles, _ = petiole_as_drawn(petiole)
-        petiole_mesh = builder.mesh(
-            "petiole",
-            vertices_cm * METRES_PER_CM,
-            normals,
-            triangles=triangles,
-            material=len(gltf.materials) - 1,
-        )
-        children.append(builder.node("petiole", mesh=petiole_mesh))
-
-    # Motion: M(t) = [R S; 0 1] per keyframe (eq. 9-13), rotation and shift (in metres).
-    transforms = leaf_pose(model.motion, times_s).transform
-    quaternions = rotation_quaternions_xyzw(transforms)
-    translations_m = transforms[:, :3, 3] * METRES_PER_CM
-    leaf = builder.node(
-        "leaf",
-        children=children,
-        rotation=[float(v) for v in quaternions[0].astype(np.float32)],
-        translation=[float(v) for v in translations_m[0].astype(np.float32)],
     )
-    root = builder.node(
-        "leaf_frame", children=[leaf], rotation=[float(v) for v in LEAF_TO_GLTF_QUATERNION_XYZW]
+    # The petiole as the renderer draws it: capped base, taper into the midrib (its
+    # arc-length fractions drive the renderer's bend; the exported leaf is rigid).
+    vertices_cm, normals, triangles, _ = petiole_as_drawn(petiole)
+    petiole_mesh = builder.mesh(
+        "petiole",
+        vertices_cm * METRES_PER_CM,
+        normals,
+        triangles=triangles,
+        material=len(gltf.materials) - 1,
     )
-    gltf.scenes.append(pygltflib.Scene(name="leaf", nodes=[root]))
-    gltf.scene = 0
+    return builder.node("petiole", mesh=petiole_mesh)
 
+
+def _add_wind_animation(
+    builder: _GlbBuilder,
+    leaf: int,
+    times_s: FloatArray,
+    quaternions: FloatArray,
+    translations_m: FloatArray,
+) -> None:
+    """Add the ``wind`` animation: linear rotation and translation keys on node `leaf`."""
     times = builder.floats(times_s, "SCALAR", bounds=True)
     rotations = builder.floats(quaternions, "VEC4")
     shifts = builder.floats(translations_m, "VEC3")
-    gltf.animations.append(
+    builder.gltf.animations.append(
         pygltflib.Animation(
             name="wind",
             samplers=[
@@ -495,7 +515,6 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
             ],
         )
     )
-    return builder.to_bytes()
 
 
 def _png_bytes(rgba: NDArray[np.uint8]) -> bytes:
