@@ -23,6 +23,11 @@ from leafstudio.gui.document import ALL_FIELDS, LeafDocument, get_field
 from leafstudio.gui.fields import FIELDS, METHOD_CHOICES, SLIDER_STEPS, FieldSpec
 from leafstudio.gui.spinboxes import SeedSpinBox
 
+__all__ = [
+    "FieldBinding",
+    "bind_fields",
+]
+
 
 class _DocumentUndoFilter(QObject):
     """Lets Ctrl+Z / Ctrl+Shift+Z reach the document's undo stack from a focused spin box.
