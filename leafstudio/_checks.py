@@ -13,11 +13,14 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "as_signal",
+    "brief_integer",
     "check_count",
     "check_finite",
     "check_hurst",
     "check_non_negative",
     "check_positive",
+    "json_path",
+    "value_kind",
 ]
 
 
@@ -76,3 +79,35 @@ def as_signal(x: ArrayLike, name: str = "x", minimum_length: int = 16) -> NDArra
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: contains NaN or infinite values")
     return arr
+
+
+# ---------------------------------------------------------------------------------------------
+# words for messages about parsed JSON (the leaf model file, presets)
+
+
+def json_path(where: str, key: str) -> str:
+    """The JSON path of `key` inside the object at `where` (``""`` is the top level)."""
+    return key if not where else f"{where}.{key}"
+
+
+def value_kind(value: object) -> str:
+    """What `value` is, said briefly for an error message (a string shows 40 characters)."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    return repr(value)
+
+
+def brief_integer(value: int) -> str:
+    """A huge integer, said briefly (a 400-digit number is not worth echoing)."""
+    if abs(value) < 10**30:
+        return str(value)
+    count = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4,300+ digits
+    return f"a number of about {count} digits"

@@ -17,20 +17,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from leafstudio._checks import brief_integer as digits
+from leafstudio._checks import json_path as join
+from leafstudio._checks import value_kind as kind
 from leafstudio.io._errors import LeafModelError
 
 __all__ = ["Reader", "digits", "join", "kind", "section"]
 
 #: Integers in arrays must fit a signed 64-bit integer (what the arrays hold).
 _INT64 = 2**63
-
-
-def digits(value: int) -> str:
-    """A huge integer, said briefly (a 400-digit number is not worth echoing)."""
-    if abs(value) < 10**30:
-        return str(value)
-    count = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4,300+ digits
-    return f"a number of about {count} digits"
 
 
 class Reader:
@@ -159,26 +154,6 @@ def _item_problem(item: Any, integer: bool) -> str | None:
     if isinstance(item, float) and not math.isfinite(item):
         return f"must be finite, got {item!r}"
     return None
-
-
-def join(where: str, key: str) -> str:
-    """The JSON path of `key` inside the object at `where` (``""`` is the top level)."""
-    return key if not where else f"{where}.{key}"
-
-
-def kind(value: Any) -> str:
-    """What `value` is, said briefly for an error message (a string shows 40 characters)."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, dict):
-        return "an object"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, str):
-        return f"the string {value[:40]!r}"
-    return repr(value)
 
 
 @contextlib.contextmanager

@@ -25,6 +25,9 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
+from leafstudio._checks import brief_integer as _digits
+from leafstudio._checks import json_path as _join
+from leafstudio._checks import value_kind as _kind
 from leafstudio.motion.params import MotionParams
 from leafstudio.noise import METHODS, NoiseChannel
 
@@ -216,30 +219,3 @@ def _integer(value: Any, where: str, *, minimum: int, maximum: int) -> int:
     if not minimum <= value <= maximum:
         raise MotionDictError(where, f"must be >= {minimum} and <= {maximum}, got {_digits(value)}")
     return value
-
-
-def _join(where: str, key: str) -> str:
-    return key if not where else f"{where}.{key}"
-
-
-def _kind(value: Any) -> str:
-    """`value` said briefly for a message (a type for containers, a cut string)."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, dict):
-        return "an object"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, str):
-        return f"the string {value[:40]!r}"
-    return repr(value)
-
-
-def _digits(value: int) -> str:
-    """A huge integer, said briefly (a 400-digit number is not worth echoing)."""
-    if abs(value) < 10**30:
-        return str(value)
-    digits = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4,300+ digits
-    return f"a number of about {digits} digits"
