@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,6 +21,7 @@ __all__ = [
     "check_non_negative",
     "check_positive",
     "json_path",
+    "read_capped",
     "value_kind",
 ]
 
@@ -111,3 +113,31 @@ def brief_integer(value: int) -> str:
         return str(value)
     count = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4,300+ digits
     return f"a number of about {count} digits"
+
+
+# ---------------------------------------------------------------------------------------------
+# bounded reads
+
+#: Chunks a file that grew after its stat is read on in.
+_CHUNK_BYTES = 1 << 20
+
+
+def read_capped(file: BinaryIO, expected: int, cap: int) -> bytes:
+    """At most `cap` bytes of `file`, with buffers sized by its `expected` length.
+
+    ``file.read(cap)`` would allocate `cap` bytes (a gigabyte for a scan) before shrinking to
+    the file's size; this asks for the stat's size plus one, and reads on in small chunks only
+    if the file has grown since. A result of `cap` bytes means the file holds at least that.
+    """
+    first = min(expected, cap - 1) + 1
+    data = file.read(first)
+    if len(data) < first:
+        return data
+    parts, total = [data], len(data)
+    while total < cap:
+        chunk = file.read(min(_CHUNK_BYTES, cap - total))
+        if not chunk:
+            break
+        parts.append(chunk)
+        total += len(chunk)
+    return b"".join(parts)

@@ -31,6 +31,7 @@ def _missing(reason: str) -> None:
         pytest.fail(f"{reason} (LEAFSTUDIO_REQUIRE_SCANS=1: real data is required here)")
     pytest.skip(reason)
 
+
 # Folder under tests/ -> marker registered in pyproject.toml.
 FOLDER_MARKERS = {"core": pytest.mark.core, "render": pytest.mark.render, "gui": pytest.mark.gui}
 

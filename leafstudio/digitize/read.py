@@ -26,13 +26,14 @@ from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, BinaryIO, TypeVar
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageFile, UnidentifiedImageError
 
+from leafstudio._checks import read_capped
 from leafstudio.digitize._file_checks import (
     _JPEG_FILLER,
     MAX_FILE_BYTES,
@@ -242,31 +243,6 @@ def read_scan_staged(
 # Files
 
 
-#: Chunks a file that grew after its stat is read on in.
-_CHUNK_BYTES = 1 << 20
-
-
-def _read_capped(file: BinaryIO, expected: int, cap: int) -> bytes:
-    """At most `cap` bytes of `file`, buffers sized by its `expected` length.
-
-    ``file.read(cap)`` would allocate `cap` bytes (a gigabyte) for every scan before
-    shrinking to the file's size; this asks for the stat's size plus one, and reads on in
-    small chunks only if the file has grown since.
-    """
-    first = min(expected, cap - 1) + 1
-    data = file.read(first)
-    if len(data) < first:
-        return data
-    parts, total = [data], len(data)
-    while total < cap:
-        chunk = file.read(min(_CHUNK_BYTES, cap - total))
-        if not chunk:
-            break
-        parts.append(chunk)
-        total += len(chunk)
-    return b"".join(parts)
-
-
 def _read_bytes(path: Path) -> bytes:
     """The file's bytes, or a ScanError saying why there are none.
 
@@ -297,7 +273,7 @@ def _read_bytes(path: Path) -> bytes:
         if not stat.S_ISREG(opened.st_mode):  # swapped between the stat and the open
             raise ScanError(f"{path}: is a {_file_kind(opened.st_mode)}, not a regular image file")
         with os.fdopen(fd, "rb", closefd=False) as file:
-            data = _read_capped(file, opened.st_size, MAX_FILE_BYTES + 1)
+            data = read_capped(file, opened.st_size, MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScanError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
     finally:

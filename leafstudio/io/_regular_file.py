@@ -13,15 +13,13 @@ import stat
 from collections.abc import Iterator
 from pathlib import Path
 
+from leafstudio._checks import read_capped
+
 __all__ = ["NotRegularError", "holds", "open_regular", "read_bounded"]
 
 
 class NotRegularError(Exception):
     """The path names a FIFO, a device, a socket or a folder, not a regular file."""
-
-
-#: Chunks a file that grew after its stat is read on in.
-_CHUNK_BYTES = 1 << 20
 
 
 @contextlib.contextmanager
@@ -59,19 +57,7 @@ def read_bounded(path: Path, limit: int) -> bytes | None:
     Raises what :func:`open_regular` raises.
     """
     with open_regular(path) as handle:
-        # Ask for the file's own size plus one, not `limit` (a read(n) allocates n bytes first),
-        # and read on in small chunks only if it has grown since, up to the limit.
-        want = min(os.fstat(handle.fileno()).st_size, limit) + 1
-        parts = [handle.read(want)]
-        total = len(parts[0])
-        while total == want and total <= limit:
-            chunk = handle.read(min(_CHUNK_BYTES, limit + 1 - total))
-            if not chunk:
-                break
-            parts.append(chunk)
-            total += len(chunk)
-            want = total
-    data = b"".join(parts)
+        data = read_capped(handle, os.fstat(handle.fileno()).st_size, limit + 1)
     return None if len(data) > limit else data
 
 

@@ -199,7 +199,7 @@ def test_reading_a_scan_allocates_about_its_size_not_the_cap(tmp_path: Path) -> 
     # file.read(cap) would allocate the 1 GiB cap for every scan before shrinking it.
     import tracemalloc
 
-    from leafstudio.digitize.read import _read_capped
+    from leafstudio._checks import read_capped as _read_capped
 
     path = tmp_path / "small.bin"
     path.write_bytes(b"x" * 100_000)
