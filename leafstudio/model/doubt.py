@@ -20,6 +20,14 @@ WARNING_CODES: dict[str, str] = {
         "has the straight edges and right angles of a made object (a grid, a chart, a "
         "checkerboard), not a leaf"
     ),
+    "background_in_texture": (
+        "has background colour in its texture: the outline may run outside the leaf"
+    ),
+    "axis_uncertain": (
+        "has an uncertain tip-base axis: its length, width and petiole may be wrong"
+    ),
+    "no_scale": "has no scale: lengths and areas are in pixels",
+    "scale_conflict": "has two scales that disagree: check which one is right",
 }
 
 #: Longest warning code and message accepted (a file can't hold a novel here).
