@@ -51,6 +51,7 @@ from leafstudio.digitize._file_checks import (
 )
 from leafstudio.digitize._jpeg import _QUIET, _REDUCED, _decode_reduced, _jpeg_header
 from leafstudio.digitize._tags import _bit_depth, _dpi, _exif, _orient
+from leafstudio.digitize.imaging import as_rgb8
 
 __all__ = [
     "MAX_FILE_BYTES",
@@ -497,50 +498,12 @@ def _pil_to_rgb(image: Image.Image, path: Path) -> NDArray[np.uint8]:
 
 
 def _array_to_rgb(array: NDArray[Any], source: Path | str) -> NDArray[np.uint8]:
-    """(H, W), (H, W, 1|2|3|4) arrays of any common dtype to (H, W, 3) uint8 on white."""
-    if array.ndim == 2:
-        array = array[:, :, np.newaxis]
-    if array.ndim != 3 or array.shape[2] not in (1, 2, 3, 4):
-        raise ScanError(f"{source}: unusable image array of shape {array.shape}")
-    if array.shape[0] == 0 or array.shape[1] == 0:
-        raise ScanError(f"{source}: zero-size image ({array.shape[1]} x {array.shape[0]} px)")
-    if array.dtype == np.uint8 and array.shape[2] in (2, 4) and bool(array[:, :, -1].min() == 255):
-        array = array[:, :, :-1]  # opaque everywhere: compositing would change nothing
-    if array.dtype == np.uint8 and array.shape[2] in (1, 3):  # the common case, no arithmetic
-        plain = np.repeat(array, 3, axis=2) if array.shape[2] == 1 else array
-        return np.ascontiguousarray(plain, dtype=np.uint8).copy()
-    unit = _to_unit_float(array, source)
-    channels = unit.shape[2]
-    if channels in (2, 4):  # composite on white: c * alpha + 1 * (1 - alpha)
-        alpha = unit[:, :, -1:]
-        colour = unit[:, :, :-1]
-        unit = colour * alpha + (1.0 - alpha)
-    if unit.shape[2] == 1:
-        unit = np.repeat(unit, 3, axis=2)
-    out: NDArray[np.uint8] = np.rint(unit * 255.0).astype(np.uint8)
-    return np.ascontiguousarray(out)
-
-
-def _to_unit_float(array: NDArray[Any], source: Path | str) -> NDArray[np.float32]:
-    """Samples scaled to [0, 1] by the full range of their dtype."""
-    dtype = array.dtype
-    if dtype == np.bool_:
-        return array.astype(np.float32)
-    if dtype == np.uint8:
-        return array.astype(np.float32) / 255.0
-    if dtype == np.uint16 or dtype == np.dtype(">u2") or dtype == np.dtype("<u2"):
-        return array.astype(np.float32) / 65535.0
-    if np.issubdtype(dtype, np.integer):
-        # Pillow's "I" mode (int32) holds 16-bit PNG/TIFF greyscale; wider data by its range.
-        top = float(array.max(initial=0))
-        full = 65535.0 if top <= 65535 else float(np.iinfo(dtype).max)
-        return np.clip(array.astype(np.float64) / full, 0.0, 1.0).astype(np.float32)
-    if np.issubdtype(dtype, np.floating):
-        if not np.all(np.isfinite(array)):
-            raise ScanError(f"{source}: image holds NaN or infinite samples")
-        unit: NDArray[np.float32] = np.clip(array, 0.0, 1.0).astype(np.float32)
-        return unit
-    raise ScanError(f"{source}: unsupported image dtype {dtype}")
+    """:func:`~leafstudio.digitize.imaging.as_rgb8` of `array` (a copy), its errors a ScanError."""
+    try:
+        rgb = as_rgb8(array)
+    except ValueError as exc:
+        raise ScanError(f"{source}: {exc}") from exc
+    return rgb.copy() if np.shares_memory(rgb, array) else rgb
 
 
 # --------------------------------------------------------------------------------------------

@@ -205,7 +205,7 @@ def test_any_dtype_and_grey_input() -> None:
     assert iou(pick_leaf(rgba).mask, truth) > 0.97
 
 
-@pytest.mark.parametrize("bad", [np.zeros((5, 5, 2)), np.zeros((1, 5, 3)), np.zeros(5)])
+@pytest.mark.parametrize("bad", [np.zeros((5, 5, 5)), np.zeros((1, 5, 3)), np.zeros(5)])
 def test_bad_input_shapes(bad: np.ndarray) -> None:
     with pytest.raises(ValueError):
         segment_leaves(bad)
