@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from leafstudio.model._arrays import FloatArray, IntArray, UInt8Array, finite_points
+from leafstudio.model.corrections import Corrections, CorrectionsMismatchError, Stroke
 from leafstudio.model.doubt import (
     MAX_WARNING_CODE_CHARS,
     MAX_WARNING_MESSAGE_CHARS,
@@ -76,6 +77,8 @@ __all__ = [
     "NOMINAL_BLADE_LENGTH_CM",
     "SCALE_SOURCES",
     "WARNING_CODES",
+    "Corrections",
+    "CorrectionsMismatchError",
     "FloatArray",
     "IntArray",
     "LaminaMesh",
@@ -87,6 +90,7 @@ __all__ = [
     "Petiole",
     "ScaleInfo",
     "SourceScan",
+    "Stroke",
     "UInt8Array",
     "nominal_px_per_cm",
 ]
@@ -126,6 +130,9 @@ class LeafModel:
     warnings : tuple of LeafWarning
         Why the digitiser is unsure of this leaf (empty when it is not): a leaf cut by the
         image border, touching leaves taken as one, a made object taken as a leaf.
+    corrections : Corrections or None
+        What the user corrected by hand on the scan (:mod:`leafstudio.model.corrections`),
+        kept so a fresh digitization can apply it again; None when nothing was.
 
     Notes
     -----
@@ -144,8 +151,11 @@ class LeafModel:
     motion: MotionParams = field(default_factory=MotionParams)
     texture_origin_px: tuple[int, int] = (0, 0)
     warnings: tuple[LeafWarning, ...] = ()
+    corrections: Corrections | None = None
 
     def __post_init__(self) -> None:
+        if self.corrections is not None and not isinstance(self.corrections, Corrections):
+            raise ValueError(f"corrections: must be Corrections, got {self.corrections!r}")
         warnings = tuple(self.warnings)
         if not all(isinstance(w, LeafWarning) for w in warnings):
             raise ValueError("warnings: must be LeafWarning objects")
