@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import Future
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings, Qt, QTimer, Signal
+from PySide6.QtCore import QByteArray, QSettings, Qt, Signal
 from PySide6.QtGui import (
     QAction,
     QCloseEvent,
@@ -16,26 +15,21 @@ from PySide6.QtGui import (
     QKeySequence,
 )
 from PySide6.QtWidgets import (
-    QDialog,
-    QDialogButtonBox,
-    QDockWidget,
     QDoubleSpinBox,
-    QFileDialog,
     QLabel,
     QMainWindow,
     QMenu,
     QMessageBox,
     QProgressBar,
-    QSpinBox,
     QToolBar,
     QWidget,
 )
 
-from leafstudio._pools import LazyPool
 from leafstudio.gui.about import install_help_menu
 from leafstudio.gui.builder import ScanBuilder
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.exports import CLIP_SIZE, STILL_SIZE, Exports
 from leafstudio.gui.files import (
     MAX_RECENT,
     MODEL_FILTER,
@@ -51,14 +45,15 @@ from leafstudio.gui.files import (
 )
 from leafstudio.gui.files import recent_files as _recent_files
 from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
+from leafstudio.gui.loading import LOAD_POLL_MS, ModelLoader, scan_of
 from leafstudio.gui.params_panel import ParamsPanel
 from leafstudio.gui.scan_panel import ScanPanel
 from leafstudio.gui.signals_panel import SignalsPanel
-from leafstudio.gui.tasks import DigitizeSettings, clip_task, still_task
-from leafstudio.gui.uifile import child, load_ui
+from leafstudio.gui.tasks import DigitizeSettings
+from leafstudio.gui.uifile import load_ui
 from leafstudio.gui.view3d import LeafView3D
-from leafstudio.gui.worker import TaskRunner
-from leafstudio.io import LeafModelError, export_gltf, load_leaf, save_leaf
+from leafstudio.gui.window_form import adopt_form
+from leafstudio.io import load_leaf, save_leaf
 from leafstudio.model import LeafModel
 from leafstudio.paths import resources_dir
 
@@ -82,12 +77,6 @@ _SETTINGS_STATE = "main_window/state"
 _SETTINGS_GEOMETRY = "main_window/geometry"
 #: Milliseconds a status-bar message stays.
 MESSAGE_MS = 6000
-#: Milliseconds between looks at a model being loaded.
-LOAD_POLL_MS = 15
-
-#: The thread leaf-model files are read on (never the GUI thread: a big or hostile file must
-#: not freeze the window).
-_load_pool = LazyPool(1, "leafstudio-load")
 #: What the digitizer's stages (``build_leaf``'s progress) say to the user: what is done, and
 #: what comes next.
 STAGE_TEXT = {
@@ -96,6 +85,11 @@ STAGE_TEXT = {
     "model": "leaf traced; cutting its texture",
     "built": "done",
 }
+
+
+def _read_model(path: Path) -> LeafModel:
+    """Read a leaf-model file (on the loader's thread; ``load_leaf`` is looked up then)."""
+    return load_leaf(path)
 
 
 class MainWindow(QMainWindow):
@@ -120,30 +114,31 @@ class MainWindow(QMainWindow):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("main_window")
-        self._load: tuple[Path, Future[LeafModel]] | None = None
-        self._load_timer = QTimer(self)
-        self._load_timer.setInterval(LOAD_POLL_MS)
-        self._load_timer.timeout.connect(self._check_load)
+        self.loader = ModelLoader(_read_model, self)  # leaf-model files, read on a thread
+        self.loader.loaded.connect(self._on_loaded)
+        self.loader.failed.connect(self._on_load_failed)
         self.setAcceptDrops(True)
         self.document = LeafDocument(self)
         self.clock = AnimationClock(self)
         self.live = LiveMotion(self.document, self.clock, self)
         self.builder = ScanBuilder(self)
-        self.exporter = TaskRunner(parent=self)  # stills and clips, in the worker process
 
         self.view3d = LeafView3D(self.document, self.live, self.clock)
+        self.exports = Exports(
+            self, self.document, self.view3d, self.clock, self._show_progress, self._hide_progress
+        )
+        self.exporter = self.exports.runner  # stills and clips, in the worker process
         self.params_panel = ParamsPanel(self.document)
         self.signals_panel = SignalsPanel(self.live, self.clock)
         self.scan_panel = ScanPanel(self.document, self.builder)
         # Menus, toolbar, docks and status bar come from ui/main_window.ui.
         self._form = load_ui("main_window.ui")
-        self._adopt_form(
-            {
-                "dock_params": self.params_panel,
-                "dock_scan": self.scan_panel,
-                "dock_signals": self.signals_panel,
-            }
-        )
+        panels: dict[str, QWidget] = {
+            "dock_params": self.params_panel,
+            "dock_scan": self.scan_panel,
+            "dock_signals": self.signals_panel,
+        }
+        self.docks = adopt_form(self, self._form, self.view3d, panels)
 
         self.progress = QProgressBar()
         self.progress.setRange(0, 100)
@@ -166,10 +161,7 @@ class MainWindow(QMainWindow):
         self.builder.progress.connect(self._on_build_progress)
         self.builder.built.connect(self._on_built)
         self.builder.failed.connect(self._on_build_failed)
-        self.exporter.started.connect(self._on_export_started)
         self.exporter.progress.connect(self._on_build_progress)
-        self.exporter.finished.connect(self._on_exported)
-        self.exporter.failed.connect(self._on_export_failed)
 
         icon = resources_dir() / "icons" / "leafstudio.svg"
         if icon.is_file():
@@ -191,40 +183,6 @@ class MainWindow(QMainWindow):
         self.clock.play()
 
     # -- construction ------------------------------------------------------------------------
-    def _adopt_form(self, panels: dict[str, QWidget]) -> None:
-        """Move the Designer form's menu bar, toolbars, docks and status bar into self.
-
-        The form is a plain QMainWindow (QUiLoader cannot build this subclass); its parts
-        are re-parented here, keeping the areas the .ui file gives them, and each dock's
-        placeholder is replaced by its panel. The form stays, hidden, as the actions' owner.
-        """
-        form = self._form
-        if not isinstance(form, QMainWindow):
-            raise OSError("main_window.ui: the top-level widget must be a QMainWindow")
-        form.setParent(self)
-        form.hide()
-        self.setCentralWidget(self.view3d)
-        self.setMenuBar(form.menuBar())
-        self.setStatusBar(form.statusBar())
-        self.setDockNestingEnabled(form.isDockNestingEnabled())
-        for bar in form.findChildren(QToolBar):
-            self.addToolBar(form.toolBarArea(bar), bar)
-        self.docks: dict[str, QDockWidget] = {}
-        for dock in form.findChildren(QDockWidget):
-            name = dock.objectName()
-            if name not in panels:
-                raise LookupError(f"main_window.ui: no panel for the dock {name}")
-            area = form.dockWidgetArea(dock)
-            placeholder = dock.widget()
-            dock.setWidget(panels[name])
-            if placeholder is not None:
-                placeholder.deleteLater()
-            self.addDockWidget(area, dock)
-            self.docks[name] = dock
-        missing = set(panels) - set(self.docks)
-        if missing:
-            raise LookupError(f"main_window.ui: no dock named {', '.join(sorted(missing))}")
-
     def _ui_action(self, name: str, slot: Callable[..., object]) -> QAction:
         action = self._form.findChild(QAction, name)
         if action is None:
@@ -237,15 +195,17 @@ class MainWindow(QMainWindow):
         self.action_open = self._ui_action("action_open", self._open_model_dialog)
         self.action_save = self._ui_action("action_save", self.save)
         self.action_save_as = self._ui_action("action_save_as", self.save_as)
-        self.action_export = self._ui_action("action_export", self._export_dialog)
-        self.action_export_still = self._ui_action("action_export_still", self._still_dialog)
-        self.action_export_clip = self._ui_action("action_export_clip", self._clip_dialog)
+        self.action_export = self._ui_action("action_export", self.exports.gltf_dialog)
+        self.action_export_still = self._ui_action("action_export_still", self.exports.still_dialog)
+        self.action_export_clip = self._ui_action("action_export_clip", self.exports.clip_dialog)
         self.action_quit = self._ui_action("action_quit", self.close)
         self.action_play = self._ui_action("action_play", self.clock.toggle)
         self.clock.playing_changed.connect(self.action_play.setChecked)
         self.action_step = self._ui_action("action_step", self.clock.step)
         self.action_reset_camera = self._ui_action("action_reset_camera", self.view3d.reset_camera)
         self.action_split = self._ui_action("action_split", self.view3d.set_split)
+        self.action_set_scale = self._ui_action("action_set_scale", self.scan_panel.start_set_scale)
+        self.scan_panel.scale_tool.message.connect(self.statusBar().showMessage)
         self.action_undo = self.document.undo_stack.createUndoAction(self, "&Undo")
         self.action_undo.setShortcuts([QKeySequence("Ctrl+Z")])
         self.action_redo = self.document.undo_stack.createRedoAction(self, "&Redo")
@@ -281,6 +241,7 @@ class MainWindow(QMainWindow):
                 self.action_step,
                 self.action_reset_camera,
                 self.action_split,
+                self.action_set_scale,
                 self.action_undo,
                 self.action_redo,
             ]
@@ -357,55 +318,32 @@ class MainWindow(QMainWindow):
         if not self.maybe_discard():
             return False
         path = Path(path)
-        self._load = (path, _load_pool().submit(load_leaf, path))
+        self.loader.load(path)
         self._show_progress(f"Opening {path.name}…")
-        self._load_timer.start()
         return True
 
     @property
     def loading(self) -> bool:
         """True while a leaf-model file is being read."""
-        return self._load is not None
+        return self.loader.busy
 
     def wait_loaded(self, timeout_s: float = 60.0) -> None:
         """Block until the model being loaded has opened or failed (scripts, tests)."""
-        if self._load is not None:
-            self._load[1].exception(timeout=timeout_s)
-            self._check_load()
+        self.loader.wait(timeout_s)
 
-    def _check_load(self) -> None:
-        if self._load is None:
-            self._load_timer.stop()
-            return
-        path, future = self._load
-        if not future.done():
-            return
-        self._load = None
-        self._load_timer.stop()
+    def _on_loaded(self, model: object, name: str) -> None:
         self._hide_progress()
-        error = future.exception()
-        if error is not None:
-            known = isinstance(error, LeafModelError | OSError | ValueError | MemoryError)
-            message = str(error) if known else f"internal error: {error!r}"
-            self.show_error(path, message)
-            self.open_failed.emit(str(path), message)
-            return
-        model = future.result()
-        self.document.open_model(
-            model, path, scan=self._scan_of(model, path), read_only=is_read_only(path)
-        )
-        self._add_recent(path)
-        self.model_opened.emit(str(path))
+        path = Path(name)
+        if isinstance(model, LeafModel):
+            scan = scan_of(model, path)
+            self.document.open_model(model, path, scan=scan, read_only=is_read_only(path))
+            self._add_recent(path)
+            self.model_opened.emit(name)
 
-    @staticmethod
-    def _scan_of(model: LeafModel, path: Path) -> Path | None:
-        """The scan a saved model was made from (relative paths are to the model's folder)."""
-        if model.source.path is None:
-            return None
-        scan = Path(model.source.path)
-        if not scan.is_absolute():
-            scan = path.parent / scan
-        return scan if scan.is_file() else None
+    def _on_load_failed(self, name: str, message: str) -> None:
+        self._hide_progress()
+        self.show_error(Path(name), message)
+        self.open_failed.emit(name, message)
 
     def open_scan(self, path: Path) -> bool:
         """Digitize a scan in the worker; the leaf arrives later (see :attr:`builder`).
@@ -528,111 +466,24 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Saved {Path(path).name}", 5000)
         return True
 
-    def _export_dialog(self) -> None:
-        name, _ = QFileDialog.getSaveFileName(self, "Export glTF", "", "glTF binary (*.glb)")
-        if name:
-            self.export_to(Path(name))
-
+    # -- exports (see leafstudio.gui.exports) -------------------------------------------------
     def export_to(self, path: Path, seconds: float = 10.0, fps: float = 30.0) -> bool:
         """Export the leaf with its motion baked as keyframes (binary glTF)."""
-        model = self.document.compose()
-        if model is None:
-            return False
-        try:
-            export_gltf(model, path, seconds=seconds, fps=fps)
-        except (OSError, ValueError) as error:
-            QMessageBox.warning(self, "LeafStudio", f"Could not export {path}:\n\n{error}")
-            return False
-        self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
-        return True
+        return self.exports.export_to(path, seconds, fps)
 
-    # -- rendered exports (in the worker process) ---------------------------------------------
-    def export_still_to(self, path: Path, size: tuple[int, int] = (1920, 1080)) -> bool:
-        """Render the leaf as the view shows it now (time, camera) to a PNG, in the worker.
-
-        Returns False when there is no leaf; the result arrives through :attr:`exporter`.
-        """
-        model = self.document.compose()
-        if model is None:
-            return False
-        camera = self.view3d.export_camera(size)
-        self.exporter.run(
-            str(path), still_task, model, Path(path), self.clock.time_s, size, camera, 4
-        )
-        return True
+    def export_still_to(self, path: Path, size: tuple[int, int] = STILL_SIZE) -> bool:
+        """Render the view as it is now to a PNG, in the worker (see :attr:`exporter`)."""
+        return self.exports.export_still_to(path, size)
 
     def export_clip_to(
         self,
         path: Path,
         seconds: float = 10.0,
         fps: float = 30.0,
-        size: tuple[int, int] = (1280, 720),
+        size: tuple[int, int] = CLIP_SIZE,
     ) -> bool:
-        """Render `seconds` of the motion from t = 0 to an MP4 or GIF, in the worker."""
-        model = self.document.compose()
-        if model is None:
-            return False
-        camera = self.view3d.export_camera(size)
-        self.exporter.run(str(path), clip_task, model, Path(path), seconds, fps, size, camera, 4)
-        return True
-
-    def _export_options(self, title: str, clip: bool) -> tuple[int, int, float, float] | None:
-        dialog = load_ui("export_dialog.ui", self)
-        if not isinstance(dialog, QDialog):
-            raise OSError("export_dialog.ui: the top-level widget must be a QDialog")
-        dialog.setWindowTitle(title)
-        spins = {n: child(dialog, QSpinBox, n) for n in ("spin_width", "spin_height")}
-        floats = {n: child(dialog, QDoubleSpinBox, n) for n in ("spin_seconds", "spin_fps")}
-        if clip:
-            spins["spin_width"].setValue(1280)
-            spins["spin_height"].setValue(720)
-        else:
-            for name in ("spin_seconds", "spin_fps", "label_seconds", "label_fps"):
-                child(dialog, QWidget, name).hide()
-        buttons = child(dialog, QDialogButtonBox, "buttons")
-        buttons.accepted.connect(dialog.accept)
-        buttons.rejected.connect(dialog.reject)
-        if dialog.exec() != QDialog.DialogCode.Accepted:
-            return None
-        return (
-            spins["spin_width"].value(),
-            spins["spin_height"].value(),
-            floats["spin_seconds"].value(),
-            floats["spin_fps"].value(),
-        )
-
-    def _still_dialog(self) -> None:
-        name, _ = QFileDialog.getSaveFileName(self, "Export still", "", "PNG image (*.png)")
-        if not name:
-            return
-        options = self._export_options("Export still", clip=False)
-        if options is not None:
-            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".png")
-            self.export_still_to(path, options[:2])
-
-    def _clip_dialog(self) -> None:
-        name, chosen = QFileDialog.getSaveFileName(
-            self, "Export video clip", "", "MP4 video (*.mp4);;GIF animation (*.gif)"
-        )
-        if not name:
-            return
-        options = self._export_options("Export video clip", clip=True)
-        if options is not None:
-            path = Path(name)
-            if path.suffix.lower() not in (".mp4", ".gif"):
-                path = path.with_suffix(".gif" if "gif" in chosen.lower() else ".mp4")
-            self.export_clip_to(path, options[2], options[3], options[:2])
-
-    def _on_export_started(self, path: str) -> None:
-        self._show_progress(f"Exporting {Path(path).name}…")
-
-    def _on_exported(self, _result: object, path: str) -> None:
-        self._hide_progress()
-        self.statusBar().showMessage(f"Exported {Path(path).name}", 5000)
-
-    def _on_export_failed(self, path: str, message: str) -> None:
-        self._hide_progress()
-        QMessageBox.warning(self, "LeafStudio", f"Could not export {path}:\n\n{message}")
+        """Render `seconds` of the motion to an MP4 or GIF, in the worker (see :attr:`exporter`)."""
+        return self.exports.export_clip_to(path, seconds, fps, size)
 
     def maybe_discard(self) -> bool:
         """Ask before unsaved changes are lost; True when it is fine to go on."""

@@ -33,6 +33,7 @@ from PySide6.QtWidgets import (
 from leafstudio._pools import LazyPool
 from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.set_scale import SetScaleTool
 from leafstudio.gui.spinboxes import AutoSpinBox
 from leafstudio.gui.tasks import PREVIEW_MAX_PX, ScanPreview, scan_preview
 from leafstudio.gui.uifile import child, load_ui
@@ -143,6 +144,9 @@ class ScanPanel(QWidget):
         self.points = pg.ScatterPlotItem(size=10, pen=pg.mkPen("k"))
         self.plot.addItem(self.points)
         self.plot.scene().sigMouseClicked.connect(self._on_click)
+        #: Set scale: two points clicked on the scan and the distance between them.
+        self.scale_tool = SetScaleTool(self.plot, self)
+        self.scale_tool.scale_chosen.connect(self.set_user_scale)
 
         self.spin_dpi = child(self.form, AutoSpinBox, "spin_dpi")
         self.spin_px_per_cm = child(self.form, AutoSpinBox, "spin_px_per_cm")
@@ -279,6 +283,8 @@ class ScanPanel(QWidget):
         self._on_leaf_changed()  # back to the leaf that stays (and its scan, if it was left)
 
     def _set_preview(self, key: str, preview: ScanPreview) -> None:
+        if key != self._shown_scan:
+            self.scale_tool.cancel()  # its points were on the scan that is gone
         rows, cols = preview.full_shape
         self.image.setImage(preview.rgb, autoLevels=False, levels=(0, 255))
         # The landmarks are in full-resolution pixels: stretch the preview over that frame.
@@ -293,6 +299,7 @@ class ScanPanel(QWidget):
             if path is not None:
                 self.status.setText(path.name)  # no longer "digitizing…"
             return
+        self.scale_tool.cancel()  # its points were on the scan that is gone
         self._shown_scan = key
         if path is None:
             self.image.clear()
@@ -402,12 +409,39 @@ class ScanPanel(QWidget):
         before, after = self._document.settings, self.settings()
         return self._document.set_settings(after, settings_text(before, after))
 
+    def start_set_scale(self) -> bool:
+        """Start "Set scale": two points clicked on the scan, then their distance.
+
+        Returns False (and says why) when no scan is shown. See :mod:`leafstudio.gui.set_scale`.
+        """
+        if self.scan_path() is None or self._shown_scan is None:
+            self.scale_tool.message.emit("Set scale: open a scan first.", 0)
+            return False
+        self.button_pick.setChecked(False)
+        self.scale_tool.start()
+        return True
+
+    def set_user_scale(self, px_per_cm: float) -> bool:
+        """Make `px_per_cm` the scan's scale (source "user"): one undo step, digitized again.
+
+        The settings shown (with the document's pick) are kept, but for the scale: the
+        resolution is cleared, the user scale is `px_per_cm`. Returns False when there is no
+        scan or nothing changed.
+        """
+        self._rebuild_timer.stop()
+        if self.scan_path() is None:
+            return False
+        after = dataclasses.replace(self.settings(), px_per_cm=px_per_cm, dpi=None)
+        return self._document.set_settings(after, "Set scale")
+
     def cancel_pending(self) -> None:
         """Forget a re-run scheduled by a settings change (the window is closing)."""
         self._rebuild_timer.stop()
 
     def _set_picking(self, on: bool) -> None:
         self._picking = on
+        if on:
+            self.scale_tool.cancel()  # one kind of click at a time
 
     def _on_click(self, event: object) -> None:
         if not self._picking:
