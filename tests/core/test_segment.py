@@ -491,8 +491,10 @@ def test_overlapping_leaves_are_separated(scans_dir: Path) -> None:
     assert len(regions_of(scans_dir / "leafmachine2__LM_Validate_LowRes_12.jpg")) >= 6
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: vegetation round a field board is kept")
+@pytest.mark.slow
 def test_field_photo_on_a_board(scans_dir: Path) -> None:
+    # Once a known limit (the soil and vegetation round the board were kept); the box
+    # matching itself is tests/core/test_segment_board.py.
     coco = json.loads((scans_dir / "roboflowleafarea___annotations.coco.json").read_text())
     boxes = [a for a in coco["annotations"] if a["image_id"] == 4]
     assert len(regions_of(scans_dir / "roboflowleafarea__4-GI-P5-C-ALPHIN.jpg")) == len(boxes)

@@ -9,7 +9,10 @@ The model, in the order the code applies it:
    :data:`BED_ESTIMATE_SIDE_PX` pixels (made from the coarse copy of step 3 on a large scan, and
    sampled on a regular grid down to about 120 000 pixels), refined by the median of every
    sampled pixel near the peak. One colour, ``(L_bg, a_bg, b_bg)``, and its
-   noise.
+   noise. When that colour holds almost none of the border band (a field photograph of a
+   board on soil), the bed is a **board** (:mod:`.board`): the largest patch of its colour,
+   as a convex hull. The leaf search is then kept to the board's interior, the darkness cut
+   is Otsu's between board and leaves, and strokes (a drawn frame) are not leaves.
 2. **Two distances per pixel** from that colour, built so that what a scanner or a lamp adds
    to a bed does not count as leaf:
 
@@ -49,6 +52,10 @@ The model, in the order the code applies it:
    dark as the leaf's own tissue and at least 2.5 % of its area — is a cast shadow and is cut
    off; thin ones (a dark petiole, the leaf's own edge) are kept. A near-black leaf is left
    alone. This is for photographs under a lamp; a flatbed's soft shadows never pass step 3.
+   **Foreign parts** (with ``drop_distractors``, :mod:`.foreign`): a thick part of a
+   component nearer the bed's colour (or grey) than the body's, on its outline, shaped as a
+   straight strip or lying against the image border — tape or a page edge touching a leaf —
+   is cut off it.
 6. **Distractors** (``drop_distractors``). Components that look manufactured rather than
    grown are dropped: near-perfect rectangles and straight strips (rulers, tape, paint-chip
    strips, colour-card patches, reference squares, labels), neutral stuff hugging the image
@@ -56,13 +63,15 @@ The model, in the order the code applies it:
    (saturated patches of nearly every hue).
 
 Known limits (the tests name the real scans each comes from): leaves that touch or overlap
-come out as one region; a distractor that touches a leaf is merged with it (tape over a
-leaf's tip); a near-black leaf is lost if the bed itself is black; white or grey parts of a
+come out as one region; a distractor that touches a leaf is merged with it unless it is
+a strip or border block of a bed-like or grey colour (a leaf-coloured paint chip touching a
+leaf stays merged); a near-black leaf is lost if the bed itself is black; white or grey parts of a
 leaf (variegation) are indistinguishable from paper; a coloured, non-rectangular distractor
 (a pen) is kept, and a leaf piece cut to a near-rectangle would be dropped (the distractor
 rules are shape heuristics); a deep cast shadow in a photograph is only partly removed, and
-one of a *dark neutral* leaf not at all; field photographs with vegetation round the board
-keep that vegetation.
+one of a *dark neutral* leaf not at all; a field photograph whose bed colour reaches the
+image border (a board filling the picture, with vegetation in its corners) keeps that
+vegetation.
 
 **Silhouettes.** An image of exactly two colours (a binary or palette mask, such as the
 PetioleBorder silhouettes) has no bed colour to model: the level that does not hold most of

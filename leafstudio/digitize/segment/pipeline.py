@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.segment.background import BackgroundModel
+from leafstudio.digitize.segment.board import _board_of, _is_stroke, _off_board_border
 from leafstudio.digitize.segment.cleanup import (
     PINHOLE_FRACTION,
     _clear_edge_strips,
@@ -26,6 +27,7 @@ from leafstudio.digitize.segment.cleanup import (
 from leafstudio.digitize.segment.coarse import CoarseLook, _classify, _Field, _refine
 from leafstudio.digitize.segment.distractors import _distractor_reason, _inside
 from leafstudio.digitize.segment.foreground import _bed_and_cuts, _Planes, _Thresholds
+from leafstudio.digitize.segment.foreign import _drop_foreign_parts
 from leafstudio.digitize.segment.images import _as_rgb_uint8, _coarse, _reduced, coarse_factor
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError, pick_region
 from leafstudio.digitize.segment.shadows import _drop_shadow_fringe
@@ -59,7 +61,9 @@ def segment_leaves(
     drop_distractors : bool, optional
         Drop components that look manufactured rather than grown: rectangles and straight
         strips (rulers, tape, paint chips, colour-card patches, reference squares, labels),
-        neutral stuff along the image border, neutral discs (coins, washers), colour charts.
+        neutral stuff along the image border, neutral discs (coins, washers), colour charts;
+        cut bed-coloured or grey strips (tape, a page edge) off the leaves they touch
+        (:mod:`.foreign`); on a board in a photograph, drop strokes (a drawn frame).
     drop_shadows : bool, optional
         Cut broad dark-neutral patches (cast shadows) off the outline of chromatic leaves.
     background : BackgroundModel, optional
@@ -135,22 +139,21 @@ def _segment(
     height, width = image.shape[:2]
     min_area = max(4, round(min_area_frac * height * width))
     pinhole = max(2, round(PINHOLE_FRACTION * height * width))
-    fg, factor, field, cuts = _leaf_pixels(image, look, background)
+    fg, factor, field, cuts, on_board = _leaf_pixels(image, look, background)
     _clear_edge_strips(fg)
     components = _components(fg, factor, min_area)
     del fg
     found: list[_Piece] = []
     charts: list[tuple[int, int, int, int]] = []
     for crop, y, x in components:
-        cleaned = _clean_component(crop, (y, x), field, cuts, pinhole, min_area, drop_shadows)
+        drops = (drop_shadows, drop_distractors)
+        cleaned = _clean_component(
+            crop, (y, x), field, cuts, pinhole, min_area, drops, (height, width)
+        )
         if cleaned is None:
             continue
         piece, lab = cleaned
-        reason = None
-        if drop_distractors:
-            reason = _distractor_reason(
-                piece.crop, piece.filled, piece.box, lab, (height, width), one_piece=piece.one_piece
-            )
+        reason = _drop_reason(piece, lab, (height, width), on_board) if drop_distractors else None
         if reason == "colour chart":
             charts.append(piece.box)
         if reason is None:
@@ -160,27 +163,48 @@ def _segment(
     return _regions(found, (height, width))
 
 
+def _drop_reason(
+    piece: _Piece, lab: NDArray[np.uint8] | None, shape: tuple[int, int], on_board: bool
+) -> str | None:
+    """Why a piece is a distractor (:func:`_distractor_reason`), or strokes on a board."""
+    reason = _distractor_reason(
+        piece.crop, piece.filled, piece.box, lab, shape, one_piece=piece.one_piece
+    )
+    if reason is None and on_board and _is_stroke(piece.filled):
+        reason = "strokes"  # a frame drawn on the board, handwriting
+    return reason
+
+
 def _leaf_pixels(
     image: NDArray[np.uint8], look: CoarseLook | None, background: BackgroundModel | None
-) -> tuple[NDArray[np.bool_], int, _Field | None, _Thresholds | None]:
+) -> tuple[NDArray[np.bool_], int, _Field | None, _Thresholds | None, bool]:
     """The leaf rule over ``image``, edge strips not yet cleared.
 
-    Returns the mask, the factor its components are found at (:func:`_components`), and
-    the field and cuts the clean-up reads colours from; both None for a silhouette, which
-    has no colours to read.
+    Returns the mask, the factor its components are found at (:func:`_components`), the
+    field and cuts the clean-up reads colours from (both None for a silhouette, which has
+    no colours to read), and whether the bed is a board in a photograph (:mod:`.board`:
+    the mask is then kept to the board, and strokes are not leaves).
     """
     levels = _two_levels(image)
     if levels is not None:  # a silhouette: the level that does not hold the border is leaf
         fg = np.asarray(cv2.inRange(image, levels[0], levels[0]), dtype=np.uint8) > 0
-        return fg, coarse_factor(image.shape), None, None
+        return fg, coarse_factor(image.shape), None, None, False
+    if look is not None and _off_board_border(image, look.background, look._cuts):
+        background, look = look.background, None  # a board: its cuts are not the look's
+    board = None
     if look is None:
         coarse = _coarse(image)
-        bg, cuts = _bed_and_cuts(_reduced(image, coarse), background)
+        small = _reduced(image, coarse)
+        bg, cuts = _bed_and_cuts(small, background)
+        board = _board_of(small, bg, cuts)
+        cuts = cuts if board is None else board.cuts
         field = _classify(image, bg, cuts, coarse)
     else:
         cuts = look._cuts
         field = _refine(image, look.background, cuts, look._first)
-    return field.fg, field.factor, field, cuts
+    if board is not None:  # the mask, in place (the field is frozen, not its arrays)
+        np.logical_and(field.fg, board.interior(field.fg.shape), out=field.fg)
+    return field.fg, field.factor, field, cuts, board is not None
 
 
 def _clean_component(
@@ -190,13 +214,15 @@ def _clean_component(
     cuts: _Thresholds | None,
     pinhole: int,
     min_area: int,
-    drop_shadows: bool,
+    drops: tuple[bool, bool],
+    shape: tuple[int, int],
 ) -> tuple[_Piece, NDArray[np.uint8] | None] | None:
-    """A component, its false holes filled and its cast shadow cut off, and its 8-bit Lab.
+    """A component, false holes filled, cast shadow and foreign parts cut off, and its Lab.
 
-    ``corner`` is the ``(row, col)`` of ``crop`` in the image. Without colours (``field``
-    None: a silhouette) only pin-holes are filled and the Lab is None. None if cutting the
-    shadow leaves nothing.
+    ``corner`` is the ``(row, col)`` of ``crop`` in the image of ``shape``; ``drops`` says
+    whether to cut off the shadow and the foreign parts (:mod:`.foreign`). Without colours
+    (``field`` None: a silhouette) only pin-holes are filled and the Lab is None. None if
+    the cuts leave nothing.
     """
     y, x = corner
     planes: _Planes | None
@@ -207,19 +233,55 @@ def _clean_component(
         planes = field.window(slice(y, y + crop.shape[0]), slice(x, x + crop.shape[1]))
         crop, filled = _fill_false_holes(crop, planes.chroma, planes.dark, cuts, pinhole)
     one_piece = True  # a component, holes filled
-    if drop_shadows and planes is not None and cuts is not None:
-        cut = _drop_shadow_fringe(crop, planes.chroma, planes.dark, cuts, min_area)
-        if cut is not crop:
-            if not cut.any():
-                return None
-            crop, (r0, c0) = _tight(cut)
-            y, x = y + r0, x + c0
-            rows, cols = slice(r0, r0 + crop.shape[0]), slice(c0, c0 + crop.shape[1])
-            planes = planes.window(rows, cols)
+    if planes is not None and cuts is not None:
+        trimmed = _cut_off(crop, planes, (y, x), cuts, drops, shape, min_area)
+        if trimmed is None:
+            return None
+        if trimmed[0] is not crop:
+            crop, planes, (y, x) = trimmed
             filled = _fill_holes(crop)
             one_piece = False
     box = (y, x, y + crop.shape[0], x + crop.shape[1])
     return _Piece(crop, filled, box, one_piece), None if planes is None else planes.lab
+
+
+def _cut_off(
+    crop: NDArray[np.bool_],
+    planes: _Planes,
+    corner: tuple[int, int],
+    cuts: _Thresholds,
+    drops: tuple[bool, bool],
+    shape: tuple[int, int],
+    min_area: int,
+) -> tuple[NDArray[np.bool_], _Planes, tuple[int, int]] | None:
+    """The component with its cast shadow and then its foreign parts cut off (if ``drops``).
+
+    Returns ``crop``, ``planes`` and ``corner`` themselves when nothing is cut, the trimmed
+    component, its planes and corner when something is, and None when nothing is left.
+    """
+    drop_shadows, drop_foreign = drops
+    for stage, wanted in (("shadow", drop_shadows), ("foreign", drop_foreign)):
+        if not wanted:
+            continue
+        if stage == "shadow":
+            cut = _drop_shadow_fringe(crop, planes.chroma, planes.dark, cuts, min_area)
+        else:
+            cut = _drop_foreign_parts(crop, planes, corner, shape, min_area)
+        if cut is crop:
+            continue
+        if not cut.any():
+            return None
+        crop, planes, corner = _trimmed(cut, planes, corner)
+    return crop, planes, corner
+
+
+def _trimmed(
+    cut: NDArray[np.bool_], planes: _Planes, corner: tuple[int, int]
+) -> tuple[NDArray[np.bool_], _Planes, tuple[int, int]]:
+    """``cut`` (not empty) trimmed to its pixels, with its planes and corner moved along."""
+    crop, (r0, c0) = _tight(cut)
+    rows, cols = slice(r0, r0 + crop.shape[0]), slice(c0, c0 + crop.shape[1])
+    return crop, planes.window(rows, cols), (corner[0] + r0, corner[1] + c0)
 
 
 def _regions(found: list[_Piece], shape: tuple[int, int]) -> list[LeafRegion]:
