@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import TextIO
 
 from leafstudio.digitize.build import build_leaf, build_leaves
-from leafstudio.io import save_leaf
-from leafstudio.model import LeafModel
+from leafstudio.io import load_leaf, save_leaf
+from leafstudio.model import CorrectionsMismatchError, LeafModel
 
 __all__ = [
     "CSV_COLUMNS",
@@ -104,8 +104,24 @@ def _built(
     px_per_cm: float | None,
     tolerance_mm: float | None,
     full_resolution: bool,
+    reference_square_cm: float | None = None,
+    corrected: LeafModel | None = None,
 ) -> list[LeafModel]:
-    """The models of one scan: every leaf's, or the largest leaf's."""
+    """The models of one scan: every leaf's, or the largest leaf's (`corrected`'s leaf)."""
+    if corrected is not None:
+        assert corrected.corrections is not None
+        return [
+            build_leaf(
+                scan,
+                dpi=dpi,
+                px_per_cm=px_per_cm,
+                tolerance_mm=tolerance_mm,
+                full_resolution=full_resolution,
+                reference_square_cm=reference_square_cm,
+                pick=_inside(corrected),
+                corrections=corrected.corrections,
+            )
+        ]
     if all_leaves:
         return build_leaves(
             scan,
@@ -113,6 +129,7 @@ def _built(
             px_per_cm=px_per_cm,
             tolerance_mm=tolerance_mm,
             full_resolution=full_resolution,
+            reference_square_cm=reference_square_cm,
         )
     return [
         build_leaf(
@@ -121,11 +138,31 @@ def _built(
             px_per_cm=px_per_cm,
             tolerance_mm=tolerance_mm,
             full_resolution=full_resolution,
+            reference_square_cm=reference_square_cm,
         )
     ]
 
 
-def check_options(dpi: float | None, px_per_cm: float | None, tolerance_mm: float | None) -> None:
+def _inside(model: LeafModel) -> tuple[float, float]:
+    """A point of `model`'s blade in scan pixels (the middle of its midrib), to pick it by."""
+    middle = model.landmarks.midrib_px.mean(axis=0)
+    return (float(middle[0]), float(middle[1]))
+
+
+def load_corrections(path: str) -> LeafModel:
+    """The model file at `path`, which must hold corrections (ValueError naming it otherwise)."""
+    model = load_leaf(path)
+    if model.corrections is None or model.corrections.empty:
+        raise ValueError(f"{path}: holds no corrections (correct the leaf in the app first)")
+    return model
+
+
+def check_options(
+    dpi: float | None,
+    px_per_cm: float | None,
+    tolerance_mm: float | None,
+    reference_square_cm: float | None = None,
+) -> None:
     """Check the numeric options of a batch once, before any scan is read.
 
     Parameters
@@ -134,13 +171,21 @@ def check_options(dpi: float | None, px_per_cm: float | None, tolerance_mm: floa
         The scale the user gave: finite and > 0 (None: found from the scan).
     tolerance_mm : float or None
         Outline simplification tolerance: finite and >= 0 (None: the default).
+    reference_square_cm : float or None
+        The side of the reference square beside the leaves: finite and > 0 (None: none is
+        looked for).
 
     Raises
     ------
     ValueError
-        A one-line message naming the option (``--dpi``, ``--px-per-cm``, ``--tolerance-mm``).
+        A one-line message naming the option (``--dpi``, ``--px-per-cm``, ``--tolerance-mm``,
+        ``--reference-square-cm``).
     """
-    for option, value in (("--dpi", dpi), ("--px-per-cm", px_per_cm)):
+    for option, value in (
+        ("--dpi", dpi),
+        ("--px-per-cm", px_per_cm),
+        ("--reference-square-cm", reference_square_cm),
+    ):
         if value is not None and not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{option}: must be a finite number > 0, got {value!r}")
     if tolerance_mm is not None and not (math.isfinite(tolerance_mm) and tolerance_mm >= 0.0):
@@ -158,16 +203,25 @@ def run_digitize(
     tolerance_mm: float | None = None,
     full_resolution: bool = False,
     stderr: TextIO | None = None,
+    reference_square_cm: float | None = None,
+    corrections_path: str | None = None,
 ) -> int:
     """Digitize `scans`; return 0, or 2 when any of them failed.
 
     A bad option (:func:`check_options`) is reported once, as one line on `stderr`, before
-    any scan is read or any folder made; the return code is then 2.
+    any scan is read or any folder made; the return code is then 2. ``reference_square_cm``
+    is the side of a reference square beside the leaves, which then gives the scale
+    (:func:`~leafstudio.digitize.build.build_leaf`). ``corrections_path`` names a model file
+    whose hand corrections are applied to the same leaf of each scan (which must be the scan,
+    or one of its size, the corrections were made on).
     """
     err = sys.stderr if stderr is None else stderr
     try:
-        check_options(dpi, px_per_cm, tolerance_mm)
-    except ValueError as error:
+        check_options(dpi, px_per_cm, tolerance_mm, reference_square_cm)
+        if corrections_path is not None and all_leaves:
+            raise ValueError("--corrections: corrects one leaf; it can't go with --all")
+        corrected = None if corrections_path is None else load_corrections(corrections_path)
+    except (ValueError, OSError) as error:
         print(f"leafstudio digitize: {error}", file=err)
         return 2
     out = Path(out_dir)
@@ -179,7 +233,16 @@ def run_digitize(
         if show_progress:
             print(f"\r[{i}/{len(scans)}] {Path(scan).name[:60]:60s}", end="", file=err, flush=True)
         try:
-            models = _built(scan, all_leaves, dpi, px_per_cm, tolerance_mm, full_resolution)
+            models = _built(
+                scan,
+                all_leaves,
+                dpi,
+                px_per_cm,
+                tolerance_mm,
+                full_resolution,
+                reference_square_cm,
+                corrected,
+            )
             stem = Path(scan).stem
             for n, model in enumerate(models, start=1):
                 name = stem if len(models) == 1 else f"{stem}-leaf{n}"
@@ -197,6 +260,8 @@ def run_digitize(
             if show_progress:
                 print(file=err)
             message = str(error)
+            if isinstance(error, CorrectionsMismatchError):
+                message = f"{corrections_path}: {message}"
             if Path(scan).name not in message:
                 message = f"{scan}: {message}"
             print(f"leafstudio digitize: {message.splitlines()[0]}", file=err)

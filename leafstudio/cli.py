@@ -115,6 +115,19 @@ def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentP
     scale = digitize.add_mutually_exclusive_group()
     scale.add_argument("--dpi", type=float, help="the scanner's resolution, if known")
     scale.add_argument("--px-per-cm", type=float, help="pixels per centimetre, if known")
+    digitize.add_argument(
+        "--reference-square-cm",
+        type=float,
+        metavar="CM",
+        help="side of a reference square (white, black or grey card) laid beside the leaves: "
+        "found, it gives the scale (--dpi and --px-per-cm still win)",
+    )
+    digitize.add_argument(
+        "--corrections",
+        metavar="MODEL.json",
+        help="apply the hand corrections saved in this leaf model (made in the app on the "
+        "same scan) to its leaf",
+    )
     digitize.add_argument("--all", action="store_true", help="every leaf, not just the largest")
     digitize.add_argument("--csv", metavar="FILE", help="write the measurements here (- = stdout)")
     digitize.add_argument("--tolerance-mm", type=float, help="outline simplification tolerance")
@@ -210,6 +223,8 @@ def _run_digitize(args: argparse.Namespace) -> int:
         csv_path=args.csv,
         tolerance_mm=args.tolerance_mm,
         full_resolution=args.full_resolution,
+        reference_square_cm=args.reference_square_cm,
+        corrections_path=args.corrections,
     )
 
 

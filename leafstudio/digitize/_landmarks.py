@@ -1,12 +1,15 @@
 """Blade landmarks and the small conversions of a petiole split's results.
 
 The tip (the blade point farthest along the blade's main axis, :func:`_tip`), that axis
-(:func:`_blade_axis`), a mask's centroid (:func:`_centroid`), and the helpers that put crop
-results back into the image (:func:`_uncrop`, :func:`_pt`, :func:`_frozen`). Points are
+(:func:`_blade_axis`), a blade's mirror line (:func:`_symmetry_axis`, :func:`_on_axis`), a
+mask's centroid (:func:`_centroid`), and the helpers that put crop results back into the
+image (:func:`_uncrop`, :func:`_pt`, :func:`_frozen`). Points are
 ``(row, col)`` pixels.
 """
 
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -15,12 +18,29 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
+#: Longest side (px) of the copy the blade's mirror symmetry is scored on.
+SYMMETRY_SIDE_PX = 160
+#: Step (degrees) between the mirror lines tried.
+SYMMETRY_STEP_DEG = 2.0
+#: The runner-up mirror line is the best one at least this far (degrees) from the best.
+SYMMETRY_APART_DEG = 30.0
+#: Base and tip on a mirror line: boundary points within this fraction of the blade's
+#: extent across the line.
+AXIS_BAND = 0.04
+
 __all__ = [
+    "AXIS_BAND",
+    "SYMMETRY_APART_DEG",
+    "SYMMETRY_SIDE_PX",
+    "SYMMETRY_STEP_DEG",
     "_blade_axis",
     "_boundary_points",
     "_centroid",
     "_frozen",
+    "_length_width",
+    "_on_axis",
     "_pt",
+    "_symmetry_axis",
     "_tip",
     "_uncrop",
 ]
@@ -64,11 +84,18 @@ def _tip(blade: BoolArray, start: FloatArray, axis: FloatArray) -> tuple[FloatAr
     boundary = _boundary_points(blade)
     proj = (boundary - start) @ axis
     tip = boundary[int(np.argmax(proj))]
+    return (tip, *_length_width(boundary, start, tip, axis))
+
+
+def _length_width(
+    boundary: FloatArray, start: FloatArray, tip: FloatArray, axis: FloatArray
+) -> tuple[float, float]:
+    """Blade length ``start`` -> ``tip`` and the boundary's extent across that line."""
     mid = tip - start
     length = float(np.hypot(*mid))
     across = np.array([-mid[1], mid[0]]) / length if length > 0 else np.array([-axis[1], axis[0]])
     side = (boundary - start) @ across
-    return tip, length, float(side.max() - side.min())
+    return length, float(side.max() - side.min())
 
 
 def _uncrop(part: BoolArray, shape: tuple[int, ...], origin: tuple[int, int]) -> BoolArray:
@@ -89,3 +116,48 @@ def _frozen(a: FloatArray) -> FloatArray:
     out = np.array(a, dtype=np.float64)
     out.flags.writeable = False
     return out
+
+
+def _symmetry_axis(blade: BoolArray, centroid: FloatArray) -> tuple[FloatArray, float, float]:
+    """The blade's best mirror line through its centroid, its score and the runner-up's.
+
+    The blade (reduced to about :data:`SYMMETRY_SIDE_PX` a side) is reflected about lines
+    through its centroid every :data:`SYMMETRY_STEP_DEG`; a line's score is the IoU of the
+    blade with its mirror image. Returns the best line's unit direction ``(d_row, d_col)``
+    pointing down the image (towards larger rows), its score, and the best score of the
+    lines at least :data:`SYMMETRY_APART_DEG` from it.
+    """
+    h, w = blade.shape
+    f = min(1.0, SYMMETRY_SIDE_PX / max(h, w))
+    small = cv2.resize(
+        blade.view(np.uint8),
+        (max(1, round(w * f)), max(1, round(h * f))),
+        interpolation=cv2.INTER_AREA,
+    ).astype(np.float32)
+    cy, cx = (centroid + 0.5) * f - 0.5
+    angles = np.arange(0.0, 180.0, SYMMETRY_STEP_DEG)
+    scores = np.zeros(angles.size)
+    for k, angle in enumerate(np.radians(angles)):
+        d = np.array([math.cos(angle), math.sin(angle)])  # (x, y)
+        m = 2.0 * np.outer(d, d) - np.eye(2)  # reflection about the line along d
+        t = np.array([cx, cy]) - m @ np.array([cx, cy])
+        mirror = cv2.warpAffine(small, np.hstack([m, t[:, None]]), small.shape[::-1])
+        union = float(np.maximum(small, mirror).sum())
+        scores[k] = float(np.minimum(small, mirror).sum()) / max(union, 1e-9)
+    best = int(np.argmax(scores))
+    gap = np.abs((angles - angles[best] + 90.0) % 180.0 - 90.0)
+    runner = float(scores[gap >= SYMMETRY_APART_DEG].max())
+    a = math.radians(float(angles[best]))
+    axis = np.array([math.sin(a), math.cos(a)])  # (row, col)
+    if axis[0] < 0 or (abs(axis[0]) < 1e-12 and axis[1] > 0):
+        axis = -axis
+    return axis, float(scores[best]), runner
+
+
+def _on_axis(boundary: FloatArray, centroid: FloatArray, axis: FloatArray) -> FloatArray:
+    """The boundary points within :data:`AXIS_BAND` of the blade's extent from the line."""
+    across = np.array([-axis[1], axis[0]])
+    side = (boundary - centroid) @ across
+    band = AXIS_BAND * max(float(np.ptp(side)), 1.0)
+    near = boundary[np.abs(side) <= band]
+    return near if near.shape[0] else boundary

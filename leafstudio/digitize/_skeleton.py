@@ -41,6 +41,23 @@ MIN_UNIFORMITY = 0.7
 #: acuminate or drip tip, as narrow and as long, narrows to its point.
 MIN_END_RATIO = 0.75
 
+#: Width resolution (px) of a profile read off the distance transform (``2 d - 1`` moves in
+#: steps of about 2 px on a thin strip): a petiole at most :data:`THIN_WIDTH_PX` wide may
+#: change by this much over its length, and narrow by it at its end, without tapering.
+WIDTH_STEP_PX = 2.0
+#: Widest petiole (working px) whose taper and end tests allow for :data:`WIDTH_STEP_PX`.
+THIN_WIDTH_PX = 6.0
+#: A *stub* (a petiole too short for ``min_elongation``: a few mm of stalk left on the leaf)
+#: is at least this many times as long as wide, counting the half width to its cut end...
+STUB_MIN_ELONGATION = 1.2
+#: ... is at most this fraction of the blade-width threshold wide ...
+STUB_MAX_WIDTH_RATIO = 0.5
+#: ... keeps its width (:attr:`_Section.uniform`) along at least this fraction of it ...
+STUB_MIN_UNIFORMITY = 0.9
+#: ... and the blade widens from it at a width slope of at least this (its margins leave the
+#: stalk at a clear angle, unlike a leaf tip or a lobe that widens all along).
+STUB_MIN_SHOULDER = 1.0
+
 #: Depth (working px) kept beyond the deepest tissue a petiole's path is read in (see
 #: :func:`_skeleton_of_rim`).
 RIM_MARGIN_PX = 18.0
@@ -104,6 +121,7 @@ class _Section:
     taper: float  # robust width slope over the middle of the section
     uniform: float  # fraction of the section whose width is near the median
     end_ratio: float  # median width of the first fifth (at the free end) / median width
+    shoulder: float = 0.0  # mean width slope over 1.5 median widths past the junction
 
 
 def _petiole_section(
@@ -134,6 +152,9 @@ def _petiole_section(
     taper = (float(np.median(second)) - float(np.median(first))) / run
     near = (w[: j + 1] >= 0.5 * median) & (w[: j + 1] <= 1.6 * median)
     free_end = w[: max(2, round(0.2 * (j + 1)))]
+    past = int(np.searchsorted(s, s[j] + 1.5 * median))
+    past = min(max(past, j + 1), w.size - 1)
+    shoulder = float(w[past] - w[j]) / max(float(s[past] - s[j]), 1e-9) if past > j else 0.0
     return _Section(
         junction=j,
         median_width=median,
@@ -141,16 +162,49 @@ def _petiole_section(
         taper=taper,
         uniform=float(np.mean(near)),
         end_ratio=float(np.median(free_end)) / max(median, 1e-9),
+        shoulder=shoulder,
     )
 
 
 def _is_petiole(section: _Section | None, min_elongation: float) -> bool:
+    """Whether a section passes the petiole tests (:mod:`leafstudio.digitize.petiole`).
+
+    On a thin one (median width at most :data:`THIN_WIDTH_PX`) the taper and the free
+    end's width are allowed one :data:`WIDTH_STEP_PX` step of the width's resolution.
+    """
+    if section is None:
+        return False
+    width = max(section.median_width, 1.0)
+    taper, end_ratio = MAX_TAPER_SLOPE, MIN_END_RATIO
+    if width <= THIN_WIDTH_PX:
+        taper += WIDTH_STEP_PX / max(0.3 * section.length, 1e-9)
+        end_ratio -= WIDTH_STEP_PX / width
     return (
-        section is not None
-        and section.length >= min_elongation * max(section.median_width, 1.0)
-        and abs(section.taper) <= MAX_TAPER_SLOPE
+        section.length >= min_elongation * width
+        and abs(section.taper) <= taper
         and section.uniform >= MIN_UNIFORMITY
-        and section.end_ratio >= MIN_END_RATIO
+        and section.end_ratio >= end_ratio
+    )
+
+
+def _is_stub(section: _Section | None, wide: float) -> bool:
+    """Whether a section that is too short for a petiole is a stub of one.
+
+    A stalk cut a few mm from the blade: no wider than :data:`STUB_MAX_WIDTH_RATIO` of the
+    blade-width threshold ``wide``, :data:`STUB_MIN_ELONGATION` times as long as wide
+    (with the half width between the skeleton's end and the cut), of uniform width (a stub
+    is too short for a taper to mean anything), not narrowing to its end, and met by the
+    blade at a shoulder (:data:`STUB_MIN_SHOULDER`).
+    """
+    if section is None:
+        return False
+    width = max(section.median_width, 1.0)
+    return (
+        width <= STUB_MAX_WIDTH_RATIO * wide
+        and section.length + 0.5 * width >= STUB_MIN_ELONGATION * width
+        and section.uniform >= STUB_MIN_UNIFORMITY
+        and section.end_ratio >= 0.5
+        and section.shoulder >= STUB_MIN_SHOULDER
     )
 
 
@@ -283,17 +337,20 @@ class _Tree:
         """The path from a free end whose start is the longest petiole, and that section."""
         ends = np.nonzero((self.degree == 1) & (self.pred >= 0))[0]
         best: tuple[float, list[int], _Section] | None = None
+        stub: tuple[float, list[int], _Section] | None = None
         for end in ends.tolist():
             path = self.path_from(end)
             pts = self.points(path)
             sec = _petiole_section(self.width[path], _arc_length(pts), self.wide, smooth=1.0)
-            if (
-                sec is not None
-                and _is_petiole(sec, min_elongation)
-                and (best is None or sec.length > best[0])
-            ):
-                best = (sec.length, path, sec)
-        return None if best is None else (best[1], best[2])
+            if sec is None:
+                continue
+            if _is_petiole(sec, min_elongation):
+                if best is None or sec.length > best[0]:
+                    best = (sec.length, path, sec)
+            elif _is_stub(sec, self.wide) and (stub is None or sec.shoulder > stub[0]):
+                stub = (sec.shoulder, path, sec)
+        found = best if best is not None else stub
+        return None if found is None else (found[1], found[2])
 
 
 def _skeleton_of_rim(

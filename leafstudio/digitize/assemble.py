@@ -24,10 +24,11 @@ from numpy.typing import NDArray
 from leafstudio.digitize.petiole import PetioleSplit
 from leafstudio.digitize.scale import ScaleEstimate
 from leafstudio.digitize.segment import NoLeafFoundError
-from leafstudio.digitize.texture import TextureParts, texture_coordinates
+from leafstudio.digitize.texture import TextureParts, background_warnings, texture_coordinates
 from leafstudio.digitize.work import to_scan_px
 from leafstudio.geometry.outline import SimplifiedOutline
 from leafstudio.model import (
+    WARNING_CODES,
     LaminaMesh,
     Landmarks,
     LeafFrame,
@@ -141,7 +142,10 @@ def assemble_model(
         The working copy's ``(row, col)`` of the box's first pixel, the origin of the parts'
         points.
     warnings : tuple of LeafWarning, optional
-        Why the leaf found may be wrong (:func:`~leafstudio.digitize.doubt.region_warnings`).
+        Why the leaf found may be wrong (:func:`~leafstudio.digitize.doubt.region_warnings`);
+        the split's ``axis_uncertain`` doubt, if any, is added after them, and the
+        texture's ``background_in_texture``
+        (:func:`~leafstudio.digitize.texture.background_warnings`) last.
     motion : MotionParams, optional
         Stored with the model (default: a gentle breeze).
 
@@ -197,8 +201,33 @@ def assemble_model(
         frame=frame,
         motion=MotionParams() if motion is None else motion,
         texture_origin_px=texture_origin,
-        warnings=warnings,
+        warnings=_in_order(
+            warnings + _axis_warnings(split) + background_warnings(texture) + _no_scale(scale)
+        ),
     )
+
+
+def _no_scale(scale: ScaleEstimate) -> tuple[LeafWarning, ...]:
+    """``no_scale`` when nothing gave the scan a scale (its measurements are in pixels)."""
+    if scale.px_per_cm is not None:
+        return ()
+    return (LeafWarning.of("no_scale", scale.note) if scale.note else LeafWarning.of("no_scale"),)
+
+
+def _in_order(warnings: tuple[LeafWarning, ...]) -> tuple[LeafWarning, ...]:
+    """One warning of each code, the first given, in the order of :data:`WARNING_CODES`."""
+    first: dict[str, LeafWarning] = {}
+    for warning in warnings:
+        first.setdefault(warning.code, warning)
+    rank = {code: i for i, code in enumerate(WARNING_CODES)}
+    return tuple(sorted(first.values(), key=lambda w: rank.get(w.code, len(rank))))
+
+
+def _axis_warnings(split: PetioleSplit) -> tuple[LeafWarning, ...]:
+    """``axis_uncertain`` when the split doubts its tip-base axis, else nothing."""
+    if split.axis_doubt is None:
+        return ()
+    return (LeafWarning.of("axis_uncertain", split.axis_doubt),)
 
 
 def _measurements(

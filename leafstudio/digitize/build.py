@@ -10,6 +10,7 @@ put together from the stages' parts by :func:`~leafstudio.digitize.assemble.asse
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 from collections.abc import Callable
@@ -21,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
+from leafstudio.digitize.corrections import corrected_region
 from leafstudio.digitize.doubt import region_warnings
 from leafstudio.digitize.petiole import split_component, split_petiole
 from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
@@ -39,7 +41,7 @@ from leafstudio.digitize.texture import TextureParts, texture_parts
 from leafstudio.digitize.work import reduced, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
-from leafstudio.model import LeafModel, SourceScan
+from leafstudio.model import Corrections, LeafModel, SourceScan
 from leafstudio.motion import MotionParams
 
 __all__ = ["Progress", "ScanInput", "build_leaf", "build_leaves"]
@@ -60,6 +62,8 @@ def build_leaf(
     motion: MotionParams | None = None,
     progress: Progress | None = None,
     full_resolution: bool = False,
+    reference_square_cm: float | None = None,
+    corrections: Corrections | None = None,
 ) -> LeafModel:
     """Build the leaf model of one leaf in a scan (paper section 1, automated).
 
@@ -83,6 +87,16 @@ def build_leaf(
         :data:`~leafstudio.digitize.work.WORKING_COPY_MAX_PIXELS` at its own resolution
         too, not on a reduced working copy (:mod:`~leafstudio.digitize.work`; slower, and
         the same to a fraction of a percent on the project's scans).
+    reference_square_cm : float, keyword-only, optional
+        The side, in cm, of a reference square laid beside the leaves: when it is found it
+        gives the scale, after ``dpi`` / ``px_per_cm`` and before graph paper and the DPI tag
+        (:func:`~leafstudio.digitize.scale.find_scale`); its warnings (``scale_conflict``,
+        ``no_scale``) are the leaf's too.
+    corrections : Corrections, keyword-only, optional
+        The user's hand corrections of this leaf (:mod:`leafstudio.model.corrections`),
+        made on this scan: its brush strokes and exclusion regions are applied to the leaf
+        found as hard constraints (:func:`~leafstudio.digitize.corrections.corrected_region`),
+        and the model keeps them.
 
     Returns
     -------
@@ -122,19 +136,29 @@ def build_leaf(
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
         region = _pick_region(regions, pick, (scan.height, scan.width), factor)
+        if corrections is not None:
+            corrections.check_fits((scan.height, scan.width), scan.name)
+            try:
+                region = corrected_region(region, corrections, factor)
+            except NoLeafFoundError as error:
+                raise NoLeafFoundError(f"{scan.name}: {error}") from None
         report(0.45, "segmented")
 
         # The scale is only needed at the end: it is decided on the second core (queued by
         # _model_from_region before the texture) while the petiole and the outline are
         # found here.
         def scale_job() -> _Stealable[ScaleEstimate]:
-            return _Stealable(pool, _scale_of, scan, factor, regions, px_per_cm, dpi)
+            return _Stealable(
+                pool, _scale_of, scan, factor, regions, px_per_cm, dpi, reference_square_cm
+            )
 
         model = _model_from_region(
             scan, factor, region, scale_job, pool, tolerance_mm=tolerance_mm, motion=motion
         )
         report(0.9, "model")
     report(1.0, "built")
+    if corrections is not None:
+        model = dataclasses.replace(model, corrections=corrections)
     return model
 
 
@@ -146,8 +170,13 @@ def build_leaves(
     tolerance_mm: float | None = None,
     progress: Progress | None = None,
     full_resolution: bool = False,
+    reference_square_cm: float | None = None,
 ) -> list[LeafModel]:
-    """Build a model of every leaf in a scan, largest first (see :func:`build_leaf`)."""
+    """Build a model of every leaf in a scan, largest first (see :func:`build_leaf`).
+
+    The reference square (``reference_square_cm``), which the segmentation leaves out as a
+    made object, is never one of them.
+    """
     report = progress or _silent
     with ThreadPoolExecutor(max_workers=1) as pool:
         scan, factor, regions = _read_and_segment(
@@ -155,7 +184,9 @@ def build_leaves(
         )
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        scale = _Stealable.done(_scale_of(scan, factor, regions, px_per_cm, dpi))
+        scale = _Stealable.done(
+            _scale_of(scan, factor, regions, px_per_cm, dpi, reference_square_cm)
+        )
         models = []
         for i, region in enumerate(regions):
             models.append(
@@ -321,11 +352,21 @@ def _scale_of(
     regions: list[LeafRegion],
     px_per_cm: float | None,
     dpi: float | None,
+    reference_square_cm: float | None = None,
 ) -> ScaleEstimate:
     """:func:`find_scale` of the scan with all its leaves masked (the mask made here too)."""
     if px_per_cm is not None or dpi is not None:  # the user's: no mask needed
-        return find_scale(scan, px_per_cm=px_per_cm, dpi=dpi)
-    return find_scale(scan, _union(regions), px_per_cm=px_per_cm, dpi=dpi, mask_factor=factor)
+        return find_scale(
+            scan, px_per_cm=px_per_cm, dpi=dpi, reference_square_cm=reference_square_cm
+        )
+    return find_scale(
+        scan,
+        _union(regions),
+        px_per_cm=px_per_cm,
+        dpi=dpi,
+        mask_factor=factor,
+        reference_square_cm=reference_square_cm,
+    )
 
 
 def _union(regions: list[LeafRegion]) -> NDArray[np.bool_]:
@@ -433,7 +474,7 @@ def _model_from_region(
         ),
         factor=factor,
         origin_px=(r0, c0),
-        warnings=region_warnings(region),
+        warnings=region_warnings(region) + scale.warnings,
         motion=motion,
     )
 

@@ -16,8 +16,16 @@ below ``max_width_ratio`` times the blade's widest inscribed disc. Along that pa
   (length >= ``min_elongation`` x its median width), does not taper like a lobe or a leaf
   tip (its width slope over the middle of its length is below :data:`MAX_TAPER_SLOPE`), is
   a strip of roughly constant width (:data:`MIN_UNIFORMITY`) and keeps its width to its free
-  end (:data:`MIN_END_RATIO`, unlike an acuminate tip). The longest such section wins; a leaf
-  without one is reported as such (``present=False``), none is invented.
+  end (:data:`MIN_END_RATIO`, unlike an acuminate tip); a thin one (a few px) is allowed
+  the width's 2-px resolution in the last two tests. The longest such section wins. Failing
+  one, a *stub* (a stalk cut a few mm from the blade, too short for ``min_elongation``:
+  narrow, uniform, not pointed, and met by the blade at a clear shoulder) is taken; a leaf
+  with neither is reported as such (``present=False``), none is invented.
+
+The junction is then refined at full resolution to the corner where the blade's margins
+leave the petiole's sides, fitted to the width profile around it (the inscribed disc turns
+round that corner, see :func:`~leafstudio.digitize._centreline._corner_junction`); a base
+that curves away from the petiole without a corner keeps the estimate.
 
 The winner is refined at full resolution: the path is snapped onto the distance ridge,
 smoothed over half a petiole width and resampled every pixel, the widths are read from the
@@ -32,11 +40,15 @@ taken between the petiole's direction at the junction and the direction from the
 to the blade's centroid (weighted 1 : 2), so the basal lobes of cordate leaves (which lie
 behind the junction) and the side lobes of palmate ones (which lie off the axis) do not
 win. The **midrib** is the segment junction -> tip. Without a petiole, the blade's principal
-axis is used, with the base at the end lower in the image (scans are usually laid tip-up).
+axis is used, with the base at the end lower in the image (scans are usually laid tip-up);
+a near-round or lobed blade (elongation under :data:`ROUND_ELONGATION`) uses its clear
+mirror line instead, with base and tip on it (a notched tip: the notch), and one too round
+for either carries ``axis_doubt`` (the model's ``axis_uncertain`` warning).
 
 Limits: a silhouette cannot tell a petiole from a long, narrow tip of constant width (a
-curled drip tip at 100 dpi passes every test above), nor see a petiole shorter than
-``min_elongation`` widths, which is then reported absent.
+curled drip tip at 100 dpi passes every test above), nor see a stub without a shoulder
+(a petiole shorter than ``min_elongation`` widths that merges smoothly into the blade),
+which is then reported absent.
 
 The skeleton search lives in :mod:`leafstudio.digitize._skeleton`, the full-resolution
 centreline and cut in :mod:`leafstudio.digitize._centreline`, the tip and the blade's axis
@@ -57,7 +69,10 @@ from leafstudio.digitize._landmarks import (
     _blade_axis,
     _boundary_points,
     _frozen,
+    _length_width,
+    _on_axis,
     _pt,
+    _symmetry_axis,
     _tip,
     _uncrop,
 )
@@ -82,14 +97,29 @@ BoolArray = NDArray[np.bool_]
 DEFAULT_MAX_WIDTH_RATIO = 0.2
 #: A petiole is at least this many times as long as it is wide.
 DEFAULT_MIN_ELONGATION = 4.0
+#: A blade without a petiole whose principal axes differ less than this in length (ratio of
+#: the standard deviations) is near-round or lobed: its axis is its mirror line.
+ROUND_ELONGATION = 1.4
+#: Smallest mirror-symmetry score (IoU of the blade and its mirror image) of a mirror line
+#: taken for the axis ...
+MIN_SYMMETRY = 0.8
+#: ... and its smallest lead over the best line 30 degrees or more away from it.
+MIN_SYMMETRY_LEAD = 0.04
+#: Below this elongation a blade without a petiole or a clear mirror line is round enough
+#: for its principal axis to say nothing: its axis is doubtful.
+DOUBT_ELONGATION = 1.15
 
 __all__ = [
     "DEFAULT_MAX_WIDTH_RATIO",
     "DEFAULT_MIN_ELONGATION",
+    "DOUBT_ELONGATION",
     "JUNCTION_SLOPE",
     "MAX_TAPER_SLOPE",
     "MIN_END_RATIO",
+    "MIN_SYMMETRY",
+    "MIN_SYMMETRY_LEAD",
     "MIN_UNIFORMITY",
+    "ROUND_ELONGATION",
     "SKELETON_MAX_SIDE_PX",
     "PetioleSplit",
     "split_component",
@@ -134,6 +164,9 @@ class PetioleSplit:
         8-connected component: specks elsewhere in the mask are ignored).
     px_per_cm : float or None
         The scale passed in, for the ``_cm`` properties.
+    axis_doubt : str or None
+        Why the tip-base axis may be wrong (None when it is not in doubt): no petiole, and
+        a blade too round for its principal axis and without a clear mirror line.
     """
 
     present: bool
@@ -152,6 +185,7 @@ class PetioleSplit:
     blade_mask: BoolArray
     petiole_mask: BoolArray
     px_per_cm: float | None = None
+    axis_doubt: str | None = None
 
     def _cm(self, value_px: float) -> float | None:
         return None if self.px_per_cm is None else value_px / self.px_per_cm
@@ -398,10 +432,27 @@ def _no_petiole(
         major = -major  # point down the image (towards larger rows) / towards the left
     blade = crop.view(bool)
     boundary = _boundary_points(blade)
-    base = boundary[int(np.argmax((boundary - centroid) @ major))]
+    doubt, ends = None, boundary
+    elongation = math.sqrt(float(evals.max()) / max(float(evals.min()), 1e-12))
+    if elongation < ROUND_ELONGATION:
+        # Near-round or lobed: the principal axis means little; a clear mirror line does.
+        mirror, score, runner = _symmetry_axis(blade, centroid)
+        if score >= MIN_SYMMETRY and score - runner >= MIN_SYMMETRY_LEAD:
+            major, ends = mirror, _on_axis(boundary, centroid, mirror)
+        elif elongation < DOUBT_ELONGATION:
+            doubt = (
+                f"no petiole, and the blade is round (elongation "
+                f"{elongation:.2f}) with no clear mirror line (best {score:.2f}, next "
+                f"{runner:.2f}): its tip-base direction is a guess"
+            )
+    base = ends[int(np.argmax((ends - centroid) @ major))]
     axis = centroid - base
     axis = axis / max(float(np.hypot(*axis)), 1e-9)
-    tip, blade_len, blade_wid = _tip(blade, base, axis)
+    if ends is boundary:
+        tip, blade_len, blade_wid = _tip(blade, base, axis)
+    else:  # base and tip both on the mirror line (a notched tip: the notch)
+        tip = ends[int(np.argmax((ends - base) @ axis))]
+        blade_len, blade_wid = _length_width(boundary, base, tip, axis)
     offset = np.array([r0, c0], dtype=np.float64)
     return PetioleSplit(
         present=False,
@@ -420,4 +471,5 @@ def _no_petiole(
         blade_mask=_uncrop(blade, shape, origin),
         petiole_mask=np.zeros(shape, dtype=bool),
         px_per_cm=None if px_per_cm is None else float(px_per_cm),
+        axis_doubt=doubt,
     )

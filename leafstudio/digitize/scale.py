@@ -1,9 +1,18 @@
-"""How many pixels make a centimetre: from the user, graph paper under the leaf, or the DPI tag.
+"""How many pixels make a centimetre: the user, a reference square, graph paper or the DPI tag.
 
 :func:`find_scale` decides, in this order of trust:
 
 1. **user** — a ``px_per_cm`` (or ``dpi``) the caller measured or knows.
-2. **grid** — graph paper under the leaf, found in the background's spectrum by
+2. **reference-square** — only when the caller gives ``reference_square_cm``, the side of a
+   square of known size laid beside the leaves (white, black or grey card, not
+   leaf-coloured): the square found by
+   :func:`~leafstudio.digitize._reference_square.find_reference_square` gives
+   ``side_px / reference_square_cm``. When the file also has a believable DPI tag (below)
+   that disagrees by more than :data:`SCALE_CONFLICT_FRACTION`, the scale carries a
+   ``scale_conflict`` warning with both figures. When no square is found, the scale is
+   decided by the steps below and its note says so; if they give none either, it carries a
+   ``no_scale`` warning.
+3. **grid** — graph paper under the leaf, found in the background's spectrum by
    :func:`detect_grid`. Printed coordinate paper has thin lines every millimetre and heavier
    ones every 5 or 10 mm; the scale is trusted only when such heavier lines are seen at 5x or
    10x the minor period, and the minor squares are then **assumed to be 1 mm**. (Paper with
@@ -12,15 +21,16 @@
    1, 2 or 5 mm, 1/20, 1/10 or 1/4 inch — is used instead and the note says so.) A
    regular pattern without heavier lines (a plain grid, a ruler's ticks, scanner moire) is
    reported in the note but not used: its period in millimetres is unknown.
-3. **dpi-tag** — the file's resolution tag, only when the picture looks like a flatbed scan:
+4. **dpi-tag** — the file's resolution tag, only when the picture looks like a flatbed scan:
    no camera exposure tags in the EXIF (a camera's "300 dpi" says nothing about the subject),
    not one of the 72/96 dpi screen defaults, within 72..1200 dpi, and a page size it implies
    between 2.5 inches and 17.5 inches a side (A3 is 16.5 in); the largest leaf must also
    come out between 0.5 and 60 cm long.
-4. **unknown** — with a note saying why each of the above did not apply.
+5. **unknown** — with a note saying why each of the above did not apply.
 
 Graph-paper detection lives in :mod:`leafstudio.digitize._grid`, the DPI tag's checks in
-:mod:`leafstudio.digitize._dpi_tag`.
+:mod:`leafstudio.digitize._dpi_tag`, the reference square's search in
+:mod:`leafstudio.digitize._reference_square`.
 """
 
 from __future__ import annotations
@@ -39,10 +49,13 @@ from leafstudio.digitize._dpi_tag import LEAF_LENGTH_RANGE_CM as LEAF_LENGTH_RAN
 from leafstudio.digitize._dpi_tag import PAGE_SIDE_RANGE_IN as PAGE_SIDE_RANGE_IN
 from leafstudio.digitize._dpi_tag import SCREEN_DEFAULT_DPI as SCREEN_DEFAULT_DPI
 from leafstudio.digitize._grid import GridDetection, _detect_grid
+from leafstudio.digitize._reference_square import ReferenceSquare, find_reference_square
 from leafstudio.digitize.read import Scan
+from leafstudio.model.doubt import LeafWarning
 
 __all__ = [
     "CAMERA_EXIF_TAGS",
+    "SCALE_CONFLICT_FRACTION",
     "GridDetection",
     "ScaleEstimate",
     "ScaleSource",
@@ -61,7 +74,11 @@ _MINOR_SIZES_MM: Final[tuple[tuple[float, str], ...]] = (
     (6.35, "1/4 inch"),
 )
 
-ScaleSource = Literal["user", "grid", "dpi-tag", "unknown"]
+#: Largest relative difference between a reference square's scale and the DPI tag's that
+#: passes without a ``scale_conflict`` warning.
+SCALE_CONFLICT_FRACTION: Final[float] = 0.05
+
+ScaleSource = Literal["user", "reference-square", "grid", "dpi-tag", "unknown"]
 
 
 @dataclass(frozen=True)
@@ -72,16 +89,20 @@ class ScaleEstimate:
     ----------
     px_per_cm : float or None
         Pixels per centimetre on the scanned page; None when unknown.
-    source : {"user", "grid", "dpi-tag", "unknown"}
+    source : {"user", "reference-square", "grid", "dpi-tag", "unknown"}
         Where the number came from (see the module notes for the order of trust).
     note : str
         One or two sentences for the user: what was found, what was assumed, or why the scale
         is unknown.
+    warnings : tuple of LeafWarning, optional
+        Doubts about the scale that every leaf of the scan carries (``scale_conflict``,
+        ``no_scale``); empty when there are none.
     """
 
     px_per_cm: float | None
     source: ScaleSource
     note: str
+    warnings: tuple[LeafWarning, ...] = ()
 
     @property
     def dpi(self) -> float | None:
@@ -96,8 +117,9 @@ def find_scale(
     px_per_cm: float | None = None,
     dpi: float | None = None,
     mask_factor: int = 1,
+    reference_square_cm: float | None = None,
 ) -> ScaleEstimate:
-    """Decide the scan's scale, trusting the user, then graph paper, then the DPI tag.
+    """Decide the scan's scale: the user's, a reference square's, graph paper's or the DPI tag's.
 
     Parameters
     ----------
@@ -114,6 +136,10 @@ def find_scale(
         ``mask`` is given at the scan's scale reduced by this factor: shape
         ``(H // f, W // f)``, each of its pixels an ``f`` x ``f`` block of the scan's (the
         leaves found on a working copy, :mod:`leafstudio.digitize.work`).
+    reference_square_cm : float, optional
+        The side, in cm, of a reference square laid beside the leaves: it is looked for, and
+        when found gives the scale (after the user's; see the module notes). None: no square
+        is looked for.
 
     Returns
     -------
@@ -122,8 +148,8 @@ def find_scale(
     Raises
     ------
     ValueError
-        ``px_per_cm`` or ``dpi`` is given but is not a finite positive number, or ``mask``
-        does not match the scan's shape.
+        ``px_per_cm``, ``dpi`` or ``reference_square_cm`` is given but is not a finite
+        positive number, or ``mask`` does not match the scan's shape.
 
     Examples
     --------
@@ -135,21 +161,80 @@ def find_scale(
     >>> find_scale(scan, dpi=254).px_per_cm
     100.0
     """
+    side_cm = None
+    if reference_square_cm is not None:
+        side_cm = _positive(reference_square_cm, "reference_square_cm")
     user = _user_scale(px_per_cm, dpi)
     if user is not None:
         return user
     leaf, f = _checked_mask(mask, scan.rgb.shape[:2], mask_factor)
     tag_ok, tag_why = _dpi_tag_believable(scan, leaf, f)
     tag_px_per_cm = float(np.mean(scan.dpi)) / CM_PER_INCH if tag_ok and scan.dpi else None
+    if side_cm is None:
+        return _found_scale(scan, leaf, f, tag_why, tag_px_per_cm)
+    square = find_reference_square(scan.rgb, leaf, f)
+    if square is not None:
+        return _square_scale(square, side_cm, tag_px_per_cm)
+    return _without_square(_found_scale(scan, leaf, f, tag_why, tag_px_per_cm), side_cm)
 
+
+def _found_scale(
+    scan: Scan,
+    leaf: NDArray[np.bool_] | None,
+    f: int,
+    tag_why: str,
+    tag_px_per_cm: float | None,
+) -> ScaleEstimate:
+    """The scale from graph paper, else the DPI tag (``tag_px_per_cm``, None if not believed)."""
     grid = _detect_grid(scan.rgb, leaf, f)
     if grid is not None and grid.major_multiple is not None:
         return _grid_scale(grid, grid.major_multiple, tag_px_per_cm)
     grid_why = _why_no_grid(grid)
-    if tag_ok and tag_px_per_cm is not None and scan.dpi is not None:
+    if tag_px_per_cm is not None and scan.dpi is not None:
         note = f"file's DPI tag {_dpi_text(scan.dpi)} ({tag_why}); {grid_why}"
         return ScaleEstimate(tag_px_per_cm, "dpi-tag", note)
     return ScaleEstimate(None, "unknown", f"scale unknown: {grid_why}; DPI tag not used: {tag_why}")
+
+
+def _square_scale(
+    square: ReferenceSquare, side_cm: float, tag_px_per_cm: float | None
+) -> ScaleEstimate:
+    """The scale a reference square gives, with a warning when the DPI tag disagrees."""
+    value = square.side_px / side_cm
+    note = (
+        f"reference square of {side_cm:g} cm: {square.side_px:.2f} px a side -> {value:.4g} px/cm"
+    )
+    if tag_px_per_cm is None:
+        return ScaleEstimate(value, "reference-square", note)
+    off = value / tag_px_per_cm - 1.0
+    if abs(off) <= SCALE_CONFLICT_FRACTION:
+        return ScaleEstimate(
+            value, "reference-square", f"{note}; the DPI tag agrees ({tag_px_per_cm:.4g} px/cm)"
+        )
+    detail = (
+        f"reference square {value:.4g} px/cm, DPI tag {tag_px_per_cm * CM_PER_INCH:.4g} dpi "
+        f"= {tag_px_per_cm:.4g} px/cm: {100 * off:+.1f} %; the square's is used"
+    )
+    return ScaleEstimate(
+        value,
+        "reference-square",
+        f"{note}; the DPI tag says {tag_px_per_cm:.4g} px/cm ({100 * off:+.1f} %)",
+        (LeafWarning.of("scale_conflict", detail),),
+    )
+
+
+def _without_square(found: ScaleEstimate, side_cm: float) -> ScaleEstimate:
+    """``found`` when a reference square was asked for and none was found: the note says so.
+
+    With no scale from elsewhere either, it carries a ``no_scale`` warning.
+    """
+    missing = f"no reference square of {side_cm:g} cm found"
+    note = f"{missing}; {found.note}"
+    if found.px_per_cm is not None:
+        return ScaleEstimate(found.px_per_cm, found.source, note, found.warnings)
+    return ScaleEstimate(
+        None, found.source, note, (*found.warnings, LeafWarning.of("no_scale", missing))
+    )
 
 
 def _user_scale(px_per_cm: float | None, dpi: float | None) -> ScaleEstimate | None:

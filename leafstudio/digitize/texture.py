@@ -30,8 +30,10 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from leafstudio.digitize._bed_colour import trimmed_tissue
 from leafstudio.digitize.imaging import as_rgb8
 from leafstudio.digitize.work import upsampled_mask255
+from leafstudio.model.doubt import LeafWarning
 
 FloatArray = NDArray[np.float64]
 UInt8Array = NDArray[np.uint8]
@@ -40,11 +42,15 @@ UInt8Array = NDArray[np.uint8]
 ALPHA_SIGMA_PX = 0.6
 #: Outermost tissue pixels (px) whose colour is replaced by the interior's.
 DEFAULT_BLEED_PX = 2.0
+#: Share of a texture's opaque texels that may show the bed's colour without a warning.
+BACKGROUND_MAX_FRACTION = 0.005
 
 __all__ = [
     "ALPHA_SIGMA_PX",
+    "BACKGROUND_MAX_FRACTION",
     "DEFAULT_BLEED_PX",
     "TextureParts",
+    "background_warnings",
     "leaf_texture",
     "leaf_texture_of_working",
     "texture_coordinates",
@@ -154,12 +160,16 @@ class TextureParts:
         negative).
     scaled : bool
         Whether ``tissue`` is 0/255.
+    background_fraction : float
+        The share of the tissue's texels whose colour is still the bed's (see
+        :func:`background_warnings`).
     """
 
     colour: UInt8Array
     tissue: UInt8Array
     origin: tuple[int, int]
     scaled: bool = False
+    background_fraction: float = 0.0
 
     def rgba(self) -> UInt8Array:
         """The texture: :attr:`colour` and the alpha edge of :attr:`tissue`."""
@@ -185,8 +195,10 @@ def texture_parts(
             )
         _check_margins(pad_px, bleed_px)
         crop_rgb, crop_mask, origin = _crop(image, tissue, int(pad_px))
-        interior = _interior_or_all(crop_mask, float(bleed_px))
-        return TextureParts(_push_pull(crop_rgb, interior), crop_mask, origin)
+        crop_mask, interior, share = _leaf_only(crop_rgb, crop_mask, float(bleed_px))
+        return TextureParts(
+            _push_pull(crop_rgb, interior), crop_mask, origin, background_fraction=share
+        )
     small = np.asarray(mask, dtype=bool)
     if small.shape != (image.shape[0] // f, image.shape[1] // f):
         raise ValueError(
@@ -206,9 +218,8 @@ def texture_parts(
     # interior, one colour buffer, the alpha and the result.
     tissue = upsampled_mask255(window, f)
     crop_rgb = _window(image, row0, col0, h, w)
-    known = _interior(tissue, float(bleed_px)).view(np.uint8) * np.uint8(255)
-    if cv2.countNonZero(known) == 0:  # a sliver thinner than the fringe: trust all of it
-        known = tissue
+    tissue, interior, share = _leaf_only(crop_rgb, tissue, float(bleed_px))
+    known = interior.view(np.uint8) * np.uint8(255)
     colour = np.zeros((h, w, 3), np.uint8)
     cv2.copyTo(crop_rgb, known, colour)  # premultiplied by coverage (0 or 1)
     # The interior's colours and coverage box-averaged to the working scale, filled there
@@ -219,7 +230,45 @@ def texture_parts(
     filled = _push_pull(own, cover > 0)
     cv2.resize(filled, (w, h), dst=colour, interpolation=cv2.INTER_LINEAR)
     cv2.copyTo(crop_rgb, known, colour)
-    return TextureParts(colour, tissue, (row0, col0), scaled=True)
+    return TextureParts(colour, tissue, (row0, col0), scaled=True, background_fraction=share)
+
+
+def _leaf_only(
+    crop_rgb: UInt8Array, tissue: UInt8Array, bleed_px: float
+) -> tuple[UInt8Array, NDArray[np.bool_], float]:
+    """The tissue less the texels that show the bed, its interior, the bed share kept.
+
+    The cut (:func:`~leafstudio.digitize._bed_colour.trimmed_tissue`) is made with the
+    interior of the mask as given; the interior returned is the cut tissue's (its texels
+    keep the scan's colour), and the share is of the cut tissue's texels that keep a bed
+    colour there.
+    """
+    interior = _interior_or_all(tissue, bleed_px)
+    trimmed, cut = trimmed_tissue(crop_rgb, tissue, interior, bleed_px)
+    if cut.cut_px and cv2.countNonZero(trimmed):
+        tissue = trimmed
+        interior = _interior_or_all(tissue, bleed_px)
+    return tissue, interior, cut.kept_fraction(tissue, interior)
+
+
+def background_warnings(parts: TextureParts) -> tuple[LeafWarning, ...]:
+    """``background_in_texture`` when too many of the texture's opaque texels show the bed.
+
+    Too many is more than :data:`BACKGROUND_MAX_FRACTION` of them; otherwise none.
+
+    The texture cuts from its alpha the texels that show the bed (its shadow along a
+    margin, the bed through a hole) and gives its edge the interior's colour; the bed
+    colour it still holds is that of small enclosed patches it cannot tell from tissue
+    (``parts.background_fraction``).
+    """
+    share = parts.background_fraction
+    if share <= BACKGROUND_MAX_FRACTION:
+        return ()
+    return (
+        LeafWarning.of(
+            "background_in_texture", f"{100 * share:.1f} % of the leaf's texels show the bed"
+        ),
+    )
 
 
 def _window(array: UInt8Array, row0: int, col0: int, h: int, w: int) -> UInt8Array:
@@ -270,7 +319,7 @@ def _crop(
 
 def _interior_or_all(crop_mask: UInt8Array, bleed_px: float) -> NDArray[np.bool_]:
     interior = _interior(crop_mask, bleed_px)
-    if not interior.any():  # a sliver thinner than the fringe: trust all of it
+    if cv2.countNonZero(interior.view(np.uint8)) == 0:  # thinner than the fringe: all of it
         interior = crop_mask > 0
     return interior
 

@@ -1,4 +1,4 @@
-"""The leaf model file, version 2: one self-contained JSON (version-1 two-file models load too).
+"""The leaf model file, version 3: one self-contained JSON (version-1 and -2 models load too).
 
 ``docs/leaf-model.md`` documents the format; ``leaf-model.schema.json`` beside this module is
 its JSON Schema. The promises:
@@ -44,6 +44,7 @@ import numpy as np
 
 from leafstudio import __version__
 from leafstudio.io._atomic import atomic_write
+from leafstudio.io._corrections_json import corrections_from_json, corrections_to_json
 from leafstudio.io._errors import LeafModelError
 from leafstudio.io._json_text import MAX_EXTRAS_DEPTH, MAX_FILE_BYTES, dumps, extras_problem, parse
 from leafstudio.io._reader import Reader, kind, section
@@ -98,9 +99,9 @@ __all__ = [
 
 FORMAT = "leafstudio.leaf"
 #: The version :func:`save_leaf` writes.
-VERSION = 2
+VERSION = 3
 #: The versions :func:`load_leaf` reads.
-READABLE_VERSIONS = (1, 2)
+READABLE_VERSIONS = (1, 2, 3)
 #: Most warnings a model may carry (the digitiser gives a handful at most).
 MAX_WARNINGS = 64
 
@@ -180,6 +181,11 @@ def model_to_json(model: LeafModel, folder: Path, texture: dict[str, Any]) -> di
         },
         "motion": motion_to_dict(model.motion),
         "warnings": [{"code": w.code, "message": w.message} for w in model.warnings],
+        **(
+            {}
+            if model.corrections is None
+            else {"corrections": corrections_to_json(model.corrections)}
+        ),
         "texture": texture,
     }
 
@@ -191,7 +197,9 @@ def save_leaf(
     texture: TextureMode = "embedded",
     embed_texture: bool | None = None,
 ) -> None:
-    """Write `model` to `path` atomically, in format version 2.
+    """Write `model` to `path` atomically, in format version 3.
+
+    Version 3 is version 2 with the optional ``corrections`` object.
 
     Parameters
     ----------
@@ -277,7 +285,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     ----------
     path : path-like
         The ``.json`` file written by :func:`save_leaf` (or by hand, following
-        ``docs/leaf-model.md``): format version 2, or a version-1 model (a JSON and a PNG
+        ``docs/leaf-model.md``): format version 3 or 2, or a version-1 model (a JSON and a PNG
         beside it, or a ``png_base64`` texture).
 
     Returns
@@ -316,7 +324,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
             "motion",
             "texture",
         ),
-        ("generator", "extras", "warnings"),
+        ("generator", "extras", "warnings", "corrections"),
     )
     if top["format"] != FORMAT:
         raise reader.error("format", f"not a LeafStudio leaf model (expected {FORMAT!r})")
@@ -351,6 +359,11 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     landmarks = _read_landmarks(reader, top["landmarks"])
     motion = _read_motion(reader, top["motion"])
     warnings = _read_warnings(reader, top.get("warnings", []))
+    if "corrections" in top and version < 3:
+        raise reader.error("corrections", f"needs format version 3, the file says {version}")
+    corrections = (
+        corrections_from_json(reader, top["corrections"]) if "corrections" in top else None
+    )
     rgba, origin = read_texture(reader, top["texture"], folder, version)
     with section(reader, "measurements.unit"):
         model = LeafModel(
@@ -366,6 +379,7 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
             motion=motion,
             texture_origin_px=origin,
             warnings=warnings,
+            corrections=corrections,
         )
     if "extras" in top:
         object.__setattr__(model, "extras", top["extras"])

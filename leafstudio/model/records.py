@@ -18,8 +18,9 @@ __all__ = [
 ]
 
 #: Where a scale can come from (:attr:`ScaleInfo.source`): the user's value, graph paper
-#: under the leaf, the file's DPI tag, or none.
-SCALE_SOURCES = ("user", "grid", "dpi-tag", "none")
+#: under the leaf, the file's DPI tag, none, or a reference square of known side beside the
+#: leaves (added after the first four; files with any of them load unchanged).
+SCALE_SOURCES = ("user", "grid", "dpi-tag", "none", "reference-square")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -37,8 +38,9 @@ class ScaleInfo:
         geometry uses a nominal scale, see the module notes).
     source : str
         Where the scale came from, one of :data:`SCALE_SOURCES`: ``"user"`` (a value the
-        user gave), ``"grid"`` (graph paper under the leaf), ``"dpi-tag"`` (the file's DPI
-        metadata), or ``"none"`` (no scale: `px_per_cm` is None).
+        user gave), ``"reference-square"`` (a square of known side laid beside the leaves),
+        ``"grid"`` (graph paper under the leaf), ``"dpi-tag"`` (the file's DPI metadata), or
+        ``"none"`` (no scale: `px_per_cm` is None).
     note : str
         Free text for the user: caveats, conflicts between sources, the nominal scale used.
     """

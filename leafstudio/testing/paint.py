@@ -38,6 +38,12 @@ RGB = tuple[float, float, float]
 GRID_MAJOR_MM: Final = 10.0
 GRID_MID_MM: Final = 5.0
 
+# Graph paper's ink and paper colours (8-bit sRGB), by :data:`~leafstudio.testing.specs.GRID_INKS`.
+_GRID_COLOURS: Final[dict[str, tuple[RGB, RGB]]] = {
+    "cyan-green": ((86.0, 168.0, 158.0), (247.0, 247.0, 241.0)),
+    "light-blue": ((200.0, 215.0, 235.0), (225.0, 225.0, 222.0)),
+}
+
 
 def _smooth_noise(
     rng: np.random.Generator, shape: tuple[int, int], scale_px: float
@@ -199,9 +205,18 @@ def paint_leaf(
 
 def _line_coverage_1d(n: int, period: float, width: float, phase: float) -> Float32Array:
     """Coverage of pixels 0..n-1 by lines ``width`` wide centred at ``phase + k * period``."""
-    j = np.arange(n, dtype=np.float64)
+    return _line_coverage(np.arange(n, dtype=np.float64), period, width, phase)
+
+
+def _line_coverage(
+    j: NDArray[np.float64], period: float, width: float, phase: float
+) -> Float32Array:
+    """Coverage of unit pixels centred at positions ``j`` by lines ``width`` wide (any shape).
+
+    The lines are centred at ``phase + k * period`` along the axis ``j`` is measured on.
+    """
     nearest = np.round((j - phase) / period)
-    cover = np.zeros(n)
+    cover = np.zeros(j.shape)
     for dk in (-1.0, 0.0, 1.0):
         centre = phase + (nearest + dk) * period
         lo = np.maximum(j - 0.5, centre - width / 2)
@@ -212,9 +227,19 @@ def _line_coverage_1d(n: int, period: float, width: float, phase: float) -> Floa
 
 
 def _graph_paper(
-    shape: tuple[int, int], px_per_cm: float, period_mm: float, rng: np.random.Generator
+    shape: tuple[int, int],
+    px_per_cm: float,
+    period_mm: float,
+    rng: np.random.Generator,
+    grid: tuple[str, float, float] = ("cyan-green", 1.0, 0.0),
 ) -> tuple[Float32Array, float]:
-    """White paper printed with a light cyan-green grid; returns the image and minor period."""
+    """Paper printed with a grid; returns the image and the minor period (across the lines).
+
+    ``grid`` is ``(ink, contrast, rotation_deg)`` (see
+    :class:`~leafstudio.testing.specs.ScanSpec`'s ``grid_*`` fields): the ink and paper
+    colours, the ink's opacity relative to full strength, and the grid's tilt.
+    """
+    ink_name, contrast, rotation_deg = grid
     height, width = shape
     px_per_mm = px_per_cm / 10.0
     period = period_mm * px_per_mm
@@ -232,21 +257,34 @@ def _graph_paper(
         styles.append((every_mid, 0.15, 0.62))
     if every_major:
         styles.append((every_major, 0.26, 0.78))
+    if rotation_deg == 0.0:
+        positions: list[NDArray[np.float64]] = [
+            np.arange(height, dtype=np.float64)[:, None],
+            np.arange(width, dtype=np.float64)[None, :],
+        ]
+    else:  # each pixel's position across either family of tilted lines
+        turn = math.radians(rotation_deg)
+        rr, cc = np.mgrid[0:height, 0:width].astype(np.float64)
+        positions = [
+            rr * math.cos(turn) + cc * math.sin(turn),
+            cc * math.cos(turn) - rr * math.sin(turn),
+        ]
     alphas = []
-    for axis_len in (height, width):
+    for position in positions:
         phase = float(rng.uniform(0.0, period * max(every_major, 1)))
-        alpha = np.zeros(axis_len, dtype=np.float32)
+        alpha = np.zeros(position.shape, dtype=np.float32)
         for multiple, line_mm, opacity in styles:
-            cover = _line_coverage_1d(
-                axis_len, period * multiple, max(line_mm * px_per_mm, 0.05), phase
+            cover = _line_coverage(
+                position, period * multiple, max(line_mm * px_per_mm, 0.05), phase
             )
-            alpha = np.maximum(alpha, opacity * cover)
+            alpha = np.maximum(alpha, opacity * contrast * cover)
         alphas.append(alpha)
     alpha_rows, alpha_cols = alphas
-    ink_alpha = 1.0 - (1.0 - alpha_rows[:, None]) * (1.0 - alpha_cols[None, :])
+    ink_alpha = 1.0 - (1.0 - alpha_rows) * (1.0 - alpha_cols)
     ink_alpha *= 1.0 + 0.08 * _smooth_noise(rng, shape, 0.5 * px_per_cm)  # uneven printing
-    paper = _plain(shape, (247.0, 247.0, 241.0), px_per_cm, rng, fibre=1.2, cloud=1.5)
-    image = mix(paper, (86.0, 168.0, 158.0), np.clip(ink_alpha, 0.0, 1.0))
+    ink, paper_colour = _GRID_COLOURS[ink_name]
+    paper = _plain(shape, paper_colour, px_per_cm, rng, fibre=1.2, cloud=1.5)
+    image = mix(paper, ink, np.clip(ink_alpha, 0.0, 1.0))
     return image, period
 
 
@@ -269,12 +307,23 @@ def _plain(
 
 
 def paint_background(
-    kind: str, shape: tuple[int, int], px_per_cm: float, period_mm: float, rng: np.random.Generator
+    kind: str,
+    shape: tuple[int, int],
+    px_per_cm: float,
+    period_mm: float,
+    rng: np.random.Generator,
+    *,
+    grid: tuple[str, float, float] = ("cyan-green", 1.0, 0.0),
 ) -> tuple[Float32Array, float | None]:
-    """The page the leaf lies on, float 8-bit RGB, and the grid period (graph paper only)."""
+    """The page the leaf lies on, float 8-bit RGB, and the grid period (graph paper only).
+
+    ``grid`` is graph paper's ``(ink, contrast, rotation_deg)``, as the ``grid_ink``,
+    ``grid_contrast`` and ``grid_rotation_deg`` of
+    :class:`~leafstudio.testing.specs.ScanSpec`; the period is measured across the lines.
+    """
     height, width = shape
     if kind == "graph-paper":
-        image, period = _graph_paper(shape, px_per_cm, period_mm, rng)
+        image, period = _graph_paper(shape, px_per_cm, period_mm, rng, grid)
     elif kind == "white":
         image, period = _plain(shape, (243, 244, 241), px_per_cm, rng, fibre=1.0, cloud=1.5), None
     elif kind == "offwhite":

@@ -77,8 +77,8 @@ class SyntheticScan:
     blade_length_cm, blade_width_cm, petiole_length_cm : float
         The true dimensions (equal to the :class:`LeafSpec`'s).
     grid_period_px : float or None
-        True minor grid period in pixels on graph paper (the grid is aligned with the image
-        axes), else None.
+        True minor grid period in pixels on graph paper, measured across the lines (which
+        are tilted by ``scan.grid_rotation_deg`` against the image axes), else None.
     holes_px : ndarray, shape (n_holes, 3)
         Each insect hole's centre row, centre col and mean radius, pixels.
     leaf, scan : LeafSpec, ScanSpec
@@ -210,7 +210,12 @@ def synthesize_scan(
     blade_mask = cov_blade_tissue > 0.5
 
     background, grid_period_px = paint_background(
-        scan.background, shape, px_per_cm, scan.grid_period_mm, rng
+        scan.background,
+        shape,
+        px_per_cm,
+        scan.grid_period_mm,
+        rng,
+        grid=(scan.grid_ink, scan.grid_contrast, scan.grid_rotation_deg),
     )
     if scan.shadow:
         cast_shadow(background, cov_tissue, px_per_cm)

@@ -123,6 +123,36 @@ def _add_teeth(half: FloatArray, amplitude_cm: float, period_cm: float) -> Float
     return out
 
 
+def _cuneate_base(half: FloatArray, angle_deg: float, start_cm: float) -> FloatArray:
+    """The +v half (cm) with a wedge base: ``v = start_cm + u tan(angle)`` up to the outline.
+
+    The wedge replaces the outline from the junction to where the outline is last wider
+    than it; a wedge start above 0 makes the base a short truncate edge on ``u = 0`` from
+    the junction ``(0, 0)`` out to ``(0, start_cm)``, hidden under the petiole.
+
+    Raises
+    ------
+    ValueError
+        If the wedge would cut into the blade's widest part (too narrow an angle).
+    """
+    u, v = half[:, 0], half[:, 1]
+    wedge = start_cm + u * math.tan(math.radians(angle_deg))
+    wider = np.flatnonzero(v >= wedge)
+    if wider.size == 0:  # the wedge is wider than the outline everywhere: nothing to cut
+        return half
+    last = int(wider[-1])
+    if last >= int(np.argmax(v)):
+        raise ValueError(
+            f"cuneate_base_deg: {angle_deg!r} is too narrow a wedge for this blade "
+            "(it would cut its widest part)"
+        )
+    out = half.copy()
+    out[: last + 1, 1] = wedge[: last + 1]
+    if start_cm > 0:
+        out = np.vstack([[[0.0, 0.0]], out])
+    return out
+
+
 def blade_ring(leaf: LeafSpec) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Blade ring (junction -> +v side -> tip -> -v side), its +v half, and the lobe tips."""
     half, lobe_tips = _half_outline_unit(leaf.shape)
@@ -135,6 +165,9 @@ def blade_ring(leaf: LeafSpec) -> tuple[FloatArray, FloatArray, FloatArray]:
         half = _add_teeth(half, amplitude_cm=0.018 * size, period_cm=0.06 * size)
         half[:, 0] *= length / half[-1, 0]
         half[:, 1] *= half_width / half[:, 1].max()
+    if leaf.cuneate_base_deg > 0:
+        flared_cm = 1.5 * leaf.petiole_width_cm if leaf.petiole_length_cm > 0 else 0.0
+        half = _cuneate_base(half, leaf.cuneate_base_deg, flared_cm / 2.0)
     if half[:, 0].max() > length * (1 + 1e-9):  # pragma: no cover - guards the shape design
         raise AssertionError("the blade tip is not the blade's furthest point along the midrib")
     plus = half * np.array([1.0, 1.0 + ASYMMETRY])

@@ -85,10 +85,13 @@ def test_doubtful_leaves_are_flagged_in_the_csv_and_on_stderr(
     assert "checkerboard" in rows["board.png"]["warnings"]
     assert rows["good.png"]["warnings"] == ""
     err = [line for line in capsys.readouterr().err.splitlines() if "warning:" in line]
-    assert len(err) == 2
+    # cut.png: the border and no scale; board.png: a made object, round, no scale.
+    assert len(err) == 5
     assert any("cut.png: leaf 1: warning: touches the image border" in line for line in err)
     assert [w.code for w in load_leaf(tmp_path / "out" / "board.json").warnings] == [
-        "regular_pattern"
+        "regular_pattern",
+        "axis_uncertain",
+        "no_scale",
     ]
 
 

@@ -178,7 +178,9 @@ def test_clean_real_scans_have_no_warnings(scans_dir: Path) -> None:
     leaves = 0
     for name in CLEAN_SCANS:
         for i, model in enumerate(build_leaves(scans_dir / name)):
-            assert codes(model) == [], (name, i + 1, [w.message for w in model.warnings])
+            # No doubt about the leaf; "no scale" exactly when the scan has none.
+            unscaled = ["no_scale"] if model.scale.px_per_cm is None else []
+            assert codes(model) == unscaled, (name, i + 1, [w.message for w in model.warnings])
             leaves += 1
     assert leaves >= 80  # 84 today: 13 LeafArea leaves, 22 pliman, 15 PlantCV, ...
 
@@ -197,7 +199,8 @@ def test_clean_real_scans_have_no_warnings(scans_dir: Path) -> None:
 def test_doubtful_real_scans_say_why(scans_dir: Path, name: str, leaf: int, code: str) -> None:
     models = build_leaves(scans_dir / name)
     assert code in codes(models[leaf])
-    others = [codes(m) for i, m in enumerate(models) if i != leaf]
+    # The other leaves are sure (bar "no scale", on a scan without one).
+    others = [[c for c in codes(m) if c != "no_scale"] for i, m in enumerate(models) if i != leaf]
     assert all(c == [] for c in others), others
 
 
@@ -216,3 +219,13 @@ def test_every_known_code_has_a_message_and_bad_warnings_are_refused() -> None:
         LeafWarning("merged", "two\nlines")
     with pytest.raises(ValueError, match="one line"):
         LeafWarning("x" * 65, "too long a code")
+
+
+def test_no_scale_is_said_and_a_given_scale_clears_it() -> None:
+    image = synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=2).image_rgb  # no DPI tag
+    unscaled = build_leaf(image)
+    assert unscaled.scale.px_per_cm is None and unscaled.measurements.unit == "px"
+    assert codes(unscaled) == ["no_scale"]
+    assert "in pixels" in unscaled.warnings[0].message
+    scaled = build_leaf(image, dpi=100)
+    assert scaled.measurements.unit == "cm" and codes(scaled) == []

@@ -181,7 +181,7 @@ def test_the_default_model_is_one_self_contained_version_2_file(
     save_leaf(small_model, target)
     assert [p.name for p in tmp_path.iterdir()] == ["leaf.json"]
     doc = json.loads(target.read_text())
-    assert doc["version"] == VERSION == 2
+    assert doc["version"] == VERSION == 3
     assert doc["texture"]["data_uri"].startswith("data:image/png;base64,")
     png = base64.b64decode(doc["texture"]["data_uri"].split(",", 1)[1])
     assert hashlib.sha256(png).hexdigest() == doc["texture"]["sha256"]

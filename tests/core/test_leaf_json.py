@@ -186,7 +186,7 @@ def _delete(doc: dict[str, Any], path: str) -> None:
 EDITS: list[tuple[str, Any, str]] = [
     # (json path to set, value, expected message fragment)
     ("format", "leafstudio.tree", "format: not a LeafStudio leaf model"),
-    ("version", 3, "version: written by a newer LeafStudio (version 3)"),
+    ("version", 4, "version: written by a newer LeafStudio (version 4)"),
     ("version", "1", "version: must be an integer"),
     ("version", 0, "version: must be >= 1"),
     ("colour", "green", "colour: unknown key"),

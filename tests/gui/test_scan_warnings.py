@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import pytest
+from PIL import Image
 from pytestqt.qtbot import QtBot
 
 from leafstudio.gui.main_window import MainWindow
@@ -27,7 +27,7 @@ def _cut_leaf(folder: Path) -> Path:
     rows = np.flatnonzero(truth.mask.any(axis=1))
     cut = truth.image_rgb[rows[0] + (rows[-1] - rows[0]) // 5 :]
     path = folder / "cut tip.png"
-    assert cv2.imwrite(str(path), cut[:, :, ::-1])
+    Image.fromarray(cut).save(path, dpi=(100, 100))  # a scale, so the border is the doubt
     return path
 
 
@@ -51,10 +51,8 @@ def test_a_doubtful_leaf_shows_a_badge_that_saves_and_goes(
     assert [w.code for w in load_leaf(target).warnings] == ["touches_border"]
     # A sure leaf hides the badge again.
     whole = tmp_path / "whole.png"
-    assert cv2.imwrite(
-        str(whole),
-        synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=1).image_rgb[:, :, ::-1],
-    )
+    image = synthesize_scan(LeafSpec(), ScanSpec(dpi=100), rng=1).image_rgb
+    Image.fromarray(image).save(whole, dpi=(100, 100))
     with qtbot.waitSignal(window.document.leaf_changed, timeout=60_000):
         assert window.open_scan(whole)
     qtbot.waitUntil(lambda: not panel.warnings.isVisible(), timeout=60_000)
