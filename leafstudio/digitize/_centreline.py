@@ -2,7 +2,8 @@
 
 :func:`_ridge` smooths the candidate's path, snaps it onto the distance ridge of a window of
 the leaf around it (:func:`_snap_to_ridge`), resamples it every pixel and reads the widths
-and the junction there. :func:`_base_line` extends the path's free end straight to the
+and the junction there (refined to the corner where the blade's margins leave the petiole's,
+:func:`_corner_junction`). :func:`_base_line` extends the path's free end straight to the
 tissue's edge (the **base**). :func:`_petiole_cut` cuts the petiole's tissue off the blade:
 the tissue connected to the centreline inside generous discs along it, behind the line
 across the centreline at the junction, plus the scraps the cut leaves hanging from it. All
@@ -19,6 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
+from scipy.optimize import least_squares
 
 from leafstudio.digitize._skeleton import (
     SKELETON_MAX_SIDE_PX,
@@ -30,6 +32,22 @@ from leafstudio.digitize._skeleton import (
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
+
+#: The corner fit of the junction (:func:`_corner_junction`) starts this many petiole widths
+#: before the estimate ...
+CORNER_BEFORE_WIDTHS = 1.0
+#: ... and ends where the width has grown this many times the estimate's width, or ...
+CORNER_GROWTH = 2.5
+#: ... this many petiole widths after the window's start, whichever comes first.
+CORNER_SPAN_WIDTHS = 8.0
+#: The width profile is a corner's when the fit's rms residual of the half-width (px) is at
+#: most this (a digital mask's widths are good to about a pixel) ...
+CORNER_NOISE_PX = 0.375
+#: ... or at most this many times that of a cubic, as many parameters, over the same window.
+CORNER_FIT_RATIO = 1.5
+#: Smallest rise of the half-width's slope at the corner (the sine of the margin's angle to
+#: the centreline, from the petiole's side to the blade's edge).
+CORNER_MIN_TURN = 0.1
 
 __all__ = [
     "_Centreline",
@@ -99,7 +117,7 @@ def _ridge(crop: NDArray[np.uint8], filled: NDArray[np.uint8], candidate: _Candi
         j = sec.junction
     else:  # the full-resolution profile is ambiguous: keep the working resolution's junction
         j = int(np.argmin(np.abs(s - candidate.section.length / candidate.scale)))
-    j = max(j, 1)
+    j = max(_corner_junction(widths, s, j), 1)
     return _Ridge(path=path, half=half, widths=widths, junction=j, window=window, lo=lo, hi=hi)
 
 
@@ -179,6 +197,103 @@ def _petiole_cut(
     petiole_crop = np.zeros(crop.shape, dtype=bool)
     petiole_crop[lo[0] : hi[0], lo[1] : hi[1]] = petiole_win
     return junction, tangent, petiole_crop
+
+
+def _corner_half_width(
+    x_px: FloatArray, r0_px: float, side_rad: float, edge_rad: float
+) -> FloatArray:
+    """Distance to the margin from the centreline ``x_px`` past the corner of a blade base.
+
+    Each margin is the petiole's side, at ``side_rad`` to the centreline, up to the corner
+    ``r0_px`` off the centreline at ``x = 0``, then the blade's edge at ``edge_rad``: the
+    distance follows the side, then the corner itself (an arc: the inscribed disc touches
+    the corner, whatever the blade's outline), then the edge.
+    """
+    on_side = r0_px * math.cos(side_rad) + x_px * math.sin(side_rad)
+    on_edge = r0_px * math.cos(edge_rad) + x_px * math.sin(edge_rad)
+    at_corner = np.sqrt(r0_px * r0_px + x_px * x_px)
+    out: FloatArray = np.where(
+        x_px <= r0_px * math.tan(side_rad),
+        on_side,
+        np.where(x_px >= r0_px * math.tan(edge_rad), on_edge, at_corner),
+    )
+    return out
+
+
+def _corner_window(widths: FloatArray, s: FloatArray, c: int, w_pet: float) -> tuple[int, int]:
+    """The stretch of the profile the corner fit around index ``c`` reads: ``[a, b]``."""
+    a = int(np.searchsorted(s, s[c] - CORNER_BEFORE_WIDTHS * w_pet))
+    grown = np.flatnonzero(widths[a:] >= CORNER_GROWTH * float(widths[c]))
+    b = a + int(grown[0]) if grown.size else widths.size - 1
+    b = min(b, int(np.searchsorted(s, s[a] + CORNER_SPAN_WIDTHS * w_pet)), widths.size - 1)
+    return a, b
+
+
+def _corner_fit(x: FloatArray, half: FloatArray, starts: list[FloatArray]) -> FloatArray | None:
+    """Least-squares corner ``(s0, r0, side, edge)`` of a half-width profile; None if poor.
+
+    Poor: the rms residual is over both :data:`CORNER_NOISE_PX` and
+    :data:`CORNER_FIT_RATIO` times a cubic's (the widening is smooth, not a corner), or the
+    edge does not leave the side by :data:`CORNER_MIN_TURN`, or the corner is at the end of
+    the window.
+    """
+    best: Any = None
+    for p0 in starts:
+        r_start = float(p0[1])
+        lower = [x[0], 0.2 * r_start, -0.6, -0.2]
+        upper = [x[-1], 3.0 * r_start + 1.0, 1.2, 1.5]
+        fit = least_squares(
+            lambda p: _corner_half_width(x - p[0], p[1], p[2], p[3]) - half,
+            np.clip(p0, lower, upper),
+            bounds=(lower, upper),
+        )
+        if best is None or fit.cost < best.cost:
+            best = fit
+    rms = math.sqrt(2.0 * float(best.cost) / x.size)
+    centred = x - x.mean()
+    cubic = np.polyval(np.polyfit(centred, half, 3), centred) - half
+    smooth = rms > max(CORNER_NOISE_PX, CORNER_FIT_RATIO * float(np.sqrt(np.mean(cubic**2))))
+    s0, _, side, edge = (float(v) for v in best.x)
+    no_turn = math.sin(edge) - math.sin(side) < CORNER_MIN_TURN
+    if smooth or no_turn or not x[1] <= s0 <= x[-2]:
+        return None
+    return np.asarray(best.x, dtype=np.float64)
+
+
+def _corner_junction(widths: FloatArray, s: FloatArray, j: int) -> int:
+    """The junction refined to the corner where the blade's margins leave the petiole's.
+
+    Seen along the centreline, the inscribed disc's half-width follows the petiole's sides,
+    then turns round the corner (an arc about it, of its distance ``r0`` to the centreline),
+    then follows the blade's edges: :func:`_corner_half_width`, fitted by least squares over
+    a window from :data:`CORNER_BEFORE_WIDTHS` petiole widths before ``j`` to where the
+    width has grown :data:`CORNER_GROWTH` times. The fit is repeated once on the window
+    around its own corner, so the result is the profile's, not where ``j`` fell on it. A wedge
+    (cuneate) base and the steep margin of a rounded one both meet the petiole at a corner;
+    a base that curves away gradually has none (the fit is poor, see :func:`_corner_fit`),
+    and then ``j`` is kept, as it is when the window is too short to fit.
+
+    The widths are read off the distance map dilated by a pixel, which reads a rising
+    profile about a pixel ahead: the corner found is moved one pixel on along the path.
+    """
+    w_pet = float(np.median(widths[: j + 1]))
+    c, p, s0 = j, None, float(s[j])
+    for _ in range(2):
+        a, b = _corner_window(widths, s, c, w_pet)
+        if b - a < 8:
+            return j
+        x, half = s[a : b + 1], (widths[a : b + 1] + 1.0) / 2.0
+        if p is None:
+            at = x[0] + np.array([0.35, 0.65]) * (x[-1] - x[0])
+            starts = [np.array([t, np.interp(t, x, half), 0.1, 0.6]) for t in at]
+        else:
+            starts = [p]
+        p = _corner_fit(x, half, starts)
+        if p is None:
+            return j
+        s0 = float(p[0])
+        c = int(np.argmin(np.abs(s - s0)))
+    return int(np.argmin(np.abs(s - (s0 + 1.0))))
 
 
 def _resample(points: FloatArray, step: float) -> FloatArray:

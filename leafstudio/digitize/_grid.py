@@ -12,7 +12,7 @@ minor line spacing (:func:`_minor_multiple`); the two axes are then merged
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Final
 
 import cv2
@@ -21,6 +21,16 @@ import scipy.fft
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from leafstudio.digitize._grid_coherent import evenly_spaced, faint_axis
+from leafstudio.digitize._grid_harmonics import MIN_PERIOD_PX as _MIN_PERIOD_PX
+from leafstudio.digitize._grid_harmonics import (
+    _fundamental,
+    _jpeg_bins,
+    _minor_multiple,
+    _power_near,
+    _refine,
+)
+
 __all__ = [
     "GridDetection",
     "_detect_grid",
@@ -28,9 +38,11 @@ __all__ = [
 
 _MAX_LINES: Final[int] = 300  # rows (and columns) whose spectra are averaged
 _MIN_SNR: Final[float] = 12.0  # a spectral peak this far above its neighbourhood is real
-_MIN_PERIOD_PX: Final[float] = 2.5
 _PRECHECK_LINES: Final[int] = 32  # rows (and columns) of the first look for a grid
 _PRECHECK_SNR: Final[float] = 6.0  # a peak this strong in them is worth a proper look
+_FAINT_LINES: Final[int] = 128  # evenly spaced rows (and columns) of the coherent search
+_FAINT_AGREE: Final[float] = 0.01  # the two axes' minor periods agree this well
+_FAINT_TILT_AGREE: Final[float] = 0.015  # ... and their tilts (tangents) this well
 
 
 @dataclass(frozen=True)
@@ -73,11 +85,29 @@ def _detect_grid(
     height, width = array.shape[:2]
     if leaf is not None and leaf.shape != (height // factor, width // factor):
         raise ValueError(f"leaf mask shape {leaf.shape} != image {(height, width)} / {factor}")
+    # A grid with heavier lines seen along one axis only is checked against the faint search
+    # (which needs both axes to agree) before it is believed.
     # A plain background (the common case) shows no strong spectral peak even in a few lines:
     # look at those first, and measure the spectrum properly only when something is there.
     rough = _LeafRim.of(leaf, (height, width), exact=False, factor=factor)
-    if not any(_has_peak(_Lines(array, rough, axis), _PRECHECK_LINES) for axis in ("rows", "cols")):
-        return None
+    strong = None
+    if any(_has_peak(_Lines(array, rough, axis), _PRECHECK_LINES) for axis in ("rows", "cols")):
+        strong = _detect_strong(array, leaf, factor)
+    if strong is not None and strong.major_multiple is not None and strong.axes == "both":
+        return strong
+    faint = _detect_faint(array, rough)
+    if faint is not None and (
+        strong is None or strong.major_multiple is None or faint.major_multiple is not None
+    ):
+        return faint
+    return strong
+
+
+def _detect_strong(
+    array: NDArray[Any], leaf: NDArray[np.bool_] | None, factor: int
+) -> GridDetection | None:
+    """The grid from the averaged power spectra of the rows and of the columns."""
+    height, width = array.shape[:2]
     rim = _LeafRim.of(leaf, (height, width), factor=factor)
     found: list[tuple[GridDetection, str]] = []
     for name in ("rows", "cols"):
@@ -215,6 +245,12 @@ class _Lines:
     def length(self) -> int:
         return int(self.image.shape[1 if self.axis == "rows" else 0])
 
+    def raw(self, index: NDArray[np.intp]) -> NDArray[Any]:
+        """Lines ``index`` as they are, shape ``(len(index), length[, 3])``."""
+        if self.axis == "rows":
+            return self.image[index]
+        return self.image[:, index].swapaxes(0, 1)
+
     def read(self, index: NDArray[np.intp]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """The darkest channel of lines ``index``, and where they show paper.
 
@@ -305,10 +341,6 @@ def _mean_power_spectrum(rows: NDArray[np.float64], keep: NDArray[np.bool_]) -> 
     return spectrum
 
 
-def _jpeg_bins(nfft: int) -> list[float]:
-    return [nfft * m / 16.0 for m in range(1, 8)]
-
-
 def _spectral_peaks(
     spectrum: NDArray[np.float64], nfft: int, length: int, *, min_snr: float = _MIN_SNR
 ) -> list[tuple[float, float, float]]:
@@ -338,103 +370,52 @@ def _spectral_peaks(
     return peaks[:16]
 
 
-def _refine(spectrum: NDArray[np.float64], k: int) -> float:
-    """Sub-bin peak position by a parabola through the log power at k-1, k, k+1."""
-    y0, y1, y2 = np.log(np.maximum(spectrum[k - 1 : k + 2], 1e-300))
-    denominator = y0 - 2.0 * y1 + y2
-    if denominator >= 0:
-        return float(k)
-    return float(k + 0.5 * (y0 - y2) / denominator)
-
-
-def _fundamental(
-    peaks: list[tuple[float, float, float]],
-) -> tuple[float | None, list[tuple[int, float, float]]]:
-    """The largest frequency whose multiples explain (nearly) all peaks, refined by least squares.
-
-    Returns the fundamental (in bins) and the explained peaks as ``(harmonic, bin, weight)``.
-    """
-    weights = [math.log(p[2]) for p in peaks]
-    total = sum(weights)
-    best = _best_base(peaks, weights, total)
-    if best is None or best[0] < 0.6 * total:
-        return None, []
-    base = best[1]
-    explained = [
-        (round(freq / base), freq, weight)
-        for (freq, _, _), weight in zip(peaks, weights, strict=True)
-        if _is_harmonic(freq, base)
-    ]
-    numerator = sum(w * m * f for m, f, w in explained)
-    denominator = sum(w * m * m for m, _, w in explained)
-    return numerator / denominator, explained
-
-
-def _is_harmonic(freq: float, base: float) -> bool:
-    """Whether ``freq`` lies on a multiple (>= 1) of ``base``, to a bin or 0.4 %."""
-    m = round(freq / base)
-    return m >= 1 and abs(freq - m * base) <= max(1.0, 0.004 * freq)
-
-
-def _best_base(
-    peaks: list[tuple[float, float, float]], weights: list[float], total: float
-) -> tuple[float, float] | None:
-    """``(score, fundamental)`` of the best-explaining candidate of at least 2 bins.
-
-    The candidates (each peak over 1 .. 12) are tried from the largest down; the score of
-    one is the weight of the peaks on its multiples, and the first to explain 90 % of
-    ``total`` wins at once; else the first of the highest score.
-    """
-    best: tuple[float, float] | None = None  # (score, fundamental)
-    candidates = sorted({p[0] / m for p in peaks for m in range(1, 13)}, reverse=True)
-    for base in candidates:
-        if base < 2.0:
-            break
-        score = 0.0
-        for (freq, _, _), weight in zip(peaks, weights, strict=True):
-            if _is_harmonic(freq, base):
-                score += weight
-        if best is None or score > best[0] + 1e-9:
-            best = (score, base)
-        if score >= 0.9 * total:
-            return (score, base)
-    return best
-
-
-def _minor_multiple(power: dict[int, float]) -> int:
-    """Which harmonic of the pattern's fundamental is the minor line spacing.
-
-    First, heavier lines every 5 or 10 minor lines: harmonic 5 (then 10) of the pattern is
-    the minor spacing if it stands out as a tooth, 3x above both neighbouring harmonics (5 is
-    tried first, so the second harmonic of 1 mm lines on a 5 mm pattern is not taken for
-    0.5 mm lines). Otherwise the finest lines are the harmonic ``r`` (1 for a plain grid, or
-    2) that is at least half the strongest and above which only multiples of ``r`` stay
-    strong (every other harmonic under half of ``r``'s); failing that, the strongest.
-    """
-    top = max(power.values())
-    for r in (5, 10):
-        if r not in power or r - 1 not in power or r + 1 not in power:
-            continue
-        tooth = power[r]
-        if tooth >= 0.05 * top and tooth >= 3.0 * max(power[r - 1], power[r + 1]):
-            return r
-    for r in (1, 2):
-        if r not in power or power[r] < 0.5 * top:
-            continue
-        others = [p for m, p in power.items() if m > r and m % r != 0]
-        if not others or max(others) < 0.5 * power[r]:
-            return r
-    return max(power, key=lambda m: power[m])
-
-
-def _power_near(spectrum: NDArray[np.float64], freq: float) -> float:
-    k = round(freq)
-    lo, hi = max(k - 1, 0), min(k + 2, len(spectrum))
-    return float(spectrum[lo:hi].max()) if hi > lo else 0.0
-
-
 def _snr_near(spectrum: NDArray[np.float64], freq: float) -> float:
     k = round(freq)
     width = max(15, 2 * (len(spectrum) // 200) + 1)
     lo, hi = max(k - width, 0), min(k + width + 1, len(spectrum))
     return _power_near(spectrum, freq) / max(float(np.median(spectrum[lo:hi])), 1e-300)
+
+
+# --------------------------------------------------------------------------------------------
+# Faint grids: the coherent spectrum
+
+
+def _detect_faint(array: NDArray[Any], rim: _LeafRim) -> GridDetection | None:
+    """A grid too faint for the averaged power spectra, seen alike along rows and columns.
+
+    Each axis is read from the coherent spectrum of :data:`_FAINT_LINES` evenly spaced lines
+    (:func:`~leafstudio.digitize._grid_coherent.faint_axis`); graph paper has lines both
+    ways, so both axes must find the same minor period (:data:`_FAINT_AGREE`; where one
+    finds half the other's, it took the minor lines' second harmonic for them) and the same
+    tilt (:data:`_FAINT_TILT_AGREE`: the rows' lines drift one way as the columns' drift
+    the other). The columns are searched only when the rows found a grid.
+    """
+    found: list[GridDetection] = []
+    tilts: list[float] = []
+    for axis in ("rows", "cols"):
+        lines = _Lines(array, rim, axis)
+        index, stride = evenly_spaced(lines.count, _FAINT_LINES)
+        reading = faint_axis(lines.raw(index), rim.usable(index, axis), stride)
+        if reading is None:
+            return None
+        minor, multiple, snr, tilt = reading
+        tilts.append(tilt)
+        found.append(
+            GridDetection(
+                minor_period_px=minor,
+                major_multiple=multiple,
+                pattern_period_px=minor * (multiple or 1),
+                snr=snr,
+                axes=axis,
+            )
+        )
+    rows, cols = sorted(found, key=lambda d: d.minor_period_px)
+    if abs(cols.minor_period_px / rows.minor_period_px - 2.0) <= 2.0 * _FAINT_AGREE:
+        # One axis took the minor lines' second harmonic for them: the other is right.
+        rows = replace(cols, axes=rows.axes, snr=rows.snr)
+    if abs(rows.minor_period_px / cols.minor_period_px - 1.0) > _FAINT_AGREE:
+        return None
+    if abs(tilts[0] + tilts[1]) > _FAINT_TILT_AGREE:
+        return None
+    return _both_axes(rows, cols)

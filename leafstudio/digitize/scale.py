@@ -348,6 +348,10 @@ def detect_grid(
     All this runs only after a first look at 32 rows and 32 columns finds some spectral
     peak 6x above the median (a grid's peaks stand as high in a few lines as in many, only
     the noise floor is rougher): a plain background, the common case, costs only that look.
+    When that finds no grid with heavier lines seen along both axes, a fallback search for
+    faint graph paper sums evenly spaced rows' (then columns') spectra with their phases
+    (:mod:`leafstudio.digitize._grid_coherent`) and believes a grid only where rows and
+    columns agree on its period and tilt.
 
     Parameters
     ----------

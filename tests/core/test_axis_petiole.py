@@ -64,7 +64,7 @@ def test_tulip_tree_axis_runs_base_to_tip(lm2: list[LeafModel], leaf: str) -> No
     # the end of the scrap of petiole the segmentation keeps), not a lobe
     length = float(np.hypot(*true_axis))
     assert np.hypot(*np.subtract(marks.junction_px, truth["base"])) < 0.07 * length
-    assert model.warnings == ()
+    assert [w.code for w in model.warnings] == ["no_scale"]  # sure of the axis; no scale
 
 
 # Hand-made reference for leafarea__A1-01.jpeg (100 dpi): the two leaves' brown petiole
