@@ -157,6 +157,25 @@ def load_corrections(path: str) -> LeafModel:
     return model
 
 
+def _failure(error: Exception, scan: str, corrections_path: str | None) -> str:
+    """One line saying why `scan` failed, naming it (and the corrections file, if theirs)."""
+    message = str(error)
+    if isinstance(error, CorrectionsMismatchError):
+        message = f"{corrections_path}: {message}"
+    if Path(scan).name not in message:
+        message = f"{scan}: {message}"
+    return message.splitlines()[0]
+
+
+def _corrected_model(corrections_path: str | None, all_leaves: bool) -> LeafModel | None:
+    """The model whose corrections ``--corrections`` names, or None (ValueError if unusable)."""
+    if corrections_path is None:
+        return None
+    if all_leaves:
+        raise ValueError("--corrections: corrects one leaf; it can't go with --all")
+    return load_corrections(corrections_path)
+
+
 def check_options(
     dpi: float | None,
     px_per_cm: float | None,
@@ -218,9 +237,7 @@ def run_digitize(
     err = sys.stderr if stderr is None else stderr
     try:
         check_options(dpi, px_per_cm, tolerance_mm, reference_square_cm)
-        if corrections_path is not None and all_leaves:
-            raise ValueError("--corrections: corrects one leaf; it can't go with --all")
-        corrected = None if corrections_path is None else load_corrections(corrections_path)
+        corrected = _corrected_model(corrections_path, all_leaves)
     except (ValueError, OSError) as error:
         print(f"leafstudio digitize: {error}", file=err)
         return 2
@@ -259,12 +276,7 @@ def run_digitize(
             failed += 1
             if show_progress:
                 print(file=err)
-            message = str(error)
-            if isinstance(error, CorrectionsMismatchError):
-                message = f"{corrections_path}: {message}"
-            if Path(scan).name not in message:
-                message = f"{scan}: {message}"
-            print(f"leafstudio digitize: {message.splitlines()[0]}", file=err)
+            print(f"leafstudio digitize: {_failure(error, scan, corrections_path)}", file=err)
     if show_progress:
         print(file=err)
     if csv_path is not None:

@@ -48,6 +48,7 @@ Scale
 
 from __future__ import annotations
 
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -154,8 +155,6 @@ class LeafModel:
     corrections: Corrections | None = None
 
     def __post_init__(self) -> None:
-        if self.corrections is not None and not isinstance(self.corrections, Corrections):
-            raise ValueError(f"corrections: must be Corrections, got {self.corrections!r}")
         warnings = tuple(self.warnings)
         if not all(isinstance(w, LeafWarning) for w in warnings):
             raise ValueError("warnings: must be LeafWarning objects")
@@ -170,7 +169,7 @@ class LeafModel:
         tex = tex.copy()
         tex.flags.writeable = False
         object.__setattr__(self, "texture_rgba", tex)
-        checks: tuple[tuple[str, type], ...] = (
+        checks: tuple[tuple[str, type | types.UnionType], ...] = (
             ("mesh", LaminaMesh),
             ("petiole", Petiole),
             ("measurements", Measurements),
@@ -179,10 +178,12 @@ class LeafModel:
             ("landmarks", Landmarks),
             ("frame", LeafFrame),
             ("motion", MotionParams),
+            ("corrections", Corrections | None),
         )
         for name, kind in checks:
             if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name}: must be a {kind.__name__}, got {getattr(self, name)!r}")
+                what = getattr(kind, "__name__", str(kind))
+                raise ValueError(f"{name}: must be a {what}, got {getattr(self, name)!r}")
         if (self.measurements.unit == "cm") != self.scale.known:
             raise ValueError("measurements must be in cm exactly when the scale is known")
         if self.scale.known and self.scale.px_per_cm != self.frame.px_per_cm:
