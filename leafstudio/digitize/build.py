@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
 from leafstudio.digitize.corrections import corrected_region
 from leafstudio.digitize.doubt import region_warnings
+from leafstudio.digitize.landmark_moves import moved_split
 from leafstudio.digitize.petiole import split_component, split_petiole
 from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
@@ -153,7 +154,14 @@ def build_leaf(
             )
 
         model = _model_from_region(
-            scan, factor, region, scale_job, pool, tolerance_mm=tolerance_mm, motion=motion
+            scan,
+            factor,
+            region,
+            scale_job,
+            pool,
+            tolerance_mm=tolerance_mm,
+            motion=motion,
+            landmarks_scan=None if corrections is None else corrections.landmarks_px,
         )
         report(0.9, "model")
     report(1.0, "built")
@@ -403,6 +411,7 @@ def _model_from_region(
     *,
     tolerance_mm: float | None,
     motion: MotionParams | None,
+    landmarks_scan: dict[str, tuple[float, float]] | None = None,
 ) -> LeafModel:
     """The leaf model of one region found at working ``factor``: its stages, scheduled.
 
@@ -411,7 +420,8 @@ def _model_from_region(
     comes from ``scale_job()``, asked for before the texture is queued in ``pool`` (made
     there when the region is one piece: it needs only the leaf's tissue, which is then all of
     the region); what the other thread has not started when this one is done with the
-    geometry is made here (:meth:`_Stealable.steal`).
+    geometry is made here (:meth:`_Stealable.steal`). ``landmarks_scan`` are landmarks the
+    user moved (scan pixels, :func:`~leafstudio.digitize.landmark_moves.moved_split`).
     """
     # Work on the leaf's neighbourhood, not the whole page.
     (r0, c0, r1, c1), tissue = _neighbourhood(region)
@@ -437,6 +447,8 @@ def _model_from_region(
         split = split_component(region.crop_mask, region.crop_filled, origin, tissue.shape)
     else:
         split = split_petiole(tissue)
+    if landmarks_scan:
+        split = moved_split(split, landmarks_scan, factor, (r0, c0))
     leaf = split.blade_mask | split.petiole_mask
     scale: ScaleEstimate | None = None
     if tolerance_mm is not None:  # the tolerance is in mm: the scale is needed now

@@ -114,3 +114,84 @@ def test_stroke_polygon_is_the_brushed_area() -> None:
     assert abs(area - (100 * 10 + np.pi * 25)) < 0.01 * area
     with pytest.raises(ValueError, match="radius_px"):
         stroke_polygon([[0.0, 0.0]], 0.0)
+
+
+# -- moved landmarks, through the whole build --------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def sample_build():  # type: ignore[no-untyped-def]
+    from leafstudio.digitize.build import build_leaf
+    from leafstudio.paths import samples_dir
+
+    path = samples_dir() / "cornus_sample_scan.png"
+    return path, build_leaf(path)
+
+
+def test_a_moved_tip_sets_the_midrib_and_the_blade_length(sample_build) -> None:  # type: ignore[no-untyped-def]
+    from leafstudio.digitize.build import build_leaf
+
+    path, plain = sample_build
+    junction = np.asarray(plain.landmarks.junction_px)
+    tip = np.asarray(plain.landmarks.tip_px)
+    new_tip = junction + 0.7 * (tip - junction) + np.array([5.0, -8.0])
+    moved = build_leaf(
+        path, corrections=Corrections(plain.source.size_px, landmarks_px={"tip": tuple(new_tip)})
+    )
+    assert np.allclose(moved.landmarks.tip_px, new_tip, atol=1e-6)
+    expected_cm = float(np.hypot(*(new_tip - np.asarray(moved.landmarks.junction_px))))
+    expected_cm /= moved.scale.px_per_cm
+    assert moved.measurements.blade_length == pytest.approx(expected_cm, rel=1e-6)
+    assert moved.measurements.blade_length < 0.75 * plain.measurements.blade_length
+    # The rest of the leaf is the digitizer's: the same tissue, petiole and junction.
+    assert moved.measurements.tissue_area == plain.measurements.tissue_area
+    assert moved.measurements.petiole_length == pytest.approx(plain.measurements.petiole_length)
+
+
+def test_a_moved_junction_and_base_make_the_petiole(sample_build) -> None:  # type: ignore[no-untyped-def]
+    from leafstudio.digitize.build import build_leaf
+
+    path, plain = sample_build
+    line = np.asarray(plain.landmarks.petiole_centreline_px)
+    assert len(line) > 20
+    # The junction put back a quarter of the way down the petiole: the petiole is shorter
+    # by about that stretch of its centreline.
+    quarter = len(line) * 3 // 4
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+    moved = build_leaf(
+        path,
+        corrections=Corrections(
+            plain.source.size_px, landmarks_px={"junction": tuple(line[quarter])}
+        ),
+    )
+    expected_cm = arc[quarter] / plain.scale.px_per_cm
+    assert moved.measurements.petiole_length == pytest.approx(expected_cm, abs=0.05)
+    assert np.allclose(moved.landmarks.junction_px, line[quarter], atol=1e-6)
+    # The base moved to the junction: no petiole left.
+    flat = build_leaf(
+        path,
+        corrections=Corrections(
+            plain.source.size_px,
+            landmarks_px={"base": plain.landmarks.junction_px},
+        ),
+    )
+    assert not flat.petiole.present and flat.measurements.petiole_length == 0.0
+
+
+def test_moving_the_axis_clears_its_doubt(scans_dir) -> None:  # type: ignore[no-untyped-def]
+    """The palmate dabasler leaf: the user sets base and tip where the veins say."""
+    from leafstudio.digitize.build import build_leaf
+
+    path = scans_dir / "dabasler__167_12453_A.jpeg"
+    plain = build_leaf(path)
+    base, tip = (1833.0, 650.0), (1630.0, 2505.0)  # read by hand from the scan
+    fixed = build_leaf(
+        path, corrections=Corrections(plain.source.size_px, landmarks_px={"base": base, "tip": tip})
+    )
+    assert "axis_uncertain" not in [w.code for w in fixed.warnings]
+    axis = np.asarray(fixed.frame.axis_px)
+    hand = np.subtract(tip, base) / np.hypot(*np.subtract(tip, base))
+    assert float(axis @ hand) > np.cos(np.radians(1.0))
+    assert fixed.measurements.blade_length == pytest.approx(
+        float(np.hypot(*np.subtract(tip, base))) / fixed.scale.px_per_cm, rel=1e-3
+    )
