@@ -44,7 +44,10 @@ from leafstudio.motion import MotionParams
 from leafstudio.paths import samples_dir
 from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
-SAMPLE_MODEL = samples_dir() / "cornus_sample_leaf.json"
+#: Version-1 model files kept as they were written (the sample leaf as first shipped, with
+#: its texture beside it): format 1 must keep loading.
+VERSION_1_DIR = Path(__file__).resolve().parents[1] / "data" / "version1"
+V1_MODEL = VERSION_1_DIR / "cornus_sample_leaf.json"
 FORK = multiprocessing.get_context("fork")
 
 
@@ -114,10 +117,10 @@ def test_digitize_into_the_scans_folder_deletes_none_of_the_users_files(
 
 
 def test_resaving_a_version_1_model_keeps_the_texture_its_copies_use(tmp_path: Path) -> None:
-    v1 = json.loads(SAMPLE_MODEL.read_text())
+    v1 = json.loads(V1_MODEL.read_text())
     assert v1["version"] == 1
     texture_name = v1["texture"]["path"]
-    shutil.copy(SAMPLE_MODEL.with_name(texture_name), tmp_path / texture_name)
+    shutil.copy(V1_MODEL.with_name(texture_name), tmp_path / texture_name)
     v1["source"]["path"] = None
     for name in ("oak.json", "backup.json"):  # a copy of the model sharing its texture
         (tmp_path / name).write_text(json.dumps(v1))
@@ -194,8 +197,8 @@ def test_the_default_model_is_one_self_contained_version_2_file(
 
 
 def test_version_1_models_load_both_forms(small_model: LeafModel, tmp_path: Path) -> None:
-    model = load_leaf(SAMPLE_MODEL)  # the two-file form shipped with the package
-    assert json.loads(SAMPLE_MODEL.read_text())["version"] == 1
+    model = load_leaf(V1_MODEL)  # the two-file form the package first shipped
+    assert json.loads(V1_MODEL.read_text())["version"] == 1
     assert model.texture_rgba.shape[2] == 4
     save_leaf(small_model, tmp_path / "v2.json")
     doc = json.loads((tmp_path / "v2.json").read_text())
@@ -618,3 +621,18 @@ def test_a_duplicate_key_in_a_real_model_is_refused(small_model: LeafModel, tmp_
     (tmp_path / "leaf.json").write_text(text)
     with pytest.raises(LeafModelError, match="duplicate key 'helix_coupling'"):
         load_leaf(tmp_path / "leaf.json")
+
+
+def test_every_version_1_file_of_the_suite_loads_and_resaves_as_version_3(tmp_path: Path) -> None:
+    files = sorted(VERSION_1_DIR.glob("*.json"))
+    assert files  # the folder holds the suite's version-1 models
+    for path in files:
+        assert json.loads(path.read_text())["version"] == 1, path.name
+        old = load_leaf(path)
+        assert old.corrections is None
+        save_leaf(old, tmp_path / path.name)
+        assert json.loads((tmp_path / path.name).read_text())["version"] == 3
+        new = load_leaf(tmp_path / path.name)
+        assert new.measurements == old.measurements and new.motion == old.motion
+        np.testing.assert_array_equal(new.texture_rgba, old.texture_rgba)
+        np.testing.assert_array_equal(new.mesh.vertices_cm, old.mesh.vertices_cm)
