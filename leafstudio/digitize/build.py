@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
-from leafstudio.digitize.corrections import corrected_region
+from leafstudio.digitize.corrections import corrected_region, edited_outline
 from leafstudio.digitize.doubt import region_warnings
 from leafstudio.digitize.landmark_moves import moved_split
 from leafstudio.digitize.petiole import split_component, split_petiole
@@ -162,6 +162,7 @@ def build_leaf(
             tolerance_mm=tolerance_mm,
             motion=motion,
             landmarks_scan=None if corrections is None else corrections.landmarks_px,
+            outline_scan=None if corrections is None else corrections.outline_px,
         )
         report(0.9, "model")
     report(1.0, "built")
@@ -412,6 +413,7 @@ def _model_from_region(
     tolerance_mm: float | None,
     motion: MotionParams | None,
     landmarks_scan: dict[str, tuple[float, float]] | None = None,
+    outline_scan: NDArray[np.float64] | None = None,
 ) -> LeafModel:
     """The leaf model of one region found at working ``factor``: its stages, scheduled.
 
@@ -421,7 +423,9 @@ def _model_from_region(
     there when the region is one piece: it needs only the leaf's tissue, which is then all of
     the region); what the other thread has not started when this one is done with the
     geometry is made here (:meth:`_Stealable.steal`). ``landmarks_scan`` are landmarks the
-    user moved (scan pixels, :func:`~leafstudio.digitize.landmark_moves.moved_split`).
+    user moved (scan pixels, :func:`~leafstudio.digitize.landmark_moves.moved_split`),
+    ``outline_scan`` the outer outline as the user edited it (it replaces the simplified one:
+    :func:`~leafstudio.digitize.corrections.edited_outline`).
     """
     # Work on the leaf's neighbourhood, not the whole page.
     (r0, c0, r1, c1), tissue = _neighbourhood(region)
@@ -459,6 +463,8 @@ def _model_from_region(
         tolerance_mm=tolerance_mm,
         px_per_cm=None if scale is None else geometric_px_per_cm(scale, split, factor) / factor,
     )
+    if outline_scan is not None:
+        outline = edited_outline(outline, outline_scan, factor, (r0, c0))
     vertices_px, triangles = triangulate_lamina(outline.polygon)
     outer = leaf_outline(leaf)
     # What the other thread has not started yet is done here.

@@ -11,16 +11,26 @@ is corrected at its own resolution by dividing them by the working factor.
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import shapely
+import shapely.geometry
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.digitize.imaging import fill_holes
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError
+from leafstudio.geometry.outline import SimplifiedOutline
 from leafstudio.model.corrections import Corrections
 
-__all__ = ["corrected_mask", "corrected_region", "polygon_mask", "stroke_polygon"]
+__all__ = [
+    "corrected_mask",
+    "corrected_region",
+    "edited_outline",
+    "polygon_mask",
+    "stroke_polygon",
+]
 
 #: Fixed-point bits OpenCV's polygon fill is given (sub-pixel vertices, 1/16 px).
 _SHIFT = 4
@@ -58,8 +68,15 @@ def polygon_mask(
 def corrected_mask(
     mask: NDArray[np.bool_], corrections: Corrections, factor: int = 1
 ) -> NDArray[np.bool_]:
-    """`mask` (``(H, W)`` leaf tissue) with the exclusions and strokes applied, a new array."""
+    """`mask` (``(H, W)`` leaf tissue) with the corrections applied, a new array.
+
+    An edited outline comes first: the tissue is what it encloses, less the holes the mask
+    had there; then the exclusions; then the strokes in the order they were painted.
+    """
     out = mask.copy()
+    if corrections.outline_px is not None:
+        holes = fill_holes(mask) & ~mask
+        out = polygon_mask(corrections.outline_px, out.shape, factor) & ~holes
     for region in corrections.exclusions_px:
         out &= ~polygon_mask(region, out.shape, factor)
     for stroke in corrections.strokes:
@@ -96,7 +113,7 @@ def corrected_region(region: LeafRegion, corrections: Corrections, factor: int =
     NoLeafFoundError
         When the corrections leave no leaf pixel.
     """
-    if not corrections.changes_mask:
+    if not corrections.changes_mask and corrections.outline_px is None:
         return region
     mask = corrected_mask(region.mask, corrections, factor)
     added = np.zeros_like(mask)
@@ -149,3 +166,44 @@ def stroke_polygon(points_px: ArrayLike, radius_px: float) -> NDArray[np.float64
     area = path.buffer(float(radius_px), quad_segs=8)
     ring = np.asarray(area.exterior.coords, dtype=np.float64)[:-1]
     return ring
+
+
+def edited_outline(
+    outline: SimplifiedOutline, outline_scan: ArrayLike, factor: int, origin_px: tuple[int, int]
+) -> SimplifiedOutline:
+    """`outline` with its exterior replaced by the user's edited one (scan pixels).
+
+    The holes of `outline` that lie inside the new exterior are kept; the ring is oriented
+    counter-clockwise like the digitizer's.
+
+    Parameters
+    ----------
+    outline : SimplifiedOutline
+        The digitizer's, in the pixels of the working copy's box at `origin_px`.
+    outline_scan : array_like, shape (M, 2)
+        The edited exterior, ``(row, col)`` scan pixels, no repeated closing point.
+    factor : int
+        The working copy's reduction from the scan.
+    origin_px : (row, col)
+        The box's first pixel in the working copy.
+
+    Raises
+    ------
+    ValueError
+        When the edited outline crosses itself or encloses no area.
+    """
+    points = np.asarray(outline_scan, dtype=np.float64)
+    local = (points - 0.5 * (factor - 1)) / factor - np.asarray(origin_px, dtype=np.float64)
+    exterior = shapely.Polygon(local)
+    if not exterior.is_valid or exterior.area <= 0:
+        raise ValueError("the edited outline crosses itself or encloses no area")
+    holes = [ring for ring in outline.holes_px if exterior.contains(shapely.Polygon(ring))]
+    polygon = shapely.geometry.polygon.orient(shapely.Polygon(local, holes), 1.0)
+    return dataclasses.replace(
+        outline,
+        polygon=polygon,
+        exterior_px=np.asarray(polygon.exterior.coords, dtype=np.float64)[:-1],
+        holes_px=tuple(
+            np.asarray(ring.coords, dtype=np.float64)[:-1] for ring in polygon.interiors
+        ),
+    )

@@ -195,3 +195,36 @@ def test_moving_the_axis_clears_its_doubt(scans_dir) -> None:  # type: ignore[no
     assert fixed.measurements.blade_length == pytest.approx(
         float(np.hypot(*np.subtract(tip, base))) / fixed.scale.px_per_cm, rel=1e-3
     )
+
+
+def test_an_edited_outline_is_the_blade_outline(sample_build) -> None:  # type: ignore[no-untyped-def]
+    from leafstudio.digitize.build import build_leaf
+    from leafstudio.geometry.mesh import triangle_areas
+
+    path, plain = sample_build
+    polygon = np.asarray(plain.landmarks.polygon_px)
+    # Delete three vertices (one every third of the way round) and pull one out by 15 px.
+    keep = np.ones(len(polygon), bool)
+    keep[[len(polygon) // 6, len(polygon) // 2, 5 * len(polygon) // 6]] = False
+    edited = polygon[keep].copy()
+    centre = edited.mean(axis=0)
+    away = edited[3] - centre
+    edited[3] += 15.0 * away / np.hypot(*away)
+    moved = build_leaf(path, corrections=Corrections(plain.source.size_px, outline_px=edited))
+    assert len(moved.landmarks.polygon_px) == len(polygon) - 3
+    assert np.allclose(np.sort(moved.landmarks.polygon_px, axis=0), np.sort(edited, axis=0))
+    # A valid mesh: every triangle has area, every vertex is used, interior vertices kept.
+    areas = triangle_areas(moved.mesh.vertices_cm[:, [0, 2]], moved.mesh.triangles)
+    before = triangle_areas(plain.mesh.vertices_cm[:, [0, 2]], plain.mesh.triangles)
+    assert np.abs(areas).min() > 0
+    assert np.all(np.sign(areas) == np.sign(before[0]))  # none flipped
+    assert np.unique(moved.mesh.triangles).size == len(moved.mesh.vertices_cm)
+    assert len(moved.mesh.vertices_cm) > 4 * len(edited)
+    # The texture's alpha follows the new outline: the pulled-out vertex is now opaque leaf.
+    row, col = np.rint(edited[3] - 0.3 * 15.0 * away / np.hypot(*away)).astype(int)
+    r0, c0 = moved.texture_origin_px
+    assert moved.texture_rgba[row - r0, col - c0, 3] > 127
+    with pytest.raises(ValueError, match="crosses itself"):
+        bowtie = edited.copy()
+        bowtie[[2, 10]] = bowtie[[10, 2]]
+        build_leaf(path, corrections=Corrections(plain.source.size_px, outline_px=bowtie))
