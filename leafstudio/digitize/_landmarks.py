@@ -1,15 +1,17 @@
 """Blade landmarks and the small conversions of a petiole split's results.
 
 The tip (the blade point farthest along the blade's main axis, :func:`_tip`), that axis
-(:func:`_blade_axis`), a blade's mirror line (:func:`_symmetry_axis`, :func:`_on_axis`), a
-mask's centroid (:func:`_centroid`), and the helpers that put crop results back into the
-image (:func:`_uncrop`, :func:`_pt`, :func:`_frozen`). Points are
+(:func:`_blade_axis`), a blade's mirror line (:func:`_symmetry_axis`, :func:`_on_axis`), the
+sinuses between a lobed blade's lobes and its basal one (:func:`_deep_sinuses`,
+:class:`_Sinuses`), a mask's centroid (:func:`_centroid`), and the helpers that put crop
+results back into the image (:func:`_uncrop`, :func:`_pt`, :func:`_frozen`). Points are
 ``(row, col)`` pixels.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -27,15 +29,29 @@ SYMMETRY_APART_DEG = 30.0
 #: Base and tip on a mirror line: boundary points within this fraction of the blade's
 #: extent across the line.
 AXIS_BAND = 0.04
+#: A sinus (a stretch of the outline between two neighbours on its convex hull) at least
+#: this deep, relative to the square root of the blade's area, parts two lobes ...
+SINUS_MIN_DEPTH = 0.1
+#: ... a blade with at least this many is palmately lobed (its lobes' sinuses and the basal
+#: one, where the petiole is attached) ...
+LOBED_MIN_SINUSES = 3
+#: ... and its basal sinus is the one that opens widest, by at least this many degrees more
+#: than any other (the basal lobes spread apart; neighbouring lobes part at a narrow V).
+BASAL_SINUS_LEAD_DEG = 20.0
 
 __all__ = [
     "AXIS_BAND",
+    "BASAL_SINUS_LEAD_DEG",
+    "LOBED_MIN_SINUSES",
+    "SINUS_MIN_DEPTH",
     "SYMMETRY_APART_DEG",
     "SYMMETRY_SIDE_PX",
     "SYMMETRY_STEP_DEG",
+    "_Sinuses",
     "_blade_axis",
     "_boundary_points",
     "_centroid",
+    "_deep_sinuses",
     "_frozen",
     "_length_width",
     "_on_axis",
@@ -161,3 +177,76 @@ def _on_axis(boundary: FloatArray, centroid: FloatArray, axis: FloatArray) -> Fl
     band = AXIS_BAND * max(float(np.ptp(side)), 1.0)
     near = boundary[np.abs(side) <= band]
     return near if near.shape[0] else boundary
+
+
+@dataclass(frozen=True)
+class _Sinuses:
+    """The deep sinuses of a blade's outline (:func:`_deep_sinuses`).
+
+    Attributes
+    ----------
+    points : ndarray, shape (n, 2)
+        Each sinus's deepest outline point ``(row, col)`` (farthest from its hull chord).
+    angles_deg : ndarray, shape (n,)
+        The angle each opens at its deepest point, between the ends of its hull chord.
+    size_px : float
+        The square root of the blade's area, the scale of the depths.
+    """
+
+    points: FloatArray
+    angles_deg: FloatArray
+    size_px: float
+
+    @property
+    def lobed(self) -> bool:
+        """Whether the blade has at least :data:`LOBED_MIN_SINUSES` deep sinuses."""
+        return self.angles_deg.size >= LOBED_MIN_SINUSES
+
+    def basal(self) -> FloatArray | None:
+        """The widest sinus's deepest point, if it leads by :data:`BASAL_SINUS_LEAD_DEG`."""
+        if self.angles_deg.size == 0:
+            return None
+        order = np.argsort(self.angles_deg)[::-1]
+        lead = self.angles_deg[order[0]] - (self.angles_deg[order[1]] if order.size > 1 else 0.0)
+        return self.points[order[0]].copy() if lead >= BASAL_SINUS_LEAD_DEG else None
+
+
+def _deep_sinuses(blade: BoolArray) -> _Sinuses:
+    """The sinuses of the blade's outline at least :data:`SINUS_MIN_DEPTH` deep.
+
+    A sinus is the outline between two consecutive vertices of its convex hull; its depth is
+    the largest distance of that stretch from the chord joining them (computed here rather
+    than by ``cv2.convexityDefects``, which refuses self-touching outlines).
+    """
+    pixels = np.ascontiguousarray(blade).view(np.uint8)
+    contours, _ = cv2.findContours(pixels, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    size = math.sqrt(float(cv2.countNonZero(pixels)))
+    none = _Sinuses(np.zeros((0, 2)), np.zeros(0), size)
+    if not contours:
+        return none
+    contour = max(contours, key=cv2.contourArea)
+    pts = contour[:, 0, ::-1].astype(np.float64)  # (row, col)
+    hull = np.unique(cv2.convexHull(contour, returnPoints=False).ravel())
+    if hull.size < 3:
+        return none
+    points, angles = [], []
+    for a, b in zip(hull, np.roll(hull, -1), strict=True):
+        stretch = pts[a + 1 : b] if b > a else np.concatenate([pts[a + 1 :], pts[:b]])
+        if stretch.shape[0] == 0:
+            continue
+        start, end = pts[a], pts[b]
+        chord = end - start
+        n = float(np.hypot(*chord))
+        if n < 1e-9:
+            continue
+        depth = np.abs((stretch - start) @ np.array([-chord[1], chord[0]])) / n
+        k = int(np.argmax(depth))
+        if depth[k] < SINUS_MIN_DEPTH * size:
+            continue
+        u, v = start - stretch[k], end - stretch[k]
+        cos = float(u @ v) / max(float(np.hypot(*u) * np.hypot(*v)), 1e-12)
+        points.append(stretch[k])
+        angles.append(math.degrees(math.acos(max(-1.0, min(1.0, cos)))))
+    if not points:
+        return none
+    return _Sinuses(np.array(points), np.array(angles), size)

@@ -20,7 +20,11 @@ below ``max_width_ratio`` times the blade's widest inscribed disc. Along that pa
   the width's 2-px resolution in the last two tests. The longest such section wins. Failing
   one, a *stub* (a stalk cut a few mm from the blade, too short for ``min_elongation``:
   narrow, uniform, not pointed, and met by the blade at a clear shoulder) is taken; a leaf
-  with neither is reported as such (``present=False``), none is invented.
+  with neither is reported as such (``present=False``), none is invented. On a palmately
+  lobed blade (:func:`~leafstudio.digitize._landmarks._deep_sinuses`) a stub is kept only
+  in the basal sinus, the one that opens widest; one in another sinus (a fold of the
+  margin) is blade, and the basal sinus's deepest point is the base. When no sinus opens
+  clearly widest the stub is kept but the axis carries ``axis_doubt``.
 
 The junction is then refined at full resolution to the corner where the blade's margins
 leave the petiole's sides, fitted to the width profile around it (the inscribed disc turns
@@ -58,7 +62,7 @@ in :mod:`leafstudio.digitize._landmarks`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -68,10 +72,12 @@ from leafstudio.digitize._centreline import _base_line, _petiole_cut, _ridge
 from leafstudio.digitize._landmarks import (
     _blade_axis,
     _boundary_points,
+    _deep_sinuses,
     _frozen,
     _length_width,
     _on_axis,
     _pt,
+    _Sinuses,
     _symmetry_axis,
     _tip,
     _uncrop,
@@ -86,6 +92,7 @@ from leafstudio.digitize._skeleton import (
     _arc_length,
     _Candidate,
     _find_petiole,
+    _is_petiole,
 )
 from leafstudio.digitize._skeleton import RIM_MARGIN_PX as RIM_MARGIN_PX
 from leafstudio.digitize.imaging import fill_holes
@@ -108,6 +115,9 @@ MIN_SYMMETRY_LEAD = 0.04
 #: Below this elongation a blade without a petiole or a clear mirror line is round enough
 #: for its principal axis to say nothing: its axis is doubtful.
 DOUBT_ELONGATION = 1.15
+#: A stub on a palmately lobed blade is its petiole if its junction is within this fraction
+#: of the square root of the blade's area from the blade's basal sinus.
+STUB_SINUS_REACH = 0.15
 
 __all__ = [
     "DEFAULT_MAX_WIDTH_RATIO",
@@ -121,6 +131,7 @@ __all__ = [
     "MIN_UNIFORMITY",
     "ROUND_ELONGATION",
     "SKELETON_MAX_SIDE_PX",
+    "STUB_SINUS_REACH",
     "PetioleSplit",
     "split_component",
     "split_petiole",
@@ -166,7 +177,8 @@ class PetioleSplit:
         The scale passed in, for the ``_cm`` properties.
     axis_doubt : str or None
         Why the tip-base axis may be wrong (None when it is not in doubt): no petiole, and
-        a blade too round for its principal axis and without a clear mirror line.
+        a blade too round for its principal axis and without a clear mirror line; or a
+        stub on a palmately lobed blade none of whose sinuses is clearly the basal one.
     """
 
     present: bool
@@ -330,7 +342,44 @@ def _split(
     candidate = _find_petiole(filled, max_width_ratio, min_elongation)
     if candidate is None:
         return _no_petiole(crop, origin, shape, px_per_cm)
+    if not _is_petiole(candidate.section, min_elongation):  # a stub: is it at the base?
+        sinuses = _deep_sinuses(filled.view(np.bool_))
+        if sinuses.lobed:
+            return _stub_of_lobed(crop, filled, origin, shape, candidate, px_per_cm, sinuses)
     return _with_petiole(crop, filled, origin, shape, candidate, px_per_cm)
+
+
+def _stub_of_lobed(
+    crop: NDArray[np.uint8],
+    filled: NDArray[np.uint8],
+    origin: tuple[int, int],
+    shape: tuple[int, ...],
+    candidate: _Candidate,
+    px_per_cm: float | None,
+    sinuses: _Sinuses,
+) -> PetioleSplit:
+    """The split of a palmately lobed blade with a stub: the stub if it is at the base.
+
+    A palmately lobed blade's petiole is attached in its basal sinus, the one that opens
+    widest (:meth:`~leafstudio.digitize._landmarks._Sinuses.basal`). A stub whose junction
+    is within :data:`STUB_SINUS_REACH` of it is kept; one elsewhere (a fold of the margin or
+    a torn scrap lodged in another sinus) is blade, and the base is the basal sinus's deepest
+    point, with no petiole. Without a basal sinus that clearly opens widest the stub is
+    kept, but the axis is in doubt.
+    """
+    basal = sinuses.basal()
+    if basal is None:
+        split = _with_petiole(crop, filled, origin, shape, candidate, px_per_cm)
+        doubt = (
+            f"a petiole stub on a palmately lobed blade ({sinuses.angles_deg.size} deep "
+            f"sinuses), none of which opens clearly widest: the stub may be a fold of the "
+            f"margin, and the tip-base direction a guess"
+        )
+        return replace(split, axis_doubt=doubt)
+    junction = candidate.path_crop[candidate.section.junction]
+    if float(np.hypot(*(junction - basal))) <= STUB_SINUS_REACH * sinuses.size_px:
+        return _with_petiole(crop, filled, origin, shape, candidate, px_per_cm)
+    return _no_petiole(crop, origin, shape, px_per_cm, base=basal)
 
 
 def _leaf_crop(tissue: NDArray[np.uint8], pad: int) -> tuple[NDArray[np.uint8], tuple[int, int]]:
@@ -418,8 +467,19 @@ def _no_petiole(
     origin: tuple[int, int],
     shape: tuple[int, ...],
     px_per_cm: float | None,
+    base: FloatArray | None = None,
 ) -> PetioleSplit:
-    r0, c0 = origin
+    """The split of a blade without a petiole; its base is ``base`` (crop px) if given.
+
+    A given base (a palmately lobed blade's basal sinus) is aimed from at the blade's
+    centroid for the tip (:func:`~leafstudio.digitize._landmarks._tip`).
+    """
+    if base is not None:
+        blade = crop.view(bool)
+        axis = _centroid(blade) - base
+        axis = axis / max(float(np.hypot(*axis)), 1e-9)
+        tip, blade_len, blade_wid = _tip(blade, base, axis)
+        return _blade_only(crop, origin, shape, px_per_cm, (base, tip, blade_len, blade_wid))
     # The principal axis, from the central second moments (rows first, as (row, col)).
     m = cv2.moments(crop, binaryImage=True)
     centroid = np.array([m["m01"] / m["m00"], m["m10"] / m["m00"]])
@@ -453,7 +513,21 @@ def _no_petiole(
     else:  # base and tip both on the mirror line (a notched tip: the notch)
         tip = ends[int(np.argmax((ends - base) @ axis))]
         blade_len, blade_wid = _length_width(boundary, base, tip, axis)
-    offset = np.array([r0, c0], dtype=np.float64)
+    return _blade_only(crop, origin, shape, px_per_cm, (base, tip, blade_len, blade_wid), doubt)
+
+
+def _blade_only(
+    crop: NDArray[np.uint8],
+    origin: tuple[int, int],
+    shape: tuple[int, ...],
+    px_per_cm: float | None,
+    marks: tuple[FloatArray, FloatArray, float, float],
+    doubt: str | None = None,
+) -> PetioleSplit:
+    """The split of a blade without a petiole: ``marks`` = base, tip (crop px), length, width."""
+    base, tip, blade_len, blade_wid = marks
+    blade = crop.view(bool)
+    offset = np.array(origin, dtype=np.float64)
     return PetioleSplit(
         present=False,
         base_px=_pt(base + offset),

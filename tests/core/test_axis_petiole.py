@@ -7,12 +7,15 @@ synthetic generator's exact truth.
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
 from leafstudio.digitize.build import build_leaf, build_leaves
+from leafstudio.digitize.petiole import split_petiole
 from leafstudio.model import LeafModel
 from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan
 
@@ -165,3 +168,82 @@ def test_cuneate_petiole_length_within_5_percent(i: int) -> None:
     assert model.measurements.petiole_length == pytest.approx(leaf.petiole_length_cm, rel=0.05)
     junction_error_cm = np.hypot(*np.subtract(model.landmarks.junction_px, truth.junction_px))
     assert junction_error_cm / truth.px_per_cm < 0.2
+
+
+# Hand-made reference for dabasler__167_12453_A.jpeg (300 dpi, one palmately lobed leaf, its
+# petiole cut off at the blade), read on zoomed crops (scan pixels, (row, col)): the base,
+# where the main veins meet in the wide basal sinus on the left, and the tip of the middle
+# lobe on the right, where the midrib ends. A fold of the margin lodged in the sinus above
+# the middle lobe looks like a petiole stub to the silhouette.
+PALMATE_BASE = (1833.0, 650.0)
+PALMATE_TIP = (1630.0, 2505.0)
+
+
+def test_palmate_leaf_base_is_its_basal_sinus_not_a_fold(scans_dir: Path) -> None:
+    models = build_leaves(scans_dir / "dabasler__167_12453_A.jpeg")
+    model = _model_near(models, PALMATE_BASE)
+    marks = model.landmarks
+    true_axis = np.subtract(PALMATE_TIP, PALMATE_BASE)
+    length = float(np.hypot(*true_axis))
+    # the base is the hand's, not the fold in the sinus above the middle lobe
+    assert np.hypot(*np.subtract(marks.base_px, PALMATE_BASE)) < 0.08 * length
+    assert _angle_deg(np.asarray(model.frame.axis_px), true_axis) < AXIS_TOLERANCE_DEG
+    midrib = np.subtract(marks.tip_px, marks.junction_px)
+    assert _angle_deg(midrib, true_axis) < AXIS_TOLERANCE_DEG
+    # the fold is blade: no petiole is left on this leaf, and the axis is sure
+    assert not model.petiole.present
+    assert "axis_uncertain" not in [w.code for w in model.warnings]
+
+
+def _palmate_mask(
+    lobes_deg: list[float], lobe_sinus_px: float, basal_sinus_px: float, stub_in: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A star-shaped palmate blade, tip up, with a 14 x 30 px stub out of one sinus.
+
+    Lobe tips 380 px from the centre at ``lobes_deg`` from the tip direction (clockwise),
+    the sinuses between them ``lobe_sinus_px`` from it and the basal one ``basal_sinus_px``
+    straight below it; the stub leaves sinus ``stub_in`` (the basal one last). Returns the
+    mask, the basal sinus and the middle lobe's tip.
+    """
+    centre = np.array([520.0, 500.0])
+
+    def at(angle_deg: float, radius_px: float) -> np.ndarray:
+        a = math.radians(angle_deg)
+        return centre + radius_px * np.array([-math.cos(a), math.sin(a)])
+
+    sinuses = [((a + b) / 2, at((a + b) / 2, lobe_sinus_px)) for a, b in pairwise(lobes_deg)]
+    sinuses.append((180.0, at(180.0, basal_sinus_px)))
+    outline = [p for a, (_, s) in zip(lobes_deg, sinuses, strict=True) for p in (at(a, 380), s)]
+    mask = np.zeros((1050, 1000), np.uint8)
+    cv2.fillPoly(mask, [np.round(np.array(outline)[:, ::-1]).astype(np.int32)], 1)
+    mid, sinus = sinuses[stub_in]
+    out = np.array([-math.cos(math.radians(mid)), math.sin(math.radians(mid))])
+    ends = [tuple(int(v) for v in (sinus + k * out)[::-1]) for k in (-10, 30)]
+    cv2.line(mask, ends[0], ends[1], 1, 14)
+    return mask, sinuses[-1][1], at(0.0, 380)
+
+
+def test_palmate_stub_outside_the_basal_sinus_is_blade() -> None:
+    lobes = [-145.0, -72.0, 0.0, 72.0, 145.0]
+    # a stub in the sinus left of the middle lobe: a fold, the base is the wide basal sinus
+    mask, basal, tip = _palmate_mask(lobes, 150, 230, stub_in=1)
+    split = split_petiole(mask)
+    assert not split.present
+    assert split.axis_doubt is None
+    assert np.hypot(*np.subtract(split.base_px, basal)) < 10
+    assert np.hypot(*np.subtract(split.tip_px, tip)) < 10
+    # the same stub in the basal sinus is the petiole
+    mask, basal, tip = _palmate_mask(lobes, 150, 230, stub_in=-1)
+    split = split_petiole(mask)
+    assert split.present
+    assert split.axis_doubt is None
+    assert np.hypot(*np.subtract(split.junction_px, basal)) < 20
+    assert np.hypot(*np.subtract(split.tip_px, tip)) < 10
+
+
+def test_palmate_stub_without_a_widest_sinus_doubts_the_axis() -> None:
+    # a regular star: every sinus opens alike, so none is the basal one
+    mask, _, _ = _palmate_mask([-144.0, -72.0, 0.0, 72.0, 144.0], 170, 170, stub_in=1)
+    split = split_petiole(mask)
+    assert split.axis_doubt is not None
+    assert "lobed" in split.axis_doubt
