@@ -12,7 +12,7 @@ minor line spacing (:func:`_minor_multiple`); the two axes are then merged
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Final
 
 import cv2
@@ -21,7 +21,14 @@ import scipy.fft
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from leafstudio.digitize._grid_coherent import evenly_spaced, faint_axis
+from leafstudio.digitize._grid_coherent import (
+    CoherentSpectrum,
+    coherent_spectrum,
+    evenly_spaced,
+    faint_axis,
+    family_of,
+    power_at,
+)
 from leafstudio.digitize._grid_harmonics import MIN_PERIOD_PX as _MIN_PERIOD_PX
 from leafstudio.digitize._grid_harmonics import (
     _fundamental,
@@ -41,6 +48,11 @@ _MIN_SNR: Final[float] = 12.0  # a spectral peak this far above its neighbourhoo
 _PRECHECK_LINES: Final[int] = 32  # rows (and columns) of the first look for a grid
 _PRECHECK_SNR: Final[float] = 6.0  # a peak this strong in them is worth a proper look
 _FAINT_LINES: Final[int] = 128  # evenly spaced rows (and columns) of the coherent search
+_FAINT_DEPTH: Final[int] = 8  # neighbouring lines summed into each of them, at most
+_FAINT_CONFIRM: Final[float] = 20.0  # the other axis's power at one axis's minor lines
+_FAINT_ALONE: Final[float] = 100.0  # a reading this strong needs only twice that power
+_FAINT_PIXELS: Final[int] = 1_500_000  # pixels summed into the lines of one axis, at most
+_SECOND_LOOK_PX: Final[int] = 2_000_000  # scans up to this size get the columns' own look
 _FAINT_AGREE: Final[float] = 0.01  # the two axes' minor periods agree this well
 _FAINT_TILT_AGREE: Final[float] = 0.015  # ... and their tilts (tangents) this well
 
@@ -215,6 +227,25 @@ class _LeafRim:
                 fraction[c0:c1] -= counts.ravel() / height
         return fraction
 
+    def usable_strips(
+        self, first: int, n: int, stride: int, deep: int, axis: str
+    ) -> NDArray[np.bool_]:
+        """Where all lines ``first + i * stride + (0 .. deep - 1)`` are paper, ``(n, length)``."""
+        height, width = self.shape
+        r0, r1, c0, c1 = self.box
+        length = width if axis == "rows" else height
+        keep = np.ones((n, length), bool)
+        lo, hi, a, b = (r0, r1, c0, c1) if axis == "rows" else (c0, c1, r0, r1)
+        if not self.near.size:
+            return keep
+        near = self.near if axis == "rows" else self.near.T
+        for o in range(deep):
+            index = first + o + stride * np.arange(n)
+            inside = (index >= lo) & (index < hi)
+            if inside.any():
+                keep[inside, a:b] &= ~near[index[inside] - lo]
+        return keep
+
     def usable(self, index: NDArray[np.intp], axis: str) -> NDArray[np.bool_]:
         """Paper pixels of the rows (or columns) ``index``, shape ``(len(index), length)``."""
         height, width = self.shape
@@ -245,11 +276,39 @@ class _Lines:
     def length(self) -> int:
         return int(self.image.shape[1 if self.axis == "rows" else 0])
 
-    def raw(self, index: NDArray[np.intp]) -> NDArray[Any]:
-        """Lines ``index`` as they are, shape ``(len(index), length[, 3])``."""
+    def strips(
+        self, index: NDArray[np.intp], stride: int, depth: int
+    ) -> tuple[NDArray[Any], NDArray[np.bool_]]:
+        """The sum of up to ``depth`` neighbouring lines at each of the lines ``index``.
+
+        ``index`` is ``stride`` apart (:func:`~leafstudio.digitize._grid_coherent.evenly_spaced`);
+        line ``i`` of the result sums the lines centred on ``index[i]`` (shifted to fit in the
+        image), as many as ``depth``, ``stride`` and :data:`_FAINT_PIXELS` allow, and is
+        paper where all of them are.
+        """
+        n = index.size
+        deep = max(1, min(depth, stride, _FAINT_PIXELS // max(n * self.length, 1)))
+        first = int(min(max(int(index[0]) - deep // 2, 0), self.count - (n - 1) * stride - deep))
+        last = first + (n - 1) * stride  # (the last strip alone: it may end the image)
         if self.axis == "rows":
-            return self.image[index]
-        return self.image[:, index].swapaxes(0, 1)
+            body = self.image[first:last].reshape(n - 1, stride, *self.image.shape[1:])
+            lines = np.concatenate(
+                [
+                    body[:, :deep].sum(axis=1, dtype=np.float32),
+                    self.image[last : last + deep].sum(axis=0, dtype=np.float32)[np.newaxis],
+                ]
+            )
+        else:  # (split along each row, a view: columns read as copies are slow)
+            height = self.image.shape[0]
+            body = self.image[:, first:last].reshape(height, n - 1, stride, *self.image.shape[2:])
+            lines = np.concatenate(
+                [
+                    body[:, :, :deep].sum(axis=2, dtype=np.float32),
+                    self.image[:, last : last + deep].sum(axis=1, dtype=np.float32)[:, np.newaxis],
+                ],
+                axis=1,
+            ).swapaxes(0, 1)
+        return lines, self.rim.usable_strips(first, n, stride, deep, self.axis)
 
     def read(self, index: NDArray[np.intp]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """The darkest channel of lines ``index``, and where they show paper.
@@ -381,41 +440,151 @@ def _snr_near(spectrum: NDArray[np.float64], freq: float) -> float:
 # Faint grids: the coherent spectrum
 
 
+_Reading = tuple[float, int | None, float, float]  # minor period, multiple, snr, tilt
+
+
+def _worth_a_second_look(array: NDArray[Any], rows: tuple[CoherentSpectrum, int] | None) -> bool:
+    """Whether rows that gave no grid are worth reading the columns on their own for one.
+
+    When the rows' coherent spectrum shows at least two peaks on one tilt, on a scan of up
+    to :data:`_SECOND_LOOK_PX` pixels (the look costs as much as the rows' did).
+    """
+    if rows is None or array.shape[0] * array.shape[1] > _SECOND_LOOK_PX:
+        return False
+    return len(family_of(*rows)) >= 2
+
+
 def _detect_faint(array: NDArray[Any], rim: _LeafRim) -> GridDetection | None:
     """A grid too faint for the averaged power spectra, seen alike along rows and columns.
 
-    Each axis is read from the coherent spectrum of :data:`_FAINT_LINES` evenly spaced lines
-    (:func:`~leafstudio.digitize._grid_coherent.faint_axis`); graph paper has lines both
-    ways, so both axes must find the same minor period (:data:`_FAINT_AGREE`; where one
-    finds half the other's, it took the minor lines' second harmonic for them) and the same
-    tilt (:data:`_FAINT_TILT_AGREE`: the rows' lines drift one way as the columns' drift
-    the other). The columns are searched only when the rows found a grid.
+    Each axis is read from the coherent spectrum of :data:`_FAINT_LINES` evenly spaced lines,
+    each the sum of up to :data:`_FAINT_DEPTH` neighbours (:class:`_FaintAxes`). Graph
+    paper has lines both ways, perpendicular: the columns are read along the tilt the rows'
+    lines fix, and the two readings make a grid when they agree, or when one is confirmed
+    by the other axis (:func:`_faint_grid`). The columns are searched only when the rows
+    found a grid, or showed a family of peaks (:func:`_worth_a_second_look`); where the
+    first pairing gives no grid, the columns are read on their own and the rows along
+    their tilt.
     """
-    found: list[GridDetection] = []
-    tilts: list[float] = []
-    for axis in ("rows", "cols"):
-        lines = _Lines(array, rim, axis)
-        index, stride = evenly_spaced(lines.count, _FAINT_LINES)
-        reading = faint_axis(lines.raw(index), rim.usable(index, axis), stride)
-        if reading is None:
-            return None
-        minor, multiple, snr, tilt = reading
-        tilts.append(tilt)
-        found.append(
-            GridDetection(
-                minor_period_px=minor,
-                major_multiple=multiple,
-                pattern_period_px=minor * (multiple or 1),
-                snr=snr,
-                axes=axis,
-            )
+    axes = _FaintAxes(array, rim)
+    rows = axes.read("rows", None)
+    both = None if rows is None else _faint_grid(axes, rows, axes.read("cols", -rows[3]))
+    if both is None and (rows is not None or _worth_a_second_look(array, axes.spectrum("rows"))):
+        cols = axes.read("cols", None)
+        if cols is not None:
+            both = _faint_grid(axes, axes.read("rows", -cols[3]), cols)
+    return both
+
+
+@dataclass
+class _FaintAxes:
+    """The coherent spectra of a scan's rows and columns, each computed when first needed."""
+
+    array: NDArray[Any]
+    rim: _LeafRim
+    spectra: dict[str, tuple[CoherentSpectrum, int] | None] = field(default_factory=dict)
+
+    def spectrum(self, axis: str) -> tuple[CoherentSpectrum, int] | None:
+        """The coherent spectrum of ``axis`` and the length of its lines (None: too few)."""
+        if axis not in self.spectra:
+            lines = _Lines(self.array, self.rim, axis)
+            index, stride = evenly_spaced(lines.count, _FAINT_LINES)
+            spectrum = coherent_spectrum(*lines.strips(index, stride, _FAINT_DEPTH), stride)
+            self.spectra[axis] = None if spectrum is None else (spectrum, lines.length)
+        return self.spectra[axis]
+
+    def read(self, axis: str, tilt: float | None) -> _Reading | None:
+        """:func:`~leafstudio.digitize._grid_coherent.faint_axis` of ``axis``."""
+        found = self.spectrum(axis)
+        return None if found is None else faint_axis(*found, tilt)
+
+
+def _faint_grid(
+    axes: _FaintAxes, rows: _Reading | None, cols: _Reading | None
+) -> GridDetection | None:
+    """The grid of the rows' and columns' readings: where they agree, or one is confirmed.
+
+    Failing agreement (:func:`_faint_pair`), a reading (those with heavier lines first, then
+    the strongest) is confirmed by the other axis's spectrum showing its minor lines
+    (:func:`_confirmed`) at the opposite tilt: :data:`_FAINT_CONFIRM` strong where the
+    other axis read the same pattern (:func:`_consistent`), twice that where the other
+    axis read another or none and the reading is at least :data:`_FAINT_ALONE` strong.
+    """
+    both = _faint_pair(rows, cols)
+    candidates = [
+        (reading, other, axis)
+        for reading, other, axis in ((rows, cols, "cols"), (cols, rows, "rows"))
+        if reading is not None
+    ]
+    candidates.sort(key=lambda c: (c[0][1] is None, -c[0][2]))
+    for reading, other, axis in candidates:
+        found = axes.spectrum(axis)
+        if both is not None or found is None:
+            break
+        minor, _, snr, tilt = reading
+        if other is not None and _consistent(reading, other):
+            both = _confirmed(reading, power_at(found[0], minor, -tilt), 1.0)
+        elif snr >= _FAINT_ALONE:
+            both = _confirmed(reading, power_at(found[0], minor, -tilt), 2.0)
+    return both
+
+
+def _consistent(reading: _Reading, other: _Reading) -> bool:
+    """Whether ``other`` (the other axis) read ``reading``'s lines, or a pattern of them.
+
+    Its minor period a whole number (1 to 10) of ``reading``'s (:data:`_FAINT_AGREE`), at the
+    opposite tilt (:data:`_FAINT_TILT_AGREE`).
+    """
+    ratio = other[0] / reading[0]
+    whole = max(round(ratio), 1)
+    return (
+        whole <= 10
+        and abs(ratio / whole - 1.0) <= _FAINT_AGREE
+        and abs(reading[3] + other[3]) <= _FAINT_TILT_AGREE
+    )
+
+
+def _confirmed(reading: _Reading, peak: tuple[float, float], times: float) -> GridDetection | None:
+    """One axis's reading, confirmed by the other's ``peak`` at its minor lines.
+
+    The ``peak`` (power, misfit: see :func:`~leafstudio.digitize._grid_coherent.power_at`)
+    at least ``times`` :data:`_FAINT_CONFIRM` strong and on the lines' frequency.
+    """
+    minor, multiple, snr, _ = reading
+    power, misfit = peak
+    if power < times * _FAINT_CONFIRM or misfit > 1.0:
+        return None
+    return GridDetection(
+        minor_period_px=minor,
+        major_multiple=multiple,
+        pattern_period_px=minor * (multiple or 1),
+        snr=min(snr, power),
+        axes="both",
+    )
+
+
+def _faint_pair(
+    rows_reading: _Reading | None, cols_reading: _Reading | None
+) -> GridDetection | None:
+    """One grid of the rows' and the columns' faint readings, when they agree."""
+    if rows_reading is None or cols_reading is None:
+        return None
+    found = [
+        GridDetection(
+            minor_period_px=minor,
+            major_multiple=multiple,
+            pattern_period_px=minor * (multiple or 1),
+            snr=snr,
+            axes=axis,
         )
+        for (minor, multiple, snr, _), axis in ((rows_reading, "rows"), (cols_reading, "cols"))
+    ]
     rows, cols = sorted(found, key=lambda d: d.minor_period_px)
     if abs(cols.minor_period_px / rows.minor_period_px - 2.0) <= 2.0 * _FAINT_AGREE:
         # One axis took the minor lines' second harmonic for them: the other is right.
         rows = replace(cols, axes=rows.axes, snr=rows.snr)
     if abs(rows.minor_period_px / cols.minor_period_px - 1.0) > _FAINT_AGREE:
         return None
-    if abs(tilts[0] + tilts[1]) > _FAINT_TILT_AGREE:
+    if abs(rows_reading[3] + cols_reading[3]) > _FAINT_TILT_AGREE:
         return None
     return _both_axes(rows, cols)

@@ -33,7 +33,14 @@ from leafstudio.digitize._grid_harmonics import (
     _refine,
 )
 
-__all__ = ["CoherentSpectrum", "coherent_spectrum", "evenly_spaced", "faint_axis"]
+__all__ = [
+    "CoherentSpectrum",
+    "coherent_spectrum",
+    "evenly_spaced",
+    "faint_axis",
+    "family_of",
+    "power_at",
+]
 
 #: Luma weights (ITU-R BT.601) and the blue-minus-red difference, the two channels searched.
 _CHANNELS: Final[NDArray[np.float32]] = np.array(
@@ -49,6 +56,7 @@ _SIDELOBE_BINS: Final[float] = 2.5  # a weaker peak this close to a stronger one
 _MIN_EXPLAINED: Final[int] = 3  # peaks on the fundamental's multiples
 _MIN_PERIODS: Final[float] = 6.0  # minor periods along a line, at least
 _ENOUGH: Final[float] = 0.75  # the fundamental explains this much of its family's weight
+_PEAK_SLACK: Final[float] = 0.01  # a peak this close (relative) to a frequency is at it
 _UNSHEARED: Final[tuple[int, ...]] = (0, 1, -1)  # shear bins a fixed pattern leaks into
 _FLOOR_BINS: Final[int] = 31  # frequencies over which an unsheared noise floor is taken
 
@@ -194,13 +202,14 @@ class _Peak:
 
 
 def faint_axis(
-    lines: NDArray[Any], keep: NDArray[np.bool_], stride_px: int
+    spectrum: CoherentSpectrum, length: int, tilt: float | None = None
 ) -> tuple[float, int | None, float, float] | None:
-    """A grid in the coherent spectrum of ``lines`` (see :func:`coherent_spectrum`).
+    """A grid in the coherent ``spectrum`` of lines ``length`` pixels long.
 
     The spectrum's peaks (:func:`_faint_peaks`) that lie on one tilt (:func:`_one_family`:
     a grid's harmonics shear in proportion to their frequency, the crossings of the other
-    family of lines do not) are read like the averaged spectrum's: their common
+    family of lines do not; or near the given ``tilt``, when the other axis's lines fixed
+    it) are read like the averaged spectrum's: their common
     fundamental (at least :data:`_MIN_EXPLAINED` peaks on its multiples, at least three
     periods along a line, and :data:`_MIN_PERIODS` of the minor lines)
     and the minor multiple, from the strengths on the tilt's line
@@ -217,11 +226,10 @@ def faint_axis(
         tangent of the lines' tilt (positive when they drift towards higher indices along
         the lines from one line to the next). None when no grid is found.
     """
-    spectrum = coherent_spectrum(lines, keep, stride_px)
-    if spectrum is None:
-        return None
-    length = keep.shape[1]
-    slope, family = _one_family(_faint_peaks(spectrum, length), spectrum)
+    per_tilt = spectrum.power.shape[0] * spectrum.stride_px / spectrum.nfft  # slope / tilt
+    peaks = _faint_peaks(spectrum, length)
+    hint = None if tilt is None else tilt * per_tilt
+    slope, family = _one_family(peaks, spectrum, hint)
     if len(family) < 2:
         return None
     nfft = spectrum.nfft
@@ -239,9 +247,42 @@ def faint_axis(
     minor_bins = multiple * fundamental
     if snr < _MIN_Z or minor_bins < _MIN_PERIODS * nfft / length:
         return None
-    tilt = slope * nfft / (spectrum.power.shape[0] * spectrum.stride_px)
-    minor = nfft / minor_bins / math.hypot(1.0, tilt)
-    return float(minor), (multiple if multiple in (5, 10) else None), float(snr), float(tilt)
+    found = slope / per_tilt
+    minor = nfft / minor_bins / math.hypot(1.0, found)
+    return float(minor), (multiple if multiple in (5, 10) else None), float(snr), float(found)
+
+
+def family_of(spectrum: CoherentSpectrum, length: int) -> list[tuple[float, float]]:
+    """``(frequency_bin, power)`` of the coherent spectrum's peaks on the one tilt most lie on.
+
+    (:func:`_faint_peaks`, :func:`_one_family`: what :func:`faint_axis` reads a grid from.)
+    """
+    _, family = _one_family(_faint_peaks(spectrum, length), spectrum)
+    return [(p.freq, p.z) for p in family]
+
+
+def power_at(spectrum: CoherentSpectrum, period_px: float, tilt: float) -> tuple[float, float]:
+    """The peak of lines about ``period_px`` apart tilted by ``tilt`` (see :func:`faint_axis`).
+
+    Returns its normalised power and how far it lies off: the strongest cell within a bin
+    along the lines and across them of where such lines would be, its frequency
+    refined, and that frequency's distance from theirs in units of half a bin or of
+    :data:`_PEAK_SLACK` of it, whichever is larger (1 or less: on it).
+    """
+    n, bins = spectrum.power.shape
+    per_tilt = n * spectrum.stride_px / spectrum.nfft
+    stretch = math.hypot(1.0, tilt)
+    freq = spectrum.nfft * stretch / period_px
+    k = np.arange(round(freq) - 1, round(freq) + 2)
+    k = k[(k >= 1) & (k < bins - 1)]
+    if k.size == 0:
+        return 0.0, math.inf
+    v = np.rint(tilt * per_tilt * k).astype(np.intp)[:, np.newaxis] + np.arange(-1, 2)
+    near = spectrum.power[v % n, k[:, np.newaxis]]
+    at, across = np.unravel_index(int(np.argmax(near)), near.shape)
+    row = spectrum.power[int(v[at, across]) % n].astype(np.float64)
+    found = _refine(row, int(k[at]))
+    return float(near[at, across]), abs(found - freq) / max(0.5, _PEAK_SLACK * freq)
 
 
 def _faint_peaks(spectrum: CoherentSpectrum, length: int) -> list[_Peak]:
@@ -281,18 +322,23 @@ def _faint_peaks(spectrum: CoherentSpectrum, length: int) -> list[_Peak]:
     return kept[:16]
 
 
-def _one_family(peaks: list[_Peak], spectrum: CoherentSpectrum) -> tuple[float, list[_Peak]]:
+def _one_family(
+    peaks: list[_Peak], spectrum: CoherentSpectrum, hint: float | None = None
+) -> tuple[float, list[_Peak]]:
     """The slope (shear bins per frequency bin) most peaks lie on, and those peaks.
 
     Every peak's shear, and its aliases a whole number of spectrum rows away, within
-    :data:`_MAX_TILT`, is a candidate; the one whose line (through the origin) passes
-    within :data:`_SHEAR_SLACK` bins of the heaviest peaks (by log power) wins, and is
-    refined by least squares over them.
+    :data:`_MAX_TILT`, is a candidate (only the ``hint`` slope when given); the one whose
+    line (through the origin) passes within :data:`_SHEAR_SLACK` bins of the heaviest
+    peaks (by log power) wins, and is refined by least squares over them.
     """
     n = spectrum.power.shape[0]
     steepest = _MAX_TILT * n * spectrum.stride_px / spectrum.nfft
     best: tuple[float, float, list[_Peak]] = (0.0, 0.0, [])
-    for peak in peaks:
+    if hint is not None:
+        on = [p for p in peaks if abs(_off_line(p, hint, n)) <= _SHEAR_SLACK]
+        best = (0.0, hint, on)
+    for peak in peaks if hint is None else []:
         reach = steepest * peak.freq
         for wrap in range(
             math.ceil((-reach - peak.shear) / n), math.floor((reach - peak.shear) / n) + 1

@@ -119,8 +119,8 @@ def found_right(case: dict[str, float | int | None], made: SyntheticScan) -> boo
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="faint-grid detection reaches 16/24 of the 1 mm pages and 15/24 of the 5/10 mm "
-    "squares so far (issue 14 open)",
+    reason="faint-grid detection reaches 42/48 pages (21/24 of the 1 mm pages and 21/24 of "
+    "the 5/10 mm squares) so far, 46 needed (issue 14 open)",
     strict=True,
 )
 def test_faint_grids_are_found_with_their_period() -> None:
