@@ -6,9 +6,10 @@ One source of truth, three parts kept apart (state -> event -> view):
   generation number that grows whenever a different leaf arrives;
 * the **motion parameters** (paper eq. 9-13), edited through the undo stack;
 * the **digitize settings** of the leaf's scan (resolution, scale, tolerance, the picked
-  leaf), also edited through the undo stack: a change asks for the scan to be digitized again
-  (:attr:`LeafDocument.digitize_requested`), and the leaf that comes back replaces the
-  geometry only.
+  leaf, the user's hand corrections), also edited through the undo stack: a change asks for
+  the scan to be digitized again (:attr:`LeafDocument.digitize_requested`), and the leaf that
+  comes back replaces the geometry only. Each hand correction (a brush stroke, an excluded
+  region, a moved landmark) is one such settings change, holding all the corrections so far.
 
 A :class:`LeafModel` is composed from the first two only to save or export it
 (:meth:`LeafDocument.compose`). A leaf that arrives from the digitizer never touches the
@@ -64,7 +65,8 @@ ALL_FIELDS = ""
 #: What an undo step of each field is called ("Undo Change Wx swing").
 FIELD_NAMES: dict[str, str] = {spec.path: spec.name for spec in FIELDS}
 
-#: Undo steps kept (each holds two MotionParams or two DigitizeSettings: a few hundred bytes).
+#: Undo steps kept (each holds two MotionParams or two DigitizeSettings: a few hundred bytes,
+#: and the hand corrections, whose strokes and regions consecutive steps share).
 UNDO_LIMIT = 1000
 
 
@@ -285,11 +287,15 @@ class LeafDocument(QObject):
     def compose(self) -> LeafModel | None:
         """The leaf with the current motion parameters, as a new LeafModel (to save, export).
 
-        Returns None before a leaf is open. The document is not changed.
+        Its ``corrections`` are the settings' (:attr:`settings`): the hand corrections the
+        leaf is, or is being, digitized with. Returns None before a leaf is open. The
+        document is not changed.
         """
         if self._leaf is None:
             return None
-        return dataclasses.replace(self._leaf, motion=self._params)
+        return dataclasses.replace(
+            self._leaf, motion=self._params, corrections=self._settings.corrections
+        )
 
     # -- whole documents ---------------------------------------------------------------------
     def open_model(
@@ -302,7 +308,9 @@ class LeafDocument(QObject):
     ) -> None:
         """Start a new document from a saved leaf model: its leaf and its parameters.
 
-        The undo history is cleared (it was another document's).
+        The undo history is cleared (it was another document's). The model's hand corrections
+        (``model.corrections``) become the settings' corrections, so that digitizing its scan
+        again applies them.
 
         Parameters
         ----------
@@ -319,7 +327,7 @@ class LeafDocument(QObject):
         self._leaf = model
         self._generation += 1
         self._params = model.motion
-        self._settings = DigitizeSettings()
+        self._settings = DigitizeSettings(corrections=model.corrections)
         self._scan = scan
         self._path = path
         self._read_only = read_only

@@ -206,6 +206,7 @@ class MainWindow(QMainWindow):
         self.action_split = self._ui_action("action_split", self.view3d.set_split)
         self.action_set_scale = self._ui_action("action_set_scale", self.scan_panel.start_set_scale)
         self.scan_panel.scale_tool.message.connect(self.statusBar().showMessage)
+        self.scan_panel.correct_tools.message.connect(self.statusBar().showMessage)
         self.action_undo = self.document.undo_stack.createUndoAction(self, "&Undo")
         self.action_undo.setShortcuts([QKeySequence("Ctrl+Z")])
         self.action_redo = self.document.undo_stack.createRedoAction(self, "&Redo")

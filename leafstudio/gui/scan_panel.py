@@ -3,8 +3,10 @@
 Contour, polygon vertices, petiole centreline, junction and tip come from
 ``model.landmarks`` (image pixels, (row, col)). The digitize settings shown are the document's;
 a change (or a picked leaf) is an undo step of the document that asks for the scan to be
-digitized again (:attr:`LeafDocument.digitize_requested`). While a scan is being digitized the
-panel shows its preview, made on a thread.
+digitized again (:attr:`LeafDocument.digitize_requested`). So is each hand correction made
+with the panel's correction tools (:mod:`leafstudio.gui.correct_tools`: brushes, exclusion
+rectangle, marker drags), which become the settings' corrections. While a scan is being
+digitized the panel shows its preview, made on a thread.
 """
 
 from __future__ import annotations
@@ -32,12 +34,14 @@ from PySide6.QtWidgets import (
 
 from leafstudio._pools import LazyPool
 from leafstudio.gui.builder import DigitizeSettings, ScanBuilder
+from leafstudio.gui.correct_tools import CorrectionTools
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.set_scale import SetScaleTool
 from leafstudio.gui.spinboxes import AutoSpinBox
 from leafstudio.gui.tasks import PREVIEW_MAX_PX, ScanPreview, scan_preview
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.model import LeafModel
+from leafstudio.model.corrections import Corrections
 
 __all__ = [
     "CM_PER_INCH",
@@ -147,6 +151,10 @@ class ScanPanel(QWidget):
         #: Set scale: two points clicked on the scan and the distance between them.
         self.scale_tool = SetScaleTool(self.plot, self)
         self.scale_tool.scale_chosen.connect(self.set_user_scale)
+        #: Hand corrections: brushes, exclusion rectangle, marker drags (a tool bar).
+        self.correct_tools = CorrectionTools(self.plot, document, self)
+        self.correct_tools.corrected.connect(self.apply_corrections)
+        self.correct_tools.started.connect(self._on_correct_started)
 
         self.spin_dpi = child(self.form, AutoSpinBox, "spin_dpi")
         self.spin_px_per_cm = child(self.form, AutoSpinBox, "spin_px_per_cm")
@@ -183,6 +191,7 @@ class ScanPanel(QWidget):
         header.setStretchLastSection(True)
         layout_main = self.form.layout()
         if isinstance(layout_main, QVBoxLayout):  # the scan and the table share the room
+            layout_main.insertWidget(1, self.correct_tools.bar)
             layout_main.setStretch(0, 5)
             layout_main.setStretch(layout_main.count() - 1, 4)
 
@@ -196,8 +205,10 @@ class ScanPanel(QWidget):
     # -- document -> view --------------------------------------------------------------------
     def _on_leaf_changed(self) -> None:
         model = self._document.leaf
+        shown = self._shown_scan
         self._show_scan(model)
-        self._show_landmarks(model)
+        # The same scan digitized again (a setting, a correction) keeps the user's pan and zoom.
+        self._show_landmarks(model, fit=shown is None or self._shown_scan != shown)
         self._show_measurements(model)
         self._show_warnings(model)
 
@@ -285,7 +296,9 @@ class ScanPanel(QWidget):
     def _set_preview(self, key: str, preview: ScanPreview) -> None:
         if key != self._shown_scan:
             self.scale_tool.cancel()  # its points were on the scan that is gone
+            self.correct_tools.leave()
         rows, cols = preview.full_shape
+        self.correct_tools.set_scan_size((rows, cols))
         self.image.setImage(preview.rgb, autoLevels=False, levels=(0, 255))
         # The landmarks are in full-resolution pixels: stretch the preview over that frame.
         self.image.setRect(0.0, 0.0, float(cols), float(rows))
@@ -300,8 +313,10 @@ class ScanPanel(QWidget):
                 self.status.setText(path.name)  # no longer "digitizing…"
             return
         self.scale_tool.cancel()  # its points were on the scan that is gone
+        self.correct_tools.leave()
         self._shown_scan = key
         if path is None:
+            self.correct_tools.set_scan_size(None)
             self.image.clear()
             self.status.setText("scan not found" if model is not None else "")
             return
@@ -310,13 +325,14 @@ class ScanPanel(QWidget):
             try:
                 preview = scan_preview(path, MAX_DISPLAY_PX)
             except OSError as error:
+                self.correct_tools.set_scan_size(None)
                 self.image.clear()
                 self.status.setText(f"{path.name}: {error}")
                 return
         self._set_preview(key or "", preview)
         self.status.setText(path.name)
 
-    def _show_landmarks(self, model: LeafModel | None) -> None:
+    def _show_landmarks(self, model: LeafModel | None, *, fit: bool = True) -> None:
         if model is None:
             for item in (self.contour, self.polygon, self.petiole):
                 item.setData([], [])
@@ -332,8 +348,8 @@ class ScanPanel(QWidget):
             {"pos": (marks.base_px[1], marks.base_px[0]), "brush": "#ff4500"},
         ]
         self.points.setData(spots)
-        # Fit the scan now and again as the panel is laid out, until the user pans or zooms.
-        self.plot.enableAutoRange()
+        if fit:  # fit the scan now and again as the panel is laid out, until the user zooms
+            self.plot.enableAutoRange()
 
     def measurement_rows(self) -> list[tuple[str, str]]:
         """(name, value with unit) of the current model's measurements."""
@@ -371,18 +387,19 @@ class ScanPanel(QWidget):
 
     # -- settings -> digitizer ---------------------------------------------------------------
     def settings(self) -> DigitizeSettings:
-        """The digitize settings shown (0 reads as automatic), with the document's pick."""
+        """The settings shown (0 reads as automatic), with the document's pick and corrections."""
         return DigitizeSettings(
             dpi=_auto(self.spin_dpi.value()),
             px_per_cm=_auto(self.spin_px_per_cm.value()),
             tolerance_mm=_auto(self.spin_tolerance.value()),
             pick=self._document.settings.pick,
             full_resolution=self.check_full_resolution.isChecked(),
+            corrections=self._document.settings.corrections,
         )
 
     def settings_for_new_scan(self) -> DigitizeSettings:
-        """The settings shown, for a scan opened now (no leaf picked in it yet)."""
-        return dataclasses.replace(self.settings(), pick=None)
+        """The settings shown, for a scan opened now (no leaf picked or corrected in it yet)."""
+        return dataclasses.replace(self.settings(), pick=None, corrections=None)
 
     def rebuild(self, pick: tuple[float, float] | None = None) -> bool:
         """Digitize the scan again: with a picked point (an undo step), or as it is set.
@@ -418,6 +435,7 @@ class ScanPanel(QWidget):
             self.scale_tool.message.emit("Set scale: open a scan first.", 0)
             return False
         self.button_pick.setChecked(False)
+        self.correct_tools.leave()
         self.scale_tool.start()
         return True
 
@@ -434,6 +452,22 @@ class ScanPanel(QWidget):
         after = dataclasses.replace(self.settings(), px_per_cm=px_per_cm, dpi=None)
         return self._document.set_settings(after, "Set scale")
 
+    def apply_corrections(self, corrections: Corrections, text: str) -> bool:
+        """Make `corrections` the scan's hand corrections: one undo step named `text`.
+
+        The settings shown (with the document's pick) are kept; the scan is digitized again
+        with every correction. Returns False when there is no scan or nothing changed.
+        """
+        self._rebuild_timer.stop()
+        if self.scan_path() is None:
+            return False
+        after = dataclasses.replace(self.settings(), corrections=corrections)
+        return self._document.set_settings(after, text)
+
+    def _on_correct_started(self) -> None:
+        self.button_pick.setChecked(False)  # one kind of click at a time
+        self.scale_tool.cancel()
+
     def cancel_pending(self) -> None:
         """Forget a re-run scheduled by a settings change (the window is closing)."""
         self._rebuild_timer.stop()
@@ -442,6 +476,7 @@ class ScanPanel(QWidget):
         self._picking = on
         if on:
             self.scale_tool.cancel()  # one kind of click at a time
+            self.correct_tools.leave()
 
     def _on_click(self, event: object) -> None:
         if not self._picking:

@@ -17,6 +17,7 @@ from PIL import Image, ImageOps
 
 from leafstudio.digitize.build import build_leaf
 from leafstudio.model import LeafModel
+from leafstudio.model.corrections import Corrections
 
 __all__ = [
     "PREVIEW_MAX_PX",
@@ -101,6 +102,10 @@ class DigitizeSettings:
     full_resolution : bool
         Work a scan over 12 Mpx at its own resolution too (see
         :mod:`leafstudio.digitize.work`).
+    corrections : Corrections, optional
+        The user's hand corrections of the leaf (brush strokes, exclusions, moved
+        landmarks), made on this scan; compared by identity (a new correction is a new
+        record).
     """
 
     dpi: float | None = None
@@ -108,6 +113,7 @@ class DigitizeSettings:
     tolerance_mm: float | None = None
     pick: tuple[float, float] | None = None
     full_resolution: bool = False
+    corrections: Corrections | None = None
 
 
 def build_task(report: Report, path: Path, settings: DigitizeSettings) -> BuiltScan:
@@ -125,6 +131,7 @@ def build_task(report: Report, path: Path, settings: DigitizeSettings) -> BuiltS
         tolerance_mm=settings.tolerance_mm,
         progress=report,
         full_resolution=settings.full_resolution,
+        corrections=settings.corrections,
     )
     try:
         preview: ScanPreview | None = scan_preview(path)
