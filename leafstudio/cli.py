@@ -107,10 +107,16 @@ def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentP
         "digitize",
         help="build leaf models from scans and write their measurements as CSV",
         description="Build a leaf model from each scan (one self-contained JSON per leaf, "
-        "texture embedded) and one CSV row of measurements per leaf. Files that fail are "
-        "reported and skipped; the exit code is then 2.",
+        "texture embedded) and one CSV row of measurements per leaf, written as each scan "
+        "finishes. Files that fail are reported, listed in failures.csv and skipped; the exit "
+        "code is then 2. See docs/batch.md.",
     )
-    digitize.add_argument("scans", nargs="+", metavar="SCAN", help="image files")
+    digitize.add_argument(
+        "scans",
+        nargs="+",
+        metavar="SCAN",
+        help="image files, folders (their image files) or globs ('**' for any depth)",
+    )
     digitize.add_argument("-o", "--out-dir", default=".", help="folder for the models (default .)")
     scale = digitize.add_mutually_exclusive_group()
     scale.add_argument("--dpi", type=float, help="the scanner's resolution, if known")
@@ -135,6 +141,22 @@ def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentP
         "--full-resolution",
         action="store_true",
         help="work scans over 12 Mpx at their own resolution, not on a half-size copy (slower)",
+    )
+    digitize.add_argument(
+        "--recursive", action="store_true", help="take the images in the folders' subfolders too"
+    )
+    digitize.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the scans a killed or finished run already did with the same settings "
+        "(journal: CSV.done beside --csv, else digitize.done in the models folder)",
+    )
+    digitize.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="scans built at once, in worker processes (default: every core)",
     )
 
 
@@ -225,6 +247,9 @@ def _run_digitize(args: argparse.Namespace) -> int:
         full_resolution=args.full_resolution,
         reference_square_cm=args.reference_square_cm,
         corrections_path=args.corrections,
+        jobs=args.jobs,
+        resume=args.resume,
+        recursive=args.recursive,
     )
 
 
