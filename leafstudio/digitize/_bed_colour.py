@@ -43,6 +43,9 @@ HOLE_MIN_PX: Final[int] = 4
 #: black bed is not: a pale or glossy patch of tissue is as close to it as the bed's
 #: mixed pixels (the texture's fringe fill keeps it off the edge there).
 BED_MIN_CHROMA: Final[float] = 15.0
+#: The crop's frame may read this much less chroma than the bed round the leaf and still be
+#: looked at closely (:func:`_frame_chroma`).
+_FRAME_CHROMA_SLACK: Final[float] = 5.0
 #: Least angle between the leaf's and the bed's colour (linear light, radians) for the
 #: unmixing of :func:`bed_share` to be trusted (a green bed under green leaves is not).
 _MIN_ANGLE: Final[float] = 0.25
@@ -162,6 +165,8 @@ def _colours(
     None with too few samples of either, or when the bed is not coloured enough
     (:data:`BED_MIN_CHROMA`).
     """
+    if _frame_chroma(crop_rgb, tissue) < BED_MIN_CHROMA - _FRAME_CHROMA_SLACK:
+        return None  # a white, grey or black bed, seen round the crop's frame: no dilation
     gap = 2 * _BED_GAP_PX + 1
     near = cv2.dilate(tissue, np.ones((gap, gap), np.uint8), borderType=cv2.BORDER_CONSTANT)
     bed = _samples(crop_rgb, near == 0)
@@ -175,6 +180,23 @@ def _colours(
     if len(leaf) < _MIN_SAMPLES:
         return None
     return np.median(leaf, axis=0), bed_rgb
+
+
+def _frame_chroma(crop_rgb: NDArray[np.uint8], tissue: NDArray[np.uint8]) -> float:
+    """Lab chroma of the median off-tissue colour along the crop's 2-px frame (inf if none).
+
+    A cheap first look at the bed: the crop is the leaf's box grown by a margin, so its
+    frame is mostly bed.
+    """
+    strips = (np.s_[:2, :], np.s_[-2:, :], np.s_[2:-2, :2], np.s_[2:-2, -2:])
+    bed = np.concatenate(
+        [crop_rgb[strip].reshape(-1, 3)[tissue[strip].ravel() == 0] for strip in strips]
+    )
+    if len(bed) < _MIN_SAMPLES:
+        return float("inf")
+    rgb = np.median(bed, axis=0).astype(np.float32).reshape(1, 1, 3) / 255.0
+    lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2Lab)
+    return float(np.hypot(lab[0, 0, 1], lab[0, 0, 2]))
 
 
 def _samples(rgb: NDArray[np.uint8], where: NDArray[np.bool_]) -> NDArray[np.uint8]:
