@@ -22,7 +22,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
-from leafstudio.digitize.corrections import corrected_region, edited_outline
+from leafstudio.digitize.corrections import (
+    corrected_region,
+    edited_outline,
+    with_blade_outline,
+)
 from leafstudio.digitize.doubt import region_warnings
 from leafstudio.digitize.landmark_moves import moved_split
 from leafstudio.digitize.petiole import split_component, split_petiole
@@ -428,7 +432,7 @@ def _model_from_region(
     :func:`~leafstudio.digitize.corrections.edited_outline`).
     """
     # Work on the leaf's neighbourhood, not the whole page.
-    (r0, c0, r1, c1), tissue = _neighbourhood(region)
+    (r0, c0, r1, c1), tissue = _neighbourhood(region, _reach_px(region, outline_scan, factor))
     # The texture is cut from the scan itself (at the working copy's box).
     rgb = scan.rgb[factor * r0 : factor * r1, factor * c0 : factor * c1]
 
@@ -442,7 +446,8 @@ def _model_from_region(
     # thread is free first and takes that on.
     one_piece = region.is_one_piece
     scale_queued = scale_job()
-    colour = pool.submit(parts_of, tissue) if one_piece else None
+    # (An edited outline changes the tissue after the split: its texture is made after.)
+    colour = pool.submit(parts_of, tissue) if one_piece and outline_scan is None else None
     texture = None if colour is None else _Stealable(pool, lambda: colour.result().rgba())
     # (The split's _cm properties are not used here.)
     if one_piece:  # the region is the leaf: no need to label it again or fill its holes
@@ -453,6 +458,8 @@ def _model_from_region(
         split = split_petiole(tissue)
     if landmarks_scan:
         split = moved_split(split, landmarks_scan, factor, (r0, c0))
+    if outline_scan is not None:
+        split = with_blade_outline(split, outline_scan, factor, (r0, c0))
     leaf = split.blade_mask | split.petiole_mask
     scale: ScaleEstimate | None = None
     if tolerance_mm is not None:  # the tolerance is in mm: the scale is needed now
@@ -495,6 +502,22 @@ def _model_from_region(
         warnings=region_warnings(region) + scale.warnings,
         motion=motion,
     )
+
+
+def _reach_px(region: LeafRegion, outline_scan: NDArray[np.float64] | None, factor: int) -> int:
+    """The neighbourhood's margin: 8 working px, more when an edited outline reaches out."""
+    if outline_scan is None:
+        return 8
+    points = (np.asarray(outline_scan, dtype=np.float64) - 0.5 * (factor - 1)) / factor
+    r0, c0, r1, c1 = region.bbox
+    beyond = max(
+        r0 - points[:, 0].min(),
+        points[:, 0].max() - r1,
+        c0 - points[:, 1].min(),
+        points[:, 1].max() - c1,
+        0.0,
+    )
+    return 8 + int(np.ceil(beyond))
 
 
 def _neighbourhood(

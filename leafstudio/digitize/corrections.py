@@ -20,6 +20,7 @@ import shapely.geometry
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.digitize.imaging import fill_holes
+from leafstudio.digitize.petiole import PetioleSplit
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError
 from leafstudio.geometry.outline import SimplifiedOutline
 from leafstudio.model.corrections import Corrections
@@ -30,6 +31,7 @@ __all__ = [
     "edited_outline",
     "polygon_mask",
     "stroke_polygon",
+    "with_blade_outline",
 ]
 
 #: Fixed-point bits OpenCV's polygon fill is given (sub-pixel vertices, 1/16 px).
@@ -68,15 +70,12 @@ def polygon_mask(
 def corrected_mask(
     mask: NDArray[np.bool_], corrections: Corrections, factor: int = 1
 ) -> NDArray[np.bool_]:
-    """`mask` (``(H, W)`` leaf tissue) with the corrections applied, a new array.
+    """`mask` (``(H, W)`` leaf tissue) with the exclusions and strokes applied, a new array.
 
-    An edited outline comes first: the tissue is what it encloses, less the holes the mask
-    had there; then the exclusions; then the strokes in the order they were painted.
+    The exclusions first, then the strokes in the order they were painted. (An edited
+    outline is the blade's, applied after the petiole is split off: :func:`with_blade_outline`.)
     """
     out = mask.copy()
-    if corrections.outline_px is not None:
-        holes = fill_holes(mask) & ~mask
-        out = polygon_mask(corrections.outline_px, out.shape, factor) & ~holes
     for region in corrections.exclusions_px:
         out &= ~polygon_mask(region, out.shape, factor)
     for stroke in corrections.strokes:
@@ -113,7 +112,7 @@ def corrected_region(region: LeafRegion, corrections: Corrections, factor: int =
     NoLeafFoundError
         When the corrections leave no leaf pixel.
     """
-    if not corrections.changes_mask and corrections.outline_px is None:
+    if not corrections.changes_mask:
         return region
     mask = corrected_mask(region.mask, corrections, factor)
     added = np.zeros_like(mask)
@@ -207,3 +206,31 @@ def edited_outline(
             np.asarray(ring.coords, dtype=np.float64)[:-1] for ring in polygon.interiors
         ),
     )
+
+
+def with_blade_outline(
+    split: PetioleSplit, outline_scan: ArrayLike, factor: int, origin_px: tuple[int, int]
+) -> PetioleSplit:
+    """`split` whose blade is what the user's edited outline encloses (less its holes).
+
+    The petiole stays the digitizer's (less what the outline now takes in), so editing the
+    blade's outline never loses the petiole.
+
+    Parameters
+    ----------
+    split : PetioleSplit
+        In the pixels of the working copy's box at `origin_px`.
+    outline_scan : array_like, shape (M, 2)
+        The edited outer outline of the blade, ``(row, col)`` scan pixels.
+    factor : int
+        The working copy's reduction from the scan.
+    origin_px : (row, col)
+        The box's first pixel in the working copy.
+    """
+    points = np.asarray(outline_scan, dtype=np.float64) - factor * np.asarray(origin_px)
+    inside = polygon_mask(points, split.blade_mask.shape, factor)
+    holes = fill_holes(split.blade_mask) & ~split.blade_mask
+    blade = inside & ~holes
+    if not blade.any():
+        raise ValueError("the edited outline encloses no leaf pixel")
+    return dataclasses.replace(split, blade_mask=blade, petiole_mask=split.petiole_mask & ~inside)

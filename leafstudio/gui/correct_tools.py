@@ -9,7 +9,10 @@
 * **Exclude**: a dragged rectangle becomes one exclusion region (never leaf);
 * **Move markers**: a press within :data:`MARKER_GRAB_VIEW_PX` screen pixels of the tip,
   junction or base marker drags it; on release it is a moved landmark
-  (``Corrections.landmarks_px``).
+  (``Corrections.landmarks_px``);
+* **Edit outline**: the outline's vertices are handles: drag one to move it, Ctrl+click (or
+  double-click) on an edge to insert one, Shift+click (or Delete) to delete one; the result
+  is the edited outline (``Corrections.outline_px``; :mod:`leafstudio.gui.outline_tool`).
 
 Each finished gesture is announced by :attr:`CorrectionTools.corrected` with every
 correction of the leaf so far plus the new one (a new
@@ -34,6 +37,7 @@ from PySide6.QtWidgets import QDoubleSpinBox, QLabel, QToolBar
 
 from leafstudio.digitize.corrections import stroke_polygon
 from leafstudio.gui.document import LeafDocument
+from leafstudio.gui.outline_tool import OutlineEditor
 from leafstudio.model.corrections import LANDMARK_NAMES, Corrections, Stroke
 
 __all__ = [
@@ -51,9 +55,11 @@ __all__ = [
     "with_stroke",
 ]
 
-#: The tools, by name: the two brushes, the exclusion rectangle and the marker drags.
-TOOLS = ("not_leaf", "leaf", "exclude", "move")
-#: The undo step each correction makes, by tool (brushes, exclusion) or by moved landmark.
+#: The tools, by name: the two brushes, the exclusion rectangle, the marker drags and the
+#: outline editor.
+TOOLS = ("not_leaf", "leaf", "exclude", "move", "outline")
+#: The undo step each correction makes, by tool (brushes, exclusion) or by moved landmark
+#: (the outline's: :data:`leafstudio.gui.outline_tool.OUTLINE_UNDO_TEXT`).
 UNDO_TEXT = {
     "not_leaf": "Erase (not leaf)",
     "leaf": "Paint leaf",
@@ -80,12 +86,20 @@ _HELP = {
     "ruler, a label). ",
     "move": "Move markers: drag the tip (green), junction (magenta) or base (orange) marker "
     "to where it belongs. ",
+    "outline": "Edit outline: drag a vertex to move it; Ctrl+click (or double-click) on the "
+    "outline inserts a vertex; Shift+click a vertex (or select it and press Delete) deletes "
+    "it. ",
 }
 _LABELS = {
     "not_leaf": ("Not leaf", "Brush: paint what is not leaf, to take it out of the leaf"),
     "leaf": ("Leaf", "Brush: paint leaf the digitizer missed, to add it"),
     "exclude": ("Exclude", "Drag a rectangle that is never leaf (a colour card, a ruler)"),
     "move": ("Move markers", "Drag the tip, junction or base marker (press on it)"),
+    "outline": (
+        "Edit outline",
+        "Edit the outline's vertices: drag one to move it; Ctrl+click or double-click on an "
+        "edge inserts one; Shift+click (or Delete on the selected one) deletes one",
+    ),
 }
 _STROKE_PENS = {"not_leaf": "#ff3030", "leaf": "#30ff60"}
 
@@ -221,6 +235,8 @@ class CorrectionTools(QObject):
             item.setZValue(25)
             item.hide()
             plot.addItem(item, ignoreBounds=True)
+        #: The Edit outline tool's handles and gestures.
+        self.outline = OutlineEditor(plot, document, self._say, self)
         self._escape = QShortcut(QKeySequence(Qt.Key.Key_Escape), plot)
         self._escape.setContext(Qt.ShortcutContext.WindowShortcut)
         self._escape.setEnabled(False)
@@ -234,7 +250,8 @@ class CorrectionTools(QObject):
         action = QAction(text, self)
         action.setObjectName(f"action_correct_{tool}")
         action.setCheckable(True)
-        action.setToolTip(f"{tip}. Left-drag on the scan; {_KEYS}")
+        gesture = "" if tool == "outline" else " Left-drag on the scan;"
+        action.setToolTip(f"{tip}.{gesture} {_KEYS}")
         action.toggled.connect(lambda on, name=tool: self._on_toggled(name, on))
         self.group.addAction(action)
         self.bar.addAction(action)
@@ -285,6 +302,7 @@ class CorrectionTools(QObject):
         elif size != self._scan_size_px:
             self.spin_radius.setValue(default_radius_px(size))
         self._scan_size_px = size
+        self.outline.scan_size_px = size
         for action in self.actions.values():
             action.setEnabled(size is not None)
 
@@ -301,13 +319,13 @@ class CorrectionTools(QObject):
 
     # -- events ------------------------------------------------------------------------------
     def eventFilter(self, watched: QObject, event: QEvent) -> bool:
-        """The left button on the plot's viewport while a tool is active; Esc leaves it."""
+        """The left button on the plot's viewport while a tool is active; Esc leaves it.
+
+        With Edit outline active, Delete (or Backspace) deletes the selected vertex.
+        """
         kind = event.type()
         if kind == QEvent.Type.KeyPress and isinstance(event, QKeyEvent):
-            if self.active and event.key() == Qt.Key.Key_Escape:
-                self.leave()
-                return True
-            return False
+            return self._key(event)
         if not self.active or not isinstance(event, QMouseEvent):
             return False
         if watched is not self._plot.viewport():
@@ -319,12 +337,42 @@ class CorrectionTools(QObject):
         if kind == QEvent.Type.MouseButtonRelease:
             return self._release(event)
         if kind == QEvent.Type.MouseButtonDblClick:
-            return event.button() == Qt.MouseButton.LeftButton
+            return self._double_click(event)
         return False
+
+    def _key(self, event: QKeyEvent) -> bool:
+        if self.active and event.key() == Qt.Key.Key_Escape:
+            self.leave()
+            return True
+        if self.tool == "outline" and event.key() in (Qt.Key.Key_Delete, Qt.Key.Key_Backspace):
+            self._announce(self.outline.delete_selected())
+            return True
+        return False
+
+    def _double_click(self, event: QMouseEvent) -> bool:
+        if event.button() != Qt.MouseButton.LeftButton:
+            return False
+        if self.tool == "outline" and self._scan_size_px is not None:
+            where = event.position().toPoint()
+            self._announce(self.outline.insert_at(where, self._scan_point(where)))
+        return True
+
+    def _announce(self, result: tuple[Corrections, str] | None) -> None:
+        if result is not None:
+            self.corrected.emit(*result)
+
+    def _press_outline(self, event: QMouseEvent) -> bool:
+        where = event.position().toPoint()
+        taken, result = self.outline.press(where, event.modifiers(), self._scan_point(where))
+        self._dragging = self.outline.dragging
+        self._announce(result)
+        return taken
 
     def _press(self, event: QMouseEvent) -> bool:
         if event.button() != Qt.MouseButton.LeftButton:
             return False
+        if self.tool == "outline" and self._scan_size_px is not None:
+            return self._press_outline(event)
         if event.modifiers() & Qt.KeyboardModifier.ShiftModifier:
             return False  # Shift+drag pans, as without a tool
         if self._scan_size_px is None:
@@ -358,6 +406,8 @@ class CorrectionTools(QObject):
                 self._draw_stroke(tool)
         elif tool == "exclude":
             self._draw_rectangle(point)
+        elif tool == "outline":
+            self.outline.move(point)
         else:
             self._draw_marker(point)
         return True
@@ -371,12 +421,13 @@ class CorrectionTools(QObject):
             self._path_px.append(point)
         result = self._finish(tool, point)
         self._reset_drag()
-        if result is not None:
-            self.corrected.emit(*result)
+        self._announce(result)
         return True
 
     def _finish(self, tool: str, point: tuple[float, float]) -> tuple[Corrections, str] | None:
         """The corrections the gesture ending at `point` makes, and their undo text."""
+        if tool == "outline":
+            return self.outline.release(point)
         size = self._scan_size_px
         base = self._document.settings.corrections
         if size is None:
@@ -401,6 +452,8 @@ class CorrectionTools(QObject):
     # -- internals ---------------------------------------------------------------------------
     def _on_toggled(self, tool: str, on: bool) -> None:
         self._reset_drag()
+        if tool == "outline":
+            self.outline.show(on)
         if on:
             self._escape.setEnabled(True)
             self._plot.viewport().setCursor(Qt.CursorShape.CrossCursor)
@@ -431,6 +484,7 @@ class CorrectionTools(QObject):
             item.hide()
         self.marker_item.setData([])
         self.marker_item.hide()
+        self.outline.cancel()
 
     def _scan_point(self, where: QPoint) -> tuple[float, float]:
         point = self._plot.getViewBox().mapSceneToView(self._plot.mapToScene(where))

@@ -5,8 +5,8 @@ Contour, polygon vertices, petiole centreline, junction and tip come from
 a change (or a picked leaf) is an undo step of the document that asks for the scan to be
 digitized again (:attr:`LeafDocument.digitize_requested`). So is each hand correction made
 with the panel's correction tools (:mod:`leafstudio.gui.correct_tools`: brushes, exclusion
-rectangle, marker drags), which become the settings' corrections. While a scan is being
-digitized the panel shows its preview, made on a thread.
+rectangle, marker drags, outline edits), which become the settings' corrections. While a
+scan is being digitized the panel shows its preview, made on a thread.
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ class ScanPanel(QWidget):
         #: Set scale: two points clicked on the scan and the distance between them.
         self.scale_tool = SetScaleTool(self.plot, self)
         self.scale_tool.scale_chosen.connect(self.set_user_scale)
-        #: Hand corrections: brushes, exclusion rectangle, marker drags (a tool bar).
+        #: Hand corrections: brushes, exclusion rectangle, marker drags, outline (a tool bar).
         self.correct_tools = CorrectionTools(self.plot, document, self)
         self.correct_tools.corrected.connect(self.apply_corrections)
         self.correct_tools.started.connect(self._on_correct_started)

@@ -212,6 +212,10 @@ def test_an_edited_outline_is_the_blade_outline(sample_build) -> None:  # type: 
     edited[3] += 15.0 * away / np.hypot(*away)
     moved = build_leaf(path, corrections=Corrections(plain.source.size_px, outline_px=edited))
     assert len(moved.landmarks.polygon_px) == len(polygon) - 3
+    # The petiole is not the blade's outline: it stays.
+    assert moved.measurements.petiole_length == pytest.approx(
+        plain.measurements.petiole_length, rel=0.02
+    )
     assert np.allclose(np.sort(moved.landmarks.polygon_px, axis=0), np.sort(edited, axis=0))
     # A valid mesh: every triangle has area, every vertex is used, interior vertices kept.
     areas = triangle_areas(moved.mesh.vertices_cm[:, [0, 2]], moved.mesh.triangles)

@@ -418,3 +418,228 @@ def test_esc_leaves_the_tool_and_a_new_scan_starts_without_corrections(
     assert window.document.settings.corrections is None
     leaf = window.document.leaf
     assert leaf is not None and leaf.corrections is None
+
+
+# -- Edit outline -------------------------------------------------------------------------------
+
+
+def _outline(window: MainWindow) -> np.ndarray:
+    """The outline the Edit outline tool edits (its handles), ``(N, 2)`` row/col."""
+    outline = window.scan_panel.correct_tools.outline.outline_px()
+    assert outline is not None
+    return outline
+
+
+def _index_of(outline: np.ndarray, point_rc: np.ndarray) -> int:
+    """The index of the vertex of `outline` at `point_rc` (exactly there)."""
+    (hits,) = np.nonzero(np.all(outline == point_rc, axis=1))
+    assert len(hits) == 1
+    return int(hits[0])
+
+
+def _valid_mesh(leaf: LeafModel, reference: LeafModel) -> None:
+    """Every triangle of `leaf` has area and none is flipped against `reference`'s."""
+    from leafstudio.geometry.mesh import triangle_areas
+
+    areas = triangle_areas(leaf.mesh.vertices_cm[:, [0, 2]], leaf.mesh.triangles)
+    first = triangle_areas(reference.mesh.vertices_cm[:, [0, 2]], reference.mesh.triangles)[0]
+    assert np.abs(areas).min() > 0
+    assert np.all(np.sign(areas) == np.sign(first))
+    assert np.unique(leaf.mesh.triangles).size == len(leaf.mesh.vertices_cm)
+
+
+def _click(
+    qtbot: QtBot,
+    window: MainWindow,
+    point_rc: tuple[float, float],
+    modifier: Qt.KeyboardModifier = Qt.KeyboardModifier.NoModifier,
+) -> None:
+    """Zoom on `point_rc` and click there (with `modifier`); waits for no rebuild."""
+    panel = window.scan_panel
+    _zoom(panel, point_rc, 200.0)
+    where = _viewport(panel, point_rc) + QPoint(2, -1)  # a little off: within the grab
+    qtbot.mouseClick(panel.plot.viewport(), Qt.MouseButton.LeftButton, modifier, pos=where)
+
+
+def test_deleting_three_outline_vertices_lowers_the_count_by_three_with_a_valid_mesh(
+    qtbot: QtBot, window: MainWindow
+) -> None:
+    before = _open(qtbot, window, SAMPLE_SCAN)
+    tools = window.scan_panel.correct_tools
+    polygon = np.asarray(before.landmarks.polygon_px)
+    n = len(polygon)
+    tip = tools.actions["outline"].toolTip()
+    assert "Shift+click" in tip and "Ctrl+click" in tip and "Delete" in tip
+    tools.actions["outline"].trigger()
+    assert tools.tool == "outline" and "Edit outline" in tools.help.text()
+    assert tools.outline.handles.isVisible() and len(tools.outline.handles.data) == n
+    steps = window.document.undo_stack.count()
+    doomed = [polygon[n // 6], polygon[n // 2], polygon[5 * n // 6]]
+    # Two Shift+clicks, and a click that selects a vertex followed by the Delete key.
+    for i, vertex in enumerate(doomed):
+        point = (float(vertex[0]), float(vertex[1]))
+        with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+            if i < 2:
+                _click(qtbot, window, point, Qt.KeyboardModifier.ShiftModifier)
+            else:
+                _click(qtbot, window, point)
+                assert window.document.undo_stack.count() == steps + 2  # selected only
+                assert tools.outline.selected == _index_of(_outline(window), vertex)
+                qtbot.keyClick(window.scan_panel.plot, Qt.Key.Key_Delete)
+        assert window.document.undo_stack.undoText() == "Delete outline vertex"
+        leaf = window.document.leaf
+        assert leaf is not None and len(leaf.landmarks.polygon_px) == n - 1 - i
+    assert window.document.undo_stack.count() == steps + 3
+    after = window.document.leaf
+    assert after is not None
+    assert len(after.landmarks.polygon_px) == n - 3
+    kept = np.delete(polygon, [n // 6, n // 2, 5 * n // 6], axis=0)
+    assert np.array_equal(_corrections(window).outline_px, kept)
+    assert np.allclose(np.sort(after.landmarks.polygon_px, axis=0), np.sort(kept, axis=0))
+    assert len(tools.outline.handles.data) == n - 3
+    _valid_mesh(after, before)
+    assert after.measurements.filled_area != before.measurements.filled_area
+
+
+def test_dragging_an_outline_vertex_moves_it_to_the_release_point_and_undo_restores(
+    qtbot: QtBot, window: MainWindow
+) -> None:
+    before = _open(qtbot, window, SAMPLE_SCAN)
+    panel = window.scan_panel
+    tools = panel.correct_tools
+    tools.actions["outline"].trigger()
+    polygon = np.asarray(before.landmarks.polygon_px)
+    index = len(polygon) // 3
+    vertex = (float(polygon[index][0]), float(polygon[index][1]))
+    steps = window.document.undo_stack.count()
+    _click(qtbot, window, vertex)  # a click without a drag selects, changes nothing
+    assert tools.outline.selected == index
+    assert window.document.undo_stack.count() == steps
+
+    outward = polygon[index] - polygon.mean(axis=0)
+    outward = 12.0 * outward / np.hypot(*outward)
+    target_rc = (vertex[0] + float(outward[0]), vertex[1] + float(outward[1]))
+    grab = _viewport(panel, vertex) + QPoint(2, 2)
+    target = _viewport(panel, target_rc)
+    dropped = _scan_px(panel, target)
+    viewport = panel.plot.viewport()
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+        qtbot.mousePress(viewport, Qt.MouseButton.LeftButton, pos=grab)
+        qtbot.mouseMove(viewport, (grab + target) / 2)
+        assert tools.outline.draft_item.isVisible()
+        qtbot.mouseMove(viewport, target)
+        qtbot.mouseRelease(viewport, Qt.MouseButton.LeftButton, pos=target)
+    assert window.document.undo_stack.undoText() == "Move outline vertex"
+    edited = _corrections(window).outline_px
+    assert edited is not None
+    assert np.array_equal(np.delete(edited, index, axis=0), np.delete(polygon, index, axis=0))
+    assert tuple(edited[index]) == pytest.approx(dropped, abs=1e-9)
+    after = window.document.leaf
+    assert after is not None
+    moved = np.asarray(after.landmarks.polygon_px)
+    assert len(moved) == len(polygon)
+    assert np.hypot(*(moved - dropped).T).min() <= 1.0  # the vertex is at the release point
+    assert np.hypot(*(moved - vertex).T).min() > 5.0  # and no longer where it was
+    pulled = shapely.Polygon(moved).area - shapely.Polygon(polygon).area
+    assert pulled > 0  # pulled out: the blade's outline encloses more
+    _valid_mesh(after, before)
+
+    _undo(qtbot, window)
+    assert window.document.settings.corrections is None
+    restored = window.document.leaf
+    assert restored is not None
+    _same_leaf(restored, before)
+    assert np.array_equal(_outline(window), polygon)
+
+
+def test_ctrl_click_and_double_click_insert_an_outline_vertex_a_crossing_drag_is_refused(
+    qtbot: QtBot, window: MainWindow
+) -> None:
+    before = _open(qtbot, window, SAMPLE_SCAN)
+    panel = window.scan_panel
+    tools = panel.correct_tools
+    tools.actions["outline"].trigger()
+    polygon = np.asarray(before.landmarks.polygon_px)
+    n = len(polygon)
+    viewport = panel.plot.viewport()
+    for edge, gesture in ((n // 4, "ctrl"), (3 * n // 4, "double")):
+        outline = _outline(window)
+        middle_rc = tuple(float(v) for v in (outline[edge] + outline[edge + 1]) / 2)
+        _zoom(panel, middle_rc, 200.0)
+        where = _viewport(panel, middle_rc)
+        clicked = _scan_px(panel, where)
+        with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+            if gesture == "ctrl":
+                qtbot.mouseClick(
+                    viewport, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier, where
+                )
+            else:
+                qtbot.mouseDClick(viewport, Qt.MouseButton.LeftButton, pos=where)
+        assert window.document.undo_stack.undoText() == "Insert outline vertex"
+        edited = _corrections(window).outline_px
+        assert edited is not None and len(edited) == len(outline) + 1
+        assert tuple(edited[edge + 1]) == pytest.approx(clicked, abs=1e-9)
+        assert np.array_equal(np.delete(edited, edge + 1, axis=0), outline)
+        leaf = window.document.leaf
+        assert leaf is not None and len(leaf.landmarks.polygon_px) == len(edited)
+        assert np.hypot(*(leaf.landmarks.polygon_px - clicked).T).min() <= 1.0
+    inserted = window.document.leaf
+    assert inserted is not None
+    _valid_mesh(inserted, before)
+
+    # A vertex dragged across the blade to beyond its opposite side: the outline would cross
+    # itself, so nothing changes (no undo step, no digitizing) and the help line says why.
+    steps = window.document.undo_stack.count()
+    outline = _outline(window)
+    window.scan_panel.plot.getViewBox().autoRange(padding=0.02)
+    QApplication.processEvents()
+    centre = outline.mean(axis=0)
+    far = tuple(float(v) for v in centre + 1.3 * (centre - outline[2]))
+    _drag(qtbot, panel, _segment((float(outline[2][0]), float(outline[2][1])), far, 6))
+    assert window.document.undo_stack.count() == steps
+    assert "cross itself" in tools.help.text() and "not changed" in tools.help.text()
+    assert window.document.leaf is inserted
+    assert not window.builder.busy
+    assert np.array_equal(_outline(window), outline)
+
+
+def test_a_crossing_outline_from_elsewhere_fails_with_a_message_and_keeps_the_leaf(
+    qtbot: QtBot, window: MainWindow, warnings: object
+) -> None:
+    before = _open(qtbot, window, SAMPLE_SCAN)
+    panel = window.scan_panel
+    bowtie = np.asarray(before.landmarks.polygon_px).copy()
+    bowtie[[2, 10]] = bowtie[[10, 2]]
+    calls: list[str] = warnings.calls  # type: ignore[attr-defined]
+    with qtbot.waitSignal(window.builder.failed, timeout=BUILD_TIMEOUT_MS):
+        assert panel.apply_corrections(
+            Corrections(_scan_size(SAMPLE_SCAN), outline_px=bowtie), "Move outline vertex"
+        )
+    assert calls and "crosses itself" in calls[-1]
+    assert window.document.leaf is before  # the previous leaf stays, and is shown
+    x, y = panel.polygon.getData()
+    assert np.array_equal(y[:-1], before.landmarks.polygon_px[:, 0])
+    assert np.array_equal(x[:-1], before.landmarks.polygon_px[:, 1])
+    _undo(qtbot, window)  # the failed step is undone like any other
+    assert window.document.settings.corrections is None
+    restored = window.document.leaf
+    assert restored is not None
+    _same_leaf(restored, before)
+
+
+def test_an_outline_edit_keeps_the_petiole(qtbot: QtBot, window: MainWindow) -> None:
+    before = _open(qtbot, window, SAMPLE_SCAN)
+    tools = window.scan_panel.correct_tools
+    tools.actions["outline"].trigger()
+    polygon = np.asarray(before.landmarks.polygon_px)
+    vertex = polygon[len(polygon) // 2]
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+        _click(
+            qtbot, window, (float(vertex[0]), float(vertex[1])), Qt.KeyboardModifier.ShiftModifier
+        )
+    after = window.document.leaf
+    assert after is not None and len(after.landmarks.polygon_px) == len(polygon) - 1
+    assert before.measurements.petiole_length > 1.0
+    assert after.measurements.petiole_length == pytest.approx(
+        before.measurements.petiole_length, rel=0.05
+    )
