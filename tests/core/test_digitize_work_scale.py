@@ -237,6 +237,7 @@ def test_the_scale_reads_a_reduced_mask_as_the_full_one(tmp_path) -> None:  # ty
         find_scale(scan, graph.mask, mask_factor=2)
 
 
+@pytest.mark.slow
 def test_a_large_worked_jpeg_looks_coarsely_first_and_finds_the_same_leaf(tmp_path) -> None:  # type: ignore[no-untyped-def]
     # 600 dpi: the working copy (1/2) is over 2000 px long, so its coarse look is taken on
     # the JPEG decoded at 1/8 while the 1/2 copy decodes on the other thread. The leaf must

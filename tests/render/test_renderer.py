@@ -298,6 +298,7 @@ def test_scene_with_ground_and_shadow(
     assert (np.abs(c[..., :3] - background).max(-1) > 20).sum() > 0.05 * W * H
 
 
+@pytest.mark.slow
 def test_gpu_objects_do_not_grow_over_200_reloads(
     gl_ctx: moderngl.Context,
     make_fbo: MakeFbo,
