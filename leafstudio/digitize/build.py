@@ -43,7 +43,7 @@ from leafstudio.digitize.segment import (
     segment_leaves,
 )
 from leafstudio.digitize.texture import TextureParts, texture_parts
-from leafstudio.digitize.work import reduced, work_factor
+from leafstudio.digitize.work import reduced, to_working_px, work_factor
 from leafstudio.geometry.mesh import triangulate_lamina
 from leafstudio.geometry.outline import simplify_outline
 from leafstudio.model import Corrections, LeafModel, SourceScan
@@ -508,7 +508,7 @@ def _reach_px(region: LeafRegion, outline_scan: NDArray[np.float64] | None, fact
     """The neighbourhood's margin: 8 working px, more when an edited outline reaches out."""
     if outline_scan is None:
         return 8
-    points = (np.asarray(outline_scan, dtype=np.float64) - 0.5 * (factor - 1)) / factor
+    points = to_working_px(outline_scan, factor)
     r0, c0, r1, c1 = region.bbox
     beyond = max(
         r0 - points[:, 0].min(),

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from leafstudio.digitize.imaging import fill_holes
 from leafstudio.digitize.petiole import PetioleSplit
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError
+from leafstudio.digitize.work import to_working_px
 from leafstudio.geometry.outline import SimplifiedOutline
 from leafstudio.model.corrections import Corrections
 
@@ -59,7 +60,7 @@ def polygon_mask(
     points = np.asarray(polygon_px, dtype=np.float64)
     # A reduced image's pixel (r, c) covers scan pixels r*f .. r*f + f - 1: its centre is
     # at scan row r*f + (f - 1) / 2.
-    scaled = (points - (factor - 1) / 2.0) / factor
+    scaled = to_working_px(points, factor)
     fixed = np.rint(scaled[:, ::-1] * (1 << _SHIFT)).astype(np.int32)
     out = np.zeros(shape, np.uint8)
     cv2.fillPoly(out, [fixed.reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
@@ -192,7 +193,7 @@ def edited_outline(
         When the edited outline crosses itself or encloses no area.
     """
     points = np.asarray(outline_scan, dtype=np.float64)
-    local = (points - 0.5 * (factor - 1)) / factor - np.asarray(origin_px, dtype=np.float64)
+    local = to_working_px(points, factor) - np.asarray(origin_px, dtype=np.float64)
     exterior = shapely.Polygon(local)
     if not exterior.is_valid or exterior.area <= 0:
         raise ValueError("the edited outline crosses itself or encloses no area")

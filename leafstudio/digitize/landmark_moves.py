@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from leafstudio.digitize._landmarks import _boundary_points, _length_width
 from leafstudio.digitize.petiole import PetioleSplit
+from leafstudio.digitize.work import to_working_px
 
 __all__ = ["STUB_FRACTION", "moved_split", "to_split_px"]
 
@@ -42,8 +43,7 @@ def to_split_px(
     point_scan: tuple[float, float], factor: int, origin_px: tuple[int, int]
 ) -> FloatArray:
     """A scan ``(row, col)`` in the split's pixels: the working copy's, less the box's origin."""
-    p = (np.asarray(point_scan, dtype=np.float64) - 0.5 * (factor - 1)) / factor
-    return p - np.asarray(origin_px, dtype=np.float64)
+    return to_working_px(point_scan, factor) - np.asarray(origin_px, dtype=np.float64)
 
 
 def _straight(a: FloatArray, b: FloatArray) -> FloatArray:

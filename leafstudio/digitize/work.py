@@ -21,7 +21,7 @@ from typing import Final
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.digitize.imaging import box_reduce
 
@@ -29,6 +29,7 @@ __all__ = [
     "WORKING_COPY_MAX_PIXELS",
     "reduced",
     "to_scan_px",
+    "to_working_px",
     "upsampled_mask",
     "upsampled_mask255",
     "work_factor",
@@ -74,6 +75,14 @@ def to_scan_px(points: NDArray[np.float64], factor: int) -> NDArray[np.float64]:
     if factor == 1:
         return points
     return np.asarray(points, dtype=np.float64) * factor + 0.5 * (factor - 1)
+
+
+def to_working_px(points: ArrayLike, factor: int) -> NDArray[np.float64]:
+    """Scan ``(row, col)`` points as working points: ``(p - (f - 1) / 2) / f``.
+
+    The inverse of :func:`to_scan_px`.
+    """
+    return (np.asarray(points, dtype=np.float64) - 0.5 * (factor - 1)) / factor
 
 
 def upsampled_mask(mask: NDArray[np.bool_], factor: int) -> NDArray[np.bool_]:
