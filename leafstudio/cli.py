@@ -158,6 +158,12 @@ def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentP
         metavar="N",
         help="scans built at once, in worker processes (default: every core)",
     )
+    digitize.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="build the scans on the workers of this Dask cluster (tcp://HOST:PORT, or a "
+        "scheduler file) and write their models and rows here (see docs/batch.md)",
+    )
 
 
 def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -250,6 +256,7 @@ def _run_digitize(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         resume=args.resume,
         recursive=args.recursive,
+        scheduler=args.scheduler,
     )
 
 

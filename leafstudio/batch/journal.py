@@ -11,6 +11,9 @@ opened in append mode and fsynced before the next scan's records:
 * the failures manifest, ``failures.csv`` (``file,error``) beside the CSV, or in the models
   folder without one, made at the first failure (one from an earlier run is removed first).
 
+Models built on a cluster come back as bytes and are written here, each atomically, before
+their scan's rows; local workers write their own (atomically too) before returning.
+
 A scan is done when its journal line is whole. ``--resume`` keeps the journal's whole lines
 whose scan still has the same bytes, settings and model files, rewrites the journal and the
 CSV from them (each in one atomic replace), and appends the rest: a torn last line of a
@@ -242,7 +245,14 @@ class BatchFiles:
         return done
 
     def finished(self, result: ScanResult) -> None:
-        """Record a scan that was built: its rows, then its journal line (each durable)."""
+        """Record a scan that was built: its rows, then its journal line (each durable).
+
+        A result that brings its model files' bytes (``result.files``, from a cluster) has
+        them written first, each atomically, in the models folder (OSError: nothing of the
+        scan is recorded, and models written before it stay whole).
+        """
+        for name, data in result.files:
+            atomic_write(self._out / name, data)
         if self._csv is not None:
             self._csv.append(csv_text(result.rows))
         if self._journal is not None:

@@ -5,7 +5,8 @@ percent, scans per second, time left, failures and the last scan's name. Anywher
 log file, a pipe) each finished scan gets a line of its own, ``[i/n] FILE: k leaf(s)`` or
 ``[i/n] FILE: failed``. Messages (failures, warnings) go on lines of their own either way
 (above the bar). The summary line at the end gives files, leaves, failures, skipped
-(``--resume``) and scans per second.
+(``--resume``), scans per second and, when the workers said, the largest peak resident memory
+of any one of them (``peak 310 MiB per worker``).
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ class Progress:
         )
         self._start_s = time.perf_counter()
         self.files = self.leaves = self.failures = 0
+        #: The largest peak resident memory (MiB) a worker reported (0: none reported).
+        self.peak_rss_mib = 0.0
 
     def message(self, line: str) -> None:
         """Write `line` on a line of its own (above the bar, on a terminal)."""
@@ -59,9 +62,13 @@ class Progress:
         else:
             print(line, file=self._stream, flush=True)
 
-    def step(self, scan: str, leaves: int | None) -> None:
-        """Count one finished scan: `leaves` leaves, or None when it failed."""
+    def step(self, scan: str, leaves: int | None, peak_rss_mib: float = 0.0) -> None:
+        """Count one finished scan: `leaves` leaves, or None when it failed.
+
+        `peak_rss_mib` is the peak resident memory of the worker that built it (0: unknown).
+        """
         self.files += 1
+        self.peak_rss_mib = max(self.peak_rss_mib, peak_rss_mib)
         if leaves is None:
             self.failures += 1
         else:
@@ -88,9 +95,10 @@ class Progress:
         if not self._shown:
             return
         skipped = f", {self.skipped} already done" if self.skipped else ""
+        peak = f", peak {self.peak_rss_mib:.0f} MiB per worker" if self.peak_rss_mib else ""
         print(
             f"digitized {self.files} file(s): {self.leaves} leaf(s), {self.failures} failed"
-            f"{skipped}, {self.rate():.2f} scans/s",
+            f"{skipped}, {self.rate():.2f} scans/s{peak}",
             file=self._stream,
             flush=True,
         )

@@ -1,34 +1,47 @@
 """One scan of a batch: its leaves built, their models written, their CSV rows made.
 
-:func:`digitize_scan` is what a batch worker runs (in the batch's own process for
+:func:`digitize_scan` is what a local batch worker runs (in the batch's own process for
 ``--jobs 1``, in a worker process otherwise): it takes a picklable :class:`ScanJob` and
 returns a picklable :class:`ScanResult`; a scan that fails (not an image, truncated, empty,
 no leaf) gives a result holding one line naming it, never an exception.
+:func:`digitize_scan_bytes` is the same for a worker that may be on another machine (a Dask
+cluster, :mod:`leafstudio.batch.cluster`): it gets the scan's bytes and gives back its model
+files' bytes, which the batch's own process writes.
+
+The digitizer is imported on first use, not with this module: the batch's own process,
+which only writes what its workers built, never loads it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
+import os
+import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from leafstudio.digitize.build import build_leaf, build_leaves
-from leafstudio.io import load_leaf, save_leaf
-from leafstudio.io._regular_file import NotRegularError, open_regular
-from leafstudio.model import CorrectionsMismatchError, LeafModel
+if TYPE_CHECKING:
+    from leafstudio.model import LeafModel
 
 __all__ = [
     "CSV_COLUMNS",
+    "BatchInterruptedError",
     "ScanJob",
     "ScanResult",
     "Settings",
     "check_options",
     "csv_row",
     "digitize_scan",
+    "digitize_scan_bytes",
     "file_sha256",
     "init_worker",
     "load_corrections",
+    "peak_rss_mib",
+    "read_scan_bytes",
     "write_model",
 ]
 
@@ -55,6 +68,12 @@ CSV_COLUMNS = (
 
 #: Bytes read at a time when hashing a scan.
 _HASH_CHUNK_BYTES = 1 << 20
+#: Largest scan file sent to a cluster worker (bigger ones fail, named, without being sent).
+MAX_SENT_SCAN_BYTES = 1 << 30
+
+
+class BatchInterruptedError(OSError):
+    """The workers were lost mid-batch: what is done is recorded, the rest needs --resume."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +112,11 @@ class ScanResult:
     #: ``"leaf N: MESSAGE"`` for each warning of each leaf.
     warnings: list[str] = field(default_factory=list)
     error: str | None = None
+    #: ``(name, bytes)`` of each model file when the worker wrote none (a cluster worker):
+    #: the batch's own process writes them in the models folder, before the rows.
+    files: list[tuple[str, bytes]] = field(default_factory=list)
+    #: The peak resident memory of the process that built the scan, so far (MiB; 0: unknown).
+    peak_rss_mib: float = 0.0
 
 
 def csv_row(file: str, leaf: int, model: LeafModel, model_file: str = "") -> dict[str, str]:
@@ -143,6 +167,8 @@ def csv_row(file: str, leaf: int, model: LeafModel, model_file: str = "") -> dic
 
 def write_model(model: LeafModel, stem: Path) -> Path:
     """Save ``STEM.json`` (and its texture beside it) in the leaf model format; return its path."""
+    from leafstudio.io import save_leaf
+
     path = stem.with_name(stem.name + ".json")
     save_leaf(model, path)
     return path
@@ -150,6 +176,8 @@ def write_model(model: LeafModel, stem: Path) -> Path:
 
 def load_corrections(path: str) -> LeafModel:
     """The model file at `path`, which must hold corrections (ValueError naming it otherwise)."""
+    from leafstudio.io import load_leaf
+
     model = load_leaf(path)
     if model.corrections is None or model.corrections.empty:
         raise ValueError(f"{path}: holds no corrections (correct the leaf in the app first)")
@@ -193,6 +221,8 @@ def check_options(
 
 def file_sha256(path: str) -> str:
     """The sha256 (hex) of the regular file at `path` (OSError, or ValueError for a FIFO...)."""
+    from leafstudio.io._regular_file import NotRegularError, open_regular
+
     digest = hashlib.sha256()
     try:
         with open_regular(Path(path)) as handle:
@@ -201,6 +231,33 @@ def file_sha256(path: str) -> str:
     except NotRegularError as error:
         raise ValueError(f"{path}: not a regular file") from error
     return digest.hexdigest()
+
+
+def read_scan_bytes(path: str) -> bytes:
+    """The bytes of the scan at `path`, to send to a worker.
+
+    Raises OSError, or ValueError when it is not a regular file or holds more than
+    :data:`MAX_SENT_SCAN_BYTES`.
+    """
+    from leafstudio.io._regular_file import NotRegularError, read_bounded
+
+    try:
+        data = read_bounded(Path(path), MAX_SENT_SCAN_BYTES)
+    except NotRegularError as error:
+        raise ValueError(f"{path}: not a regular file") from error
+    if data is None:
+        raise ValueError(f"{path}: larger than {MAX_SENT_SCAN_BYTES} bytes, not sent to a worker")
+    return data
+
+
+def peak_rss_mib() -> float:
+    """The peak resident memory of this process so far, MiB (0.0 where it can't be known)."""
+    try:
+        import resource
+    except ImportError:  # Windows
+        return 0.0
+    peak = float(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    return peak / 2**20 if sys.platform == "darwin" else peak / 2**10  # bytes there, KiB here
 
 
 def init_worker() -> None:
@@ -231,6 +288,8 @@ def _inside(model: LeafModel) -> tuple[float, float]:
 
 def _built(scan: str, settings: Settings) -> list[LeafModel]:
     """The models of one scan: every leaf's, or the largest leaf's (the corrected leaf)."""
+    from leafstudio.digitize.build import build_leaf, build_leaves
+
     s = settings
     corrected = _corrected(s)
     if s.all_leaves and corrected is None:
@@ -258,12 +317,25 @@ def _built(scan: str, settings: Settings) -> list[LeafModel]:
 
 def _failure(error: Exception, scan: str, corrections_path: str | None) -> str:
     """One line saying why `scan` failed, naming it (and the corrections file, if theirs)."""
+    from leafstudio.model import CorrectionsMismatchError
+
     message = str(error)
     if isinstance(error, CorrectionsMismatchError):
         message = f"{corrections_path}: {message}"
     if Path(scan).name not in message:
         message = f"{scan}: {message}"
     return message.splitlines()[0] if message else scan
+
+
+def _model_stem(job: ScanJob, n: int, count: int) -> str:
+    """The file name, less ``.json``, of leaf `n` of `count` of `job`'s scan."""
+    return job.stem if count == 1 else f"{job.stem}-leaf{n}"
+
+
+def _add_row(result: ScanResult, job: ScanJob, n: int, model: LeafModel, name: str) -> None:
+    result.models.append(name)
+    result.rows.append(csv_row(job.scan, n, model, name))
+    result.warnings.extend(f"leaf {n}: warning: {w.message}" for w in model.warnings)
 
 
 def digitize_scan(job: ScanJob) -> ScanResult:
@@ -280,12 +352,44 @@ def digitize_scan(job: ScanJob) -> ScanResult:
         result.sha256 = file_sha256(job.scan)
         out = Path(job.out_dir)
         for n, model in enumerate(models, start=1):
-            name = job.stem if len(models) == 1 else f"{job.stem}-leaf{n}"
-            path = write_model(model, out / name)
-            result.models.append(path.name)
-            result.rows.append(csv_row(job.scan, n, model, path.name))
-            result.warnings.extend(f"leaf {n}: warning: {w.message}" for w in model.warnings)
+            path = write_model(model, out / _model_stem(job, n, len(models)))
+            _add_row(result, job, n, model, path.name)
     except (ValueError, OSError, MemoryError) as error:
         corrections = job.settings.corrections_path
-        return ScanResult(job.scan, error=_failure(error, job.scan, corrections))
+        result = ScanResult(job.scan, error=_failure(error, job.scan, corrections))
+    result.peak_rss_mib = peak_rss_mib()
+    return result
+
+
+def digitize_scan_bytes(job: ScanJob, data: bytes, source_path: str) -> ScanResult:
+    """Build a scan from its bytes `data`; return its rows and its model files' bytes.
+
+    For a worker that may not see the batch's files: the scan is written to a temporary
+    folder under its own file name and built there, and each model is encoded as
+    :func:`digitize_scan` would have saved it in ``job.out_dir``, with `source_path` (the
+    scan's absolute path where the batch runs) as its scan: the bytes in ``files`` are those
+    :func:`digitize_scan` writes. Nothing is written outside the temporary folder, which is
+    removed. A scan that fails gives a result whose ``error`` names ``job.scan``.
+    """
+    from leafstudio.io.leaf_json import leaf_bytes
+
+    init_worker()
+    result = ScanResult(job.scan, sha256=hashlib.sha256(data).hexdigest())
+    with tempfile.TemporaryDirectory(prefix="leafstudio-scan-") as folder:
+        local = os.path.join(folder, Path(job.scan).name or "scan")
+        try:
+            with open(local, "wb") as handle:
+                handle.write(data)
+            models = _built(local, job.settings)
+            for n, built in enumerate(models, start=1):
+                source = dataclasses.replace(built.source, path=source_path)
+                model = dataclasses.replace(built, source=source)
+                name = _model_stem(job, n, len(models)) + ".json"
+                result.files.append((name, leaf_bytes(model, Path(job.out_dir) / name)))
+                _add_row(result, job, n, model, name)
+        except (ValueError, OSError, MemoryError) as error:
+            corrections = job.settings.corrections_path
+            message = _failure(error, job.scan, corrections).replace(local, job.scan)
+            result = ScanResult(job.scan, error=message)
+    result.peak_rss_mib = peak_rss_mib()
     return result

@@ -35,6 +35,7 @@ __all__ = [
     "MAX_TEXTURE_FILE_BYTES",
     "MAX_TEXTURE_PIXELS",
     "MAX_TEXTURE_SIDE_PX",
+    "PNG_COMPRESS_LEVEL",
     "TEXTURE_NAME",
     "data_uri",
     "encode_png",
@@ -60,11 +61,19 @@ TEXTURE_NAME = "{stem}.texture-{digest}.png"
 # writing
 
 
+#: The zlib level of the texture PNG: lossless at any level; 1 encodes a 1 MP scan's texture
+#: in about a quarter of level 6's time, for files about 15 % larger.
+PNG_COMPRESS_LEVEL = 1
+
+
 def encode_png(rgba: NDArray[np.uint8]) -> bytes:
-    """PNG bytes of an RGBA texture (deterministic: the same pixels give the same bytes)."""
+    """PNG bytes of an RGBA texture (lossless; deterministic: the same pixels, the same bytes).
+
+    Compressed at :data:`PNG_COMPRESS_LEVEL`; decoding gives back exactly `rgba`.
+    """
     buffer = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(rgba), mode="RGBA").save(
-        buffer, format="PNG", compress_level=6, optimize=False
+        buffer, format="PNG", compress_level=PNG_COMPRESS_LEVEL, optimize=False
     )
     return buffer.getvalue()
 

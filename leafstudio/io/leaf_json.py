@@ -90,6 +90,7 @@ __all__ = [
     "TextureMode",
     "dumps",
     "encode_png",
+    "leaf_bytes",
     "load_leaf",
     "model_to_json",
     "png_size",
@@ -236,6 +237,39 @@ def save_leaf(
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise LeafModelError(f"{target}: folder {folder} does not exist")
+    png, entry = _texture_entry(model, target)
+    try:
+        if texture == "embedded":
+            entry["data_uri"] = data_uri(png)
+        else:
+            entry["path"] = write_external_texture(target, folder, png, entry["sha256"])
+        atomic_write(target, _document_bytes(model, folder, entry))
+        remove_texture_temps(target)  # what killed saves of other texture names left
+    except OSError as error:
+        raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
+
+
+def leaf_bytes(model: LeafModel, path: str | os.PathLike[str]) -> bytes:
+    """The bytes :func:`save_leaf` would write at `path` (embedded texture), without writing.
+
+    For a model built where it is not saved (a batch worker on another machine): the same
+    checks as :func:`save_leaf` (LeafModelError), the same document, the scan's path made
+    relative to `path`'s folder, which need not exist here. Writing the bytes at `path`
+    (atomically) gives the file :func:`save_leaf` gives.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    png, entry = _texture_entry(model, target)
+    entry["data_uri"] = data_uri(png)
+    return _document_bytes(model, folder, entry)
+
+
+def _texture_entry(model: LeafModel, target: Path) -> tuple[bytes, dict[str, Any]]:
+    """`model`'s texture PNG and its ``"texture"`` entry so far, once the model is checked.
+
+    Raises LeafModelError (naming `target`) for a texture too large or ``extras`` the format
+    cannot hold.
+    """
     h, w = model.texture_rgba.shape[:2]
     if max(h, w) > MAX_TEXTURE_SIDE_PX or h * w > MAX_TEXTURE_PIXELS:
         raise LeafModelError(
@@ -248,24 +282,21 @@ def save_leaf(
         if problem is not None:
             raise LeafModelError(f"{target}: cannot save {problem[0]}: {problem[1]}")
     png = encode_png(model.texture_rgba)
-    digest = hashlib.sha256(png).hexdigest()
     entry: dict[str, Any] = {
         "size_px": [h, w],
         "origin_px": list(model.texture_origin_px),
-        "sha256": digest,
+        "sha256": hashlib.sha256(png).hexdigest(),
     }
-    try:
-        if texture == "embedded":
-            entry["data_uri"] = data_uri(png)
-        else:
-            entry["path"] = write_external_texture(target, folder, png, digest)
-        document = model_to_json(model, folder.resolve(), entry)
-        if extras:
-            document["extras"] = extras
-        atomic_write(target, dumps(document).encode("utf-8"))
-        remove_texture_temps(target)  # what killed saves left of other texture names
-    except OSError as error:
-        raise LeafModelError(f"{target}: could not save ({error.strerror or error})") from error
+    return png, entry
+
+
+def _document_bytes(model: LeafModel, folder: Path, entry: dict[str, Any]) -> bytes:
+    """The file's bytes: `model`'s document (paths relative to `folder`), `entry` its texture."""
+    document = model_to_json(model, folder.resolve(), entry)
+    extras = getattr(model, "extras", None)
+    if extras:
+        document["extras"] = extras
+    return dumps(document).encode("utf-8")
 
 
 def _relative_posix(path: Path, folder: Path) -> str:

@@ -7,6 +7,7 @@ a row, its model file and its scan can be matched by the leaf's size.
 from __future__ import annotations
 
 import csv
+import os
 import re
 import shutil
 from pathlib import Path
@@ -217,3 +218,32 @@ def test_the_terminal_bar_is_tqdms_and_messages_stay_whole() -> None:
     progress.step("a.jpg", 2)
     progress.close()
     assert plain.getvalue().splitlines()[0] == "[1/1] a.jpg: 2 leaf(s)"
+
+
+def test_the_summary_gives_the_largest_peak_memory_of_a_worker() -> None:
+    import io
+
+    from leafstudio.batch.progress import Progress
+
+    plain = io.StringIO()
+    progress = Progress(3, plain, shown=True)
+    for scan, leaves, peak_mib in (("a.jpg", 1, 180.4), ("b.jpg", None, 310.0), ("c.jpg", 2, 0.0)):
+        progress.step(scan, leaves, peak_mib)
+    progress.close()
+    summary = plain.getvalue().splitlines()[-1]
+    assert summary.startswith("digitized 3 file(s): 3 leaf(s), 1 failed, ")
+    assert summary.endswith("scans/s, peak 310 MiB per worker")
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="reads /proc (Linux)")
+def test_a_scan_reports_the_peak_memory_of_its_worker(tmp_path: Path) -> None:
+    from leafstudio.batch.scan import ScanJob, Settings, digitize_scan
+
+    scan = small_scan(tmp_path / "in" / "leaf.png", 5.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    page_mib = os.sysconf("SC_PAGE_SIZE") / 2**20
+    resident_mib = int(Path("/proc/self/statm").read_text().split()[1]) * page_mib
+    result = digitize_scan(ScanJob(str(scan), "leaf", str(out), Settings()))
+    # in MiB (not KiB or bytes): at least what the process held before, and far below 2 GiB
+    assert result.error is None and resident_mib <= result.peak_rss_mib < 2048
