@@ -25,7 +25,7 @@ from pathlib import Path
 
 import cv2
 
-from leafstudio.digitize import build
+from leafstudio.digitize import _region_model, build
 from leafstudio.digitize.petiole import split_component
 from leafstudio.digitize.read import read_scan
 from leafstudio.digitize.scale import find_scale
@@ -68,11 +68,11 @@ def stages(path: Path) -> list[tuple[str, float]]:
         out.append(("petiole", time.perf_counter() - t))
         del split
         t = time.perf_counter()
-        build._model_from_region(  # (a region of the working copy)
+        _region_model.model_from_region(  # (a region of the working copy)
             scan,
             factor,
             region,
-            lambda: build._Stealable.done(scale),
+            lambda: _region_model.Stealable.done(scale),
             pool,
             tolerance_mm=None,
             motion=None,

@@ -14,22 +14,15 @@ import dataclasses
 import functools
 import os
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any, Generic, TypeVar
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from leafstudio.digitize.assemble import assemble_model, geometric_px_per_cm, leaf_outline
-from leafstudio.digitize.corrections import (
-    corrected_region,
-    edited_outline,
-    with_blade_outline,
-)
-from leafstudio.digitize.doubt import region_warnings
-from leafstudio.digitize.landmark_moves import moved_split
-from leafstudio.digitize.petiole import split_component, split_petiole
+from leafstudio.digitize._region_model import Stealable, model_from_region
+from leafstudio.digitize._stage_keys import StageMemo, mask_key, source_key
+from leafstudio.digitize.corrections import corrected_region
 from leafstudio.digitize.read import Scan, read_scan, read_scan_staged
 from leafstudio.digitize.scale import ScaleEstimate, find_scale
 from leafstudio.digitize.segment import (
@@ -42,11 +35,8 @@ from leafstudio.digitize.segment import (
     pick_region,
     segment_leaves,
 )
-from leafstudio.digitize.texture import TextureParts, texture_parts
 from leafstudio.digitize.work import reduced, to_working_px, work_factor
-from leafstudio.geometry.mesh import triangulate_lamina
-from leafstudio.geometry.outline import simplify_outline
-from leafstudio.model import Corrections, LeafModel, SourceScan
+from leafstudio.model import Corrections, LeafModel
 from leafstudio.motion import MotionParams
 
 __all__ = ["Progress", "ScanInput", "build_leaf", "build_leaves"]
@@ -133,46 +123,131 @@ def build_leaf(
     >>> model.measurements.unit, model.petiole.present
     ('cm', True)
     """
+    return _build_leaf(
+        image_or_path,
+        _Options(dpi, px_per_cm, pick, tolerance_mm, full_resolution, reference_square_cm),
+        motion=motion,
+        progress=progress,
+        corrections=corrections,
+        memo=None,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Options:
+    """:func:`build_leaf`'s options that decide its geometry (motion and progress aside)."""
+
+    dpi: float | None = None
+    px_per_cm: float | None = None
+    pick: tuple[float, float] | None = None
+    tolerance_mm: float | None = None
+    full_resolution: bool = False
+    reference_square_cm: float | None = None
+
+
+def _build_leaf(
+    image_or_path: ScanInput,
+    options: _Options,
+    *,
+    motion: MotionParams | None,
+    progress: Progress | None,
+    corrections: Corrections | None,
+    memo: StageMemo | None,
+) -> LeafModel:
+    """:func:`build_leaf`, keeping its stages in `memo` and taking what it holds for them.
+
+    The stages are keyed by what they depend on: the file (its path, identity, size and
+    modification time) and the working factor's rule for reading and segmenting, then the
+    pick and the brush strokes and exclusions for the region, the scale's options for the
+    scale, and the edited outline and tolerance inside :func:`model_from_region`. An array
+    or a read :class:`Scan` is never kept.
+    """
     report = progress or _silent
+    memo = StageMemo() if memo is None else memo
+    source = source_key(image_or_path, options.full_resolution)
+    o = options
     with ThreadPoolExecutor(max_workers=1) as pool:
-        scan, factor, regions = _read_and_segment(
-            image_or_path, pool, report, _factor_rule(full_resolution)
-        )
+        seen = memo.look("segmented", source)
+        if seen is None:
+            seen = _read_and_segment(image_or_path, pool, report, _factor_rule(o.full_resolution))
+            memo.keep("segmented", source, seen)
+        else:
+            report(0.15, "read")
+        scan, factor, regions = seen
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        region = _pick_region(regions, pick, (scan.height, scan.width), factor)
-        if corrections is not None:
+        region_key = None if source is None else (source, o.pick, mask_key(corrections))
+        region = memo.look("region", region_key)
+        if region is None:
+            region = _corrected(scan, factor, regions, o.pick, corrections)
+            memo.keep("region", region_key, region)
+        elif corrections is not None:
             corrections.check_fits((scan.height, scan.width), scan.name)
-            try:
-                region = corrected_region(region, corrections, factor)
-            except NoLeafFoundError as error:
-                raise NoLeafFoundError(f"{scan.name}: {error}") from None
         report(0.45, "segmented")
+        scale_key = None if source is None else (source, o.px_per_cm, o.dpi, o.reference_square_cm)
 
         # The scale is only needed at the end: it is decided on the second core (queued by
-        # _model_from_region before the texture) while the petiole and the outline are
+        # model_from_region before the texture) while the petiole and the outline are
         # found here.
-        def scale_job() -> _Stealable[ScaleEstimate]:
-            return _Stealable(
-                pool, _scale_of, scan, factor, regions, px_per_cm, dpi, reference_square_cm
-            )
+        jobs: list[Stealable[ScaleEstimate]] = []
 
-        model = _model_from_region(
+        def scale_job() -> Stealable[ScaleEstimate]:
+            kept: ScaleEstimate | None = memo.look("scale", scale_key)
+            job = (
+                Stealable.done(kept)
+                if kept is not None
+                else Stealable(
+                    pool,
+                    _scale_of,
+                    scan,
+                    factor,
+                    regions,
+                    o.px_per_cm,
+                    o.dpi,
+                    o.reference_square_cm,
+                )
+            )
+            jobs.append(job)
+            return job
+
+        model = model_from_region(
             scan,
             factor,
             region,
             scale_job,
             pool,
-            tolerance_mm=tolerance_mm,
+            tolerance_mm=o.tolerance_mm,
             motion=motion,
             landmarks_scan=None if corrections is None else corrections.landmarks_px,
             outline_scan=None if corrections is None else corrections.outline_px,
+            memo=memo,
+            key=region_key,
         )
         report(0.9, "model")
+    for job in jobs:  # (done: the model needed it)
+        memo.keep("scale", scale_key, job.result())
     report(1.0, "built")
     if corrections is not None:
         model = dataclasses.replace(model, corrections=corrections)
     return model
+
+
+def _corrected(
+    scan: Scan,
+    factor: int,
+    regions: list[LeafRegion],
+    pick: tuple[float, float] | None,
+    corrections: Corrections | None,
+) -> LeafRegion:
+    """The picked region, with the user's strokes and exclusions applied."""
+    region = _pick_region(regions, pick, (scan.height, scan.width), factor)
+    if corrections is None:
+        return region
+    corrections.check_fits((scan.height, scan.width), scan.name)
+    try:
+        return corrected_region(region, corrections, factor)
+    except NoLeafFoundError as error:
+        raise NoLeafFoundError(f"{scan.name}: {error}") from None
 
 
 def build_leaves(
@@ -197,13 +272,13 @@ def build_leaves(
         )
         if not regions:
             raise NoLeafFoundError(f"{scan.name}: no leaf found in the image")
-        scale = _Stealable.done(
+        scale = Stealable.done(
             _scale_of(scan, factor, regions, px_per_cm, dpi, reference_square_cm)
         )
         models = []
         for i, region in enumerate(regions):
             models.append(
-                _model_from_region(
+                model_from_region(
                     scan,
                     factor,
                     region,
@@ -319,46 +394,6 @@ def _preview_look(
     return shape, factor, None, segment_leaves(work, look=look)
 
 
-_T = TypeVar("_T")
-
-
-class _Stealable(Generic[_T]):
-    """A call queued on the build's second thread, made here instead if it has not started.
-
-    (A thread that would otherwise wait takes the work on: :meth:`steal`.)
-    """
-
-    def __init__(
-        self, pool: ThreadPoolExecutor | None, fn: Callable[..., _T], *args: object
-    ) -> None:
-        self._fn, self._args = fn, args
-        self._future: Future[_T] | None = None if pool is None else pool.submit(fn, *args)
-        self._value: tuple[_T] | None = None
-
-    @classmethod
-    def done(cls, value: _T) -> _Stealable[_T]:
-        """A job whose result is known already."""
-        job: _Stealable[_T] = cls(None, lambda: value)
-        job._value = (value,)
-        return job
-
-    def steal(self) -> bool:
-        """Make the call here if the other thread has not started it; whether it was."""
-        if self._value is not None or self._future is None or not self._future.cancel():
-            return False
-        self._value = (self._fn(*self._args),)
-        return True
-
-    def result(self) -> _T:
-        """The call's result, made here if it had not been started."""
-        if self._value is None:
-            self.steal()
-        if self._value is not None:
-            return self._value[0]
-        assert self._future is not None
-        return self._future.result()
-
-
 def _scale_of(
     scan: Scan,
     factor: int,
@@ -403,140 +438,5 @@ def _pick_region(
     row, col = (float(v) for v in pick)
     if not (0 <= row < shape[0] and 0 <= col < shape[1]):
         raise ValueError(f"pick: {pick!r} lies outside the {shape[1]}x{shape[0]} image")
-    half = 0.5 * (factor - 1)
-    return pick_region(regions, ((row - half) / factor, (col - half) / factor))
-
-
-def _model_from_region(
-    scan: Scan,
-    factor: int,
-    region: LeafRegion,
-    scale_job: Callable[[], _Stealable[ScaleEstimate]],
-    pool: ThreadPoolExecutor,
-    *,
-    tolerance_mm: float | None,
-    motion: MotionParams | None,
-    landmarks_scan: dict[str, tuple[float, float]] | None = None,
-    outline_scan: NDArray[np.float64] | None = None,
-) -> LeafModel:
-    """The leaf model of one region found at working ``factor``: its stages, scheduled.
-
-    The stages after segmentation run on the leaf's neighbourhood, and
-    :func:`~leafstudio.digitize.assemble.assemble_model` puts their parts together. The scale
-    comes from ``scale_job()``, asked for before the texture is queued in ``pool`` (made
-    there when the region is one piece: it needs only the leaf's tissue, which is then all of
-    the region); what the other thread has not started when this one is done with the
-    geometry is made here (:meth:`_Stealable.steal`). ``landmarks_scan`` are landmarks the
-    user moved (scan pixels, :func:`~leafstudio.digitize.landmark_moves.moved_split`),
-    ``outline_scan`` the outer outline as the user edited it (it replaces the simplified one:
-    :func:`~leafstudio.digitize.corrections.edited_outline`).
-    """
-    # Work on the leaf's neighbourhood, not the whole page.
-    (r0, c0, r1, c1), tissue = _neighbourhood(region, _reach_px(region, outline_scan, factor))
-    # The texture is cut from the scan itself (at the working copy's box).
-    rgb = scan.rgb[factor * r0 : factor * r1, factor * c0 : factor * c1]
-
-    def parts_of(leaf: NDArray[np.bool_]) -> TextureParts:
-        return texture_parts(rgb, leaf, factor)
-
-    # The other thread decides the scale (while this one thins the petiole's skeleton,
-    # which leaves it the interpreter), then makes the texture: it needs only the leaf's
-    # tissue (the split's blade and petiole together, i.e. the region's largest component),
-    # and when the region is one piece that is all of it. Its alpha comes last, unless this
-    # thread is free first and takes that on.
-    one_piece = region.is_one_piece
-    scale_queued = scale_job()
-    # (An edited outline changes the tissue after the split: its texture is made after.)
-    colour = pool.submit(parts_of, tissue) if one_piece and outline_scan is None else None
-    texture = None if colour is None else _Stealable(pool, lambda: colour.result().rgba())
-    # (The split's _cm properties are not used here.)
-    if one_piece:  # the region is the leaf: no need to label it again or fill its holes
-        rr, cc = region.slices
-        origin = (rr.start - r0, cc.start - c0)
-        split = split_component(region.crop_mask, region.crop_filled, origin, tissue.shape)
-    else:
-        split = split_petiole(tissue)
-    if landmarks_scan:
-        split = moved_split(split, landmarks_scan, factor, (r0, c0))
-    if outline_scan is not None:
-        split = with_blade_outline(split, outline_scan, factor, (r0, c0))
-    leaf = split.blade_mask | split.petiole_mask
-    scale: ScaleEstimate | None = None
-    if tolerance_mm is not None:  # the tolerance is in mm: the scale is needed now
-        scale = scale_queued.result()
-    outline = simplify_outline(
-        _outer_contour(split.blade_mask),
-        split.blade_mask,
-        tolerance_mm=tolerance_mm,
-        px_per_cm=None if scale is None else geometric_px_per_cm(scale, split, factor) / factor,
-    )
-    if outline_scan is not None:
-        outline = edited_outline(outline, outline_scan, factor, (r0, c0))
-    vertices_px, triangles = triangulate_lamina(outline.polygon)
-    outer = leaf_outline(leaf)
-    # What the other thread has not started yet is done here.
-    if not scale_queued.steal() and texture is not None:
-        texture.steal()
-    if scale is None:
-        scale = scale_queued.result()
-    # Only the texture, made on the other thread, is waited for.
-    if colour is None or texture is None:
-        parts = parts_of(leaf)
-        rgba = parts.rgba()
-    else:
-        parts, rgba = colour.result(), texture.result()
-    return assemble_model(
-        split=split,
-        outline=outline,
-        vertices_px=vertices_px,
-        triangles=triangles,
-        leaf=outer,
-        texture=parts,
-        texture_rgba=rgba,
-        scale=scale,
-        source=SourceScan(
-            None if scan.path is None else str(scan.path), (scan.height, scan.width), scan.sha256
-        ),
-        factor=factor,
-        origin_px=(r0, c0),
-        warnings=region_warnings(region) + scale.warnings,
-        motion=motion,
-    )
-
-
-def _reach_px(region: LeafRegion, outline_scan: NDArray[np.float64] | None, factor: int) -> int:
-    """The neighbourhood's margin: 8 working px, more when an edited outline reaches out."""
-    if outline_scan is None:
-        return 8
-    points = to_working_px(outline_scan, factor)
-    r0, c0, r1, c1 = region.bbox
-    beyond = max(
-        r0 - points[:, 0].min(),
-        points[:, 0].max() - r1,
-        c0 - points[:, 1].min(),
-        points[:, 1].max() - c1,
-        0.0,
-    )
-    return 8 + int(np.ceil(beyond))
-
-
-def _neighbourhood(
-    region: LeafRegion, pad: int = 8
-) -> tuple[tuple[int, int, int, int], NDArray[np.bool_]]:
-    """The box ``(r0, c0, r1, c1)`` of a region grown by ``pad`` (in its image), its tissue."""
-    rows, cols = region.image_shape
-    r0, c0, r1, c1 = region.bbox
-    r0, c0, r1, c1 = max(0, r0 - pad), max(0, c0 - pad), min(rows, r1 + pad), min(cols, c1 + pad)
-    tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
-    rr, cc = region.slices
-    tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
-    return (r0, c0, r1, c1), tissue
-
-
-def _outer_contour(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """The longest outer contour of a mask, as (row, col) points."""
-    contours, _ = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        raise NoLeafFoundError("the leaf mask is empty")
-    longest = max(contours, key=len)
-    return longest[:, 0, ::-1].astype(np.float64)
+    at_row, at_col = to_working_px((row, col), factor)
+    return pick_region(regions, (float(at_row), float(at_col)))

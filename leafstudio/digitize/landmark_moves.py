@@ -15,7 +15,8 @@ put where the user dragged them, and what follows from them made again:
   point; without a petiole, a straight petiole from the base to it is made.
 
 Widths along a made or extended piece are the tissue's local width (twice its distance to
-the background). The axis doubt is cleared: the user has placed the axis. Points come in
+the background); where the line runs off the tissue (a landmark dropped beside a thin
+petiole) it keeps the width next to that stretch. The axis doubt is cleared: the user has placed the axis. Points come in
 scan pixels and are mapped to the split's own (the working copy's neighbourhood box).
 """
 
@@ -58,6 +59,22 @@ def _local_widths(points: FloatArray, tissue: NDArray[np.bool_]) -> FloatArray:
     rows = np.clip(np.rint(points[:, 0]).astype(int), 0, tissue.shape[0] - 1)
     cols = np.clip(np.rint(points[:, 1]).astype(int), 0, tissue.shape[1] - 1)
     return np.asarray(2.0 * distance[rows, cols], dtype=np.float64)
+
+
+def _bridged(widths: FloatArray) -> FloatArray:
+    """Widths with the points off the tissue given their neighbours' (1 px if all are off).
+
+    A base or junction dropped a little off the petiole (a thin stalk is hard to hit) makes
+    a stretch of line over the background, of width 0; the petiole keeps the width it has
+    on either side of that stretch instead.
+    """
+    on = widths > 0
+    if on.all():
+        return widths
+    if not on.any():
+        return np.ones_like(widths)
+    at = np.arange(len(widths), dtype=np.float64)
+    return np.interp(at, at[on], widths[on])
 
 
 def _arc(points: FloatArray) -> float:
@@ -131,6 +148,7 @@ def moved_split(
     has_petiole = bool(np.hypot(*(junction - base)) >= 1.0)
     if has_petiole:
         line, widths = _petiole(split, base, junction, tissue)
+        widths = _bridged(widths)
         n = len(widths)
         k = max(1, round(0.15 * n))
         base_w, top_w = float(np.median(widths[:k])), float(np.median(widths[-k:]))

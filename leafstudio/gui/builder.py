@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
+from numpy.typing import NDArray
 from PySide6.QtCore import QObject, Signal
 
 from leafstudio.gui.tasks import BuiltScan, DigitizeSettings, ScanPreview, build_task
@@ -46,6 +49,9 @@ class ScanBuilder(QObject):
         #: True when the newest build opens its scan as a new document (not a re-run).
         self.new_document = False
         self._preview: tuple[str, ScanPreview] | None = None
+        #: The last texture the worker sent, under its key (it is not sent twice).
+        self._texture: tuple[str, NDArray[np.uint8]] | None = None
+        self._request: tuple[Path, DigitizeSettings] | None = None
 
     def preview_for(self, path: Path) -> ScanPreview | None:
         """The display preview the last build made of `path`, if it was that scan."""
@@ -54,10 +60,21 @@ class ScanBuilder(QObject):
         return None
 
     def _on_finished(self, result: object, path: str) -> None:
-        if isinstance(result, BuiltScan):
-            if result.preview is not None:
-                self._preview = (path, result.preview)
-            self.built.emit(result.model, path)
+        if not isinstance(result, BuiltScan):
+            return
+        if result.preview is not None:
+            self._preview = (path, result.preview)
+        if result.texture_sent:
+            model = _owning_texture(result.model)
+            self._texture = (result.texture_key, model.texture_rgba)
+        elif self._texture is not None and self._texture[0] == result.texture_key:
+            model = result.with_texture(self._texture[1])
+        else:  # (cannot happen: the key sent was this builder's) build it again, whole
+            self._texture = None
+            if self._request is not None:
+                self._start(*self._request)
+            return
+        self.built.emit(model, path)
 
     @property
     def busy(self) -> bool:
@@ -71,16 +88,35 @@ class ScanBuilder(QObject):
 
         The digitizer makes geometry only: the motion parameters stay the window's.
         `new_document` says the scan is being opened (not digitized again); it is kept in
-        :attr:`new_document` for whoever takes the result.
+        :attr:`new_document` for whoever takes the result. The scan's preview is made again
+        only then (or when there is none of it): a re-run keeps the one shown.
         """
         if settings is not None:
             self.settings = settings
         self.new_document = new_document
-        self._runner.run(str(path), build_task, Path(path), self.settings)
+        self._start(Path(path), self.settings)
+
+    def _start(self, path: Path, settings: DigitizeSettings) -> None:
+        self._request = (path, settings)
+        with_preview = self.new_document or self.preview_for(path) is None
+        key = "" if self._texture is None else self._texture[0]
+        self._runner.run(str(path), build_task, path, settings, with_preview, key)
 
     def wait(self, msecs: int = -1) -> bool:
         """Block until every build has finished (for shutdown and tests)."""
         return self._runner.wait(msecs)
+
+
+def _owning_texture(model: LeafModel) -> LeafModel:
+    """`model` as unpickled, given a read-only texture of its own (one copy).
+
+    An unpickled model's texture is a writeable view of the pickle's buffer; a model made
+    again with the texture it owns (:meth:`BuiltScan.with_texture`) then shares it.
+    """
+    rgba = model.texture_rgba
+    if not rgba.flags.writeable and rgba.base is None:
+        return model
+    return dataclasses.replace(model, texture_rgba=rgba)  # (LeafModel copies it)
 
 
 def is_leaf_model(model: object) -> bool:

@@ -182,12 +182,17 @@ class _SettingsCommand(_MergingCommand):
         super().__init__(text, before, after, "")
         self._document = document
         self._scan = scan
+        #: Set when its own build failed: undoing it then digitizes nothing (the leaf shown
+        #: is the one from before it) and drops it from the stack.
+        self.taken_back = False
 
     def _go(self, settings: DigitizeSettings) -> None:
         if self._document.scan != self._scan:
             self.setObsolete(True)  # another scan's settings: nothing to do here any more
             return
-        self._document._apply_settings(settings, rebuild=True)
+        self._document._apply_settings(settings, rebuild=not self.taken_back)
+        if self.taken_back:
+            self.setObsolete(True)  # (QUndoStack deletes an obsolete command it undid)
 
     def redo(self) -> None:
         self._go(self.after)
@@ -414,6 +419,23 @@ class LeafDocument(QObject):
         before = self._settings
         self.undo_stack.push(_SettingsCommand(self, text, before, settings, self._scan))
         return True
+
+    def take_back_settings(self, failed: DigitizeSettings) -> str | None:
+        """Undo the last step if it set `failed`, settings whose build failed; its name.
+
+        A correction or setting the digitizer cannot build (e.g. a landmark moved where no
+        leaf is) must not stay in the document as if it had been applied: the step is undone
+        (the leaf it left is the one shown) and dropped from the history, so redo cannot
+        bring it back. Returns None, changing nothing, when the last step is another.
+        """
+        index = self.undo_stack.index() - 1
+        command = self.undo_stack.command(index) if index >= 0 else None
+        if not isinstance(command, _SettingsCommand) or command.after is not failed:
+            return None
+        text = command.text()
+        command.taken_back = True  # undone without a rebuild, then it leaves the stack
+        self.undo_stack.undo()
+        return text
 
     def request_digitize(self) -> bool:
         """Digitize the scan again with the current settings (not an edit); False with no scan."""

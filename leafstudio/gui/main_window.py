@@ -407,7 +407,18 @@ class MainWindow(QMainWindow):
     def _on_build_failed(self, path: str, message: str) -> None:
         self._hide_progress()
         self.view3d.set_status("")
-        self.show_error(Path(path), message)
+        again = not self.builder.new_document and self.document.scan == Path(path)
+        if not again:
+            self.show_error(Path(path), message)
+            return
+        # A correction or setting that cannot be built: undone, so the document holds what
+        # the leaf shown was made with.
+        taken = self.document.take_back_settings(self.builder.settings)
+        self.builder.settings = self.document.settings
+        step = "" if taken is None else f' ("{taken}" was undone; the leaf is as it was)'
+        QMessageBox.warning(
+            self, "LeafStudio", f"Could not digitize {path} again{step}:\n\n{message}"
+        )
 
     def _show_message(self, text: str) -> None:
         self.statusBar().showMessage(text, MESSAGE_MS)

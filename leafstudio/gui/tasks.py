@@ -5,6 +5,9 @@ Each task takes ``report(fraction, stage)`` first, then its arguments, all pickl
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+import os
 import stat
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageOps
 
-from leafstudio.digitize.build import build_leaf
+from leafstudio.digitize.rebuild import Rebuilder
 from leafstudio.model import LeafModel
 from leafstudio.model.corrections import Corrections
 
@@ -81,10 +84,31 @@ def scan_preview(path: Path, max_px: int = PREVIEW_MAX_PX) -> ScanPreview:
 
 @dataclass(frozen=True)
 class BuiltScan:
-    """What a build sends back: the model, and the scan's preview for the scan panel."""
+    """What a build sends back: the model, and the scan's preview for the scan panel.
+
+    Parameters
+    ----------
+    model : LeafModel
+        The leaf; when `texture_sent` is false its texture is a 1 x 1 stand-in, and the
+        texture is the one sent earlier under `texture_key` (the window keeps it).
+    preview : ScanPreview or None
+        The scan's preview, when one was asked for.
+    texture_key : str
+        Names the texture in this worker: equal keys, equal textures.
+    texture_sent : bool
+        Whether ``model.texture_rgba`` is the texture itself.
+    """
 
     model: LeafModel
     preview: ScanPreview | None
+    texture_key: str = ""
+    texture_sent: bool = True
+
+    def with_texture(self, rgba: NDArray[np.uint8]) -> LeafModel:
+        """The model with its texture put back (the one kept under :attr:`texture_key`)."""
+        return (
+            self.model if self.texture_sent else dataclasses.replace(self.model, texture_rgba=rgba)
+        )
 
 
 @dataclass(frozen=True)
@@ -116,14 +140,33 @@ class DigitizeSettings:
     corrections: Corrections | None = None
 
 
-def build_task(report: Report, path: Path, settings: DigitizeSettings) -> BuiltScan:
+#: The worker's builds: a rebuild of the same scan after an edit redoes only what it changes.
+_REBUILDER = Rebuilder()
+#: The last texture sent back, under its key (a window that holds it is not sent it again).
+_sent_texture: tuple[str, NDArray[np.uint8]] | None = None
+_texture_keys = itertools.count(1)
+#: What a model carries in place of a texture the window has already.
+_NO_TEXTURE = np.zeros((1, 1, 4), dtype=np.uint8)
+
+
+def build_task(
+    report: Report,
+    path: Path,
+    settings: DigitizeSettings,
+    with_preview: bool = True,
+    texture_key: str = "",
+) -> BuiltScan:
     """Digitize the scan at `path` (:func:`leafstudio.digitize.build.build_leaf`).
 
     Geometry only: the leaf's motion parameters are the window's, never sent here. The scan's
-    display preview is made here too, so the GUI thread does not decode a large scan when the
-    leaf arrives.
+    display preview is made here too when `with_preview` (the window has none of this scan
+    yet), so the GUI thread does not decode a large scan when the leaf arrives. The builds
+    are the worker's :class:`~leafstudio.digitize.rebuild.Rebuilder`'s: digitizing the scan
+    again with a moved landmark takes tens of milliseconds, not a whole build. The texture
+    (tens of MB from a large scan) is not sent back when it is the one last sent, under
+    `texture_key`, which the window says it holds (:class:`BuiltScan`).
     """
-    model = build_leaf(
+    model = _REBUILDER.build_leaf(
         path,
         dpi=settings.dpi,
         px_per_cm=settings.px_per_cm,
@@ -133,11 +176,33 @@ def build_task(report: Report, path: Path, settings: DigitizeSettings) -> BuiltS
         full_resolution=settings.full_resolution,
         corrections=settings.corrections,
     )
-    try:
-        preview: ScanPreview | None = scan_preview(path)
-    except OSError:
-        preview = None
-    return BuiltScan(model, preview)
+    preview: ScanPreview | None = None
+    if with_preview:
+        try:
+            preview = scan_preview(path)
+        except OSError:
+            preview = None
+    global _sent_texture
+    rgba = model.texture_rgba
+    if (
+        texture_key
+        and _sent_texture is not None
+        and _sent_texture[0] == texture_key
+        and _same_pixels(_sent_texture[1], rgba)
+    ):
+        bare = dataclasses.replace(model, texture_rgba=_NO_TEXTURE)
+        return BuiltScan(bare, preview, texture_key, texture_sent=False)
+    _sent_texture = (f"{os.getpid()}-{next(_texture_keys)}", rgba)
+    return BuiltScan(model, preview, _sent_texture[0])
+
+
+def _same_pixels(a: NDArray[np.uint8], b: NDArray[np.uint8]) -> bool:
+    """Whether two textures are the same image (compared 8 bytes at a time)."""
+    if a.shape != b.shape:
+        return False
+    if a.size % 8 or not (a.flags.c_contiguous and b.flags.c_contiguous):
+        return bool(np.array_equal(a, b))
+    return bool(np.array_equal(a.reshape(-1).view(np.uint64), b.reshape(-1).view(np.uint64)))
 
 
 def still_task(

@@ -154,8 +154,15 @@ class WorkerProcess:
         return [p.pid for p in processes.values() if p.pid is not None]
 
     def warm_up(self) -> Future[bool]:
-        """Start the worker now, so the first job does not wait for its imports."""
-        return self.executor().submit(_ready)
+        """Start the worker now, so the first job does not wait for its imports.
+
+        A worker that died while idle (killed, out of memory) is replaced first.
+        """
+        try:
+            return self.executor().submit(_ready)
+        except BrokenProcessPool:
+            self.restart()
+            return self.executor().submit(_ready)
 
     def restart(self) -> None:
         """Drop a broken worker; the next job starts a fresh one."""

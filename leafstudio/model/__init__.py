@@ -166,8 +166,9 @@ class LeafModel:
             raise ValueError(f"texture_rgba: must have shape (H, W, 4), got {tex.shape}")
         if tex.dtype != np.uint8:
             raise ValueError(f"texture_rgba: must be uint8, got {tex.dtype}")
-        tex = tex.copy()
-        tex.flags.writeable = False
+        if tex.flags.writeable or tex.base is not None:  # (not a model's own texture)
+            tex = tex.copy()
+            tex.flags.writeable = False
         object.__setattr__(self, "texture_rgba", tex)
         checks: tuple[tuple[str, type | types.UnionType], ...] = (
             ("mesh", LaminaMesh),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -38,19 +39,24 @@ def test_build_runs_in_a_separate_process_and_reports_progress(qtbot: QtBot) -> 
     assert not builder.busy
 
 
-def test_a_killed_worker_is_a_failed_build_and_the_next_build_works(qtbot: QtBot) -> None:
+def test_a_killed_worker_is_a_failed_build_and_the_next_build_works(
+    qtbot: QtBot, tmp_path: Path
+) -> None:
+    # A scan the worker has not built yet (it would reuse what it made of one it has).
+    scan = tmp_path / "leaf.png"
+    write_scan(synthesize_scan(LeafSpec(), ScanSpec(dpi=300), rng=8), scan, dpi=300)
     builder = ScanBuilder()
     with qtbot.waitSignal(builder.progress, timeout=60_000):
-        builder.build(SAMPLE_SCAN)  # wait until the worker is really digitizing
+        builder.build(scan)  # wait until the worker is really digitizing
     with qtbot.waitSignal(builder.failed, timeout=30_000) as blocker:
         for pid in _worker_pids():
             os.kill(pid, 9)
     path, message = blocker.args
-    assert Path(path) == SAMPLE_SCAN
+    assert Path(path) == scan
     assert "stopped unexpectedly" in message
     assert not builder.busy
     with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
-        builder.build(SAMPLE_SCAN)
+        builder.build(scan)
     assert is_leaf_model(blocker.args[0])
 
 
@@ -72,3 +78,54 @@ def test_the_task_passes_full_resolution_on(
 
 def _silent(fraction: float, stage: str) -> None:
     del fraction, stage
+
+
+def test_a_rebuild_that_keeps_the_texture_does_not_send_it_again(qtbot: QtBot) -> None:
+    """A moved landmark changes no pixel of the texture: the worker sends the model without
+    it and the builder puts back the one it holds (the same array: nothing to upload); a
+    brush stroke changes it, and it comes whole."""
+    from leafstudio.digitize.corrections import stroke_polygon
+    from leafstudio.model.corrections import Corrections, Stroke
+
+    builder = ScanBuilder()
+    with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
+        builder.build(SAMPLE_SCAN, new_document=True)
+    first = blocker.args[0]
+    size, tip = first.source.size_px, first.landmarks.tip_px
+    moved = Corrections(size, landmarks_px={"tip": (tip[0] + 5.0, tip[1] + 3.0)})
+    with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
+        builder.build(SAMPLE_SCAN, DigitizeSettings(corrections=moved))
+    second = blocker.args[0]
+    assert second.texture_rgba is first.texture_rgba
+    assert second.landmarks.tip_px == pytest.approx(moved.landmarks_px["tip"], abs=1.0)
+    assert second.measurements != first.measurements
+    # ... and it is the model a build in this process makes, texture and all.
+    assert second.measurements == build_leaf(SAMPLE_SCAN, corrections=moved).measurements
+    r, c = tip
+    stroke = Stroke("not_leaf", stroke_polygon([[r - 4, c - 30], [r - 4, c + 30]], 4.0))
+    cut = Corrections(size, landmarks_px=moved.landmarks_px, strokes=(stroke,))
+    with qtbot.waitSignal(builder.built, timeout=60_000) as blocker:
+        builder.build(SAMPLE_SCAN, DigitizeSettings(corrections=cut))
+    third = blocker.args[0]
+    fresh = build_leaf(SAMPLE_SCAN, corrections=cut)
+    assert third.texture_rgba is not first.texture_rgba
+    assert third.texture_rgba.shape == fresh.texture_rgba.shape
+    assert (third.texture_rgba == fresh.texture_rgba).all()
+
+
+def test_a_worker_killed_while_idle_is_replaced_by_the_next_window(qtbot: QtBot) -> None:
+    builder = ScanBuilder()
+    assert worker_process().warm_up().result(timeout=60)
+    pids = _worker_pids()
+    for pid in pids:
+        os.kill(pid, 9)
+    for pid in pids:  # (reaped by the pool's own thread once it sees the death)
+        with contextlib.suppress(ChildProcessError, OSError):
+            os.waitpid(pid, 0)
+    qtbot.wait(200)
+    again = ScanBuilder()  # a new window's builder warms the worker up: no error
+    with qtbot.waitSignal(again.built, timeout=60_000) as blocker:
+        again.build(SAMPLE_SCAN)
+    assert is_leaf_model(blocker.args[0])
+    assert set(_worker_pids()).isdisjoint(pids)
+    del builder

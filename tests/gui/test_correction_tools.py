@@ -603,11 +603,12 @@ def test_ctrl_click_and_double_click_insert_an_outline_vertex_a_crossing_drag_is
     assert np.array_equal(_outline(window), outline)
 
 
-def test_a_crossing_outline_from_elsewhere_fails_with_a_message_and_keeps_the_leaf(
+def test_a_crossing_outline_from_elsewhere_fails_with_a_message_and_is_taken_back(
     qtbot: QtBot, window: MainWindow, warnings: object
 ) -> None:
     before = _open(qtbot, window, SAMPLE_SCAN)
     panel = window.scan_panel
+    steps = window.document.undo_stack.count()
     bowtie = np.asarray(before.landmarks.polygon_px).copy()
     bowtie[[2, 10]] = bowtie[[10, 2]]
     calls: list[str] = warnings.calls  # type: ignore[attr-defined]
@@ -616,15 +617,18 @@ def test_a_crossing_outline_from_elsewhere_fails_with_a_message_and_keeps_the_le
             Corrections(_scan_size(SAMPLE_SCAN), outline_px=bowtie), "Move outline vertex"
         )
     assert calls and "crosses itself" in calls[-1]
+    assert "Could not digitize" in calls[-1] and str(SAMPLE_SCAN) in calls[-1]
+    assert '"Move outline vertex" was undone' in calls[-1]
     assert window.document.leaf is before  # the previous leaf stays, and is shown
     x, y = panel.polygon.getData()
     assert np.array_equal(y[:-1], before.landmarks.polygon_px[:, 0])
     assert np.array_equal(x[:-1], before.landmarks.polygon_px[:, 1])
-    _undo(qtbot, window)  # the failed step is undone like any other
+    # The document holds what the leaf shown was made with, and the step is gone: neither
+    # undo nor redo brings the failed edit back.
     assert window.document.settings.corrections is None
-    restored = window.document.leaf
-    assert restored is not None
-    _same_leaf(restored, before)
+    assert window.document.undo_stack.count() == steps
+    assert not window.document.undo_stack.canRedo()
+    assert not window.builder.busy  # (taking it back digitized nothing)
 
 
 def test_an_outline_edit_keeps_the_petiole(qtbot: QtBot, window: MainWindow) -> None:

@@ -285,8 +285,14 @@ def test_every_measurement_can_be_scrolled_into_view_at_the_default_size(
 
 
 def test_digitizing_on_a_fresh_start_shows_the_scan_and_a_state(
-    qtbot: QtBot, warnings: Any, questions: Any
+    qtbot: QtBot, warnings: Any, questions: Any, tmp_path: Path
 ) -> None:
+    from leafstudio.testing import LeafSpec, ScanSpec, synthesize_scan, write_scan
+
+    # A scan the worker has not digitized yet (one it has is rebuilt from what it kept,
+    # too fast for progress in steps).
+    scan = tmp_path / "fresh_leaf.png"
+    write_scan(synthesize_scan(LeafSpec(), ScanSpec(dpi=300), rng=21), scan, dpi=300)
     win = MainWindow()
     qtbot.addWidget(win)
     win.show()
@@ -294,12 +300,12 @@ def test_digitizing_on_a_fresh_start_shows_the_scan_and_a_state(
     stages: list[str] = []
     win.builder.progress.connect(lambda _f, stage: stages.append(stage))
     with qtbot.waitSignal(win.document.leaf_changed, timeout=60_000):
-        win.open_path(SAMPLE_SCAN)
+        win.open_path(scan)
         assert win.view3d.status_label.isVisible()
         assert "Digitizing" in win.view3d.status_label.text()
         assert "digitizing" in win.scan_panel.status.text()
     assert not win.view3d.status_label.isVisible()
-    assert win.scan_panel.status.text() == SAMPLE_SCAN.name  # no longer "digitizing…"
+    assert win.scan_panel.status.text() == scan.name  # no longer "digitizing…"
     assert win.scan_panel.image.image is not None
     assert len(set(stages)) >= 2  # the progress says where it is, in steps
     _close(win)
