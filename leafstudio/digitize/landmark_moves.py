@@ -16,8 +16,9 @@ put where the user dragged them, and what follows from them made again:
 
 Widths along a made or extended piece are the tissue's local width (twice its distance to
 the background); where the line runs off the tissue (a landmark dropped beside a thin
-petiole) it keeps the width next to that stretch. The axis doubt is cleared: the user has placed the axis. Points come in
-scan pixels and are mapped to the split's own (the working copy's neighbourhood box).
+petiole) it keeps the width next to that stretch. The axis doubt is cleared: the user has
+placed the axis. Points come in scan pixels and are mapped to the split's own (the working
+copy's neighbourhood box).
 """
 
 from __future__ import annotations
