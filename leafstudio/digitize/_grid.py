@@ -27,6 +27,7 @@ from leafstudio.digitize._grid_coherent import (
     evenly_spaced,
     faint_axis,
     family_of,
+    harmonics_confirm,
     power_at,
 )
 from leafstudio.digitize._grid_harmonics import MIN_PERIOD_PX as _MIN_PERIOD_PX
@@ -508,7 +509,9 @@ def _faint_grid(
     the strongest) is confirmed by the other axis's spectrum showing its minor lines
     (:func:`_confirmed`) at the opposite tilt: :data:`_FAINT_CONFIRM` strong where the
     other axis read the same pattern (:func:`_consistent`), twice that where the other
-    axis read another or none and the reading is at least :data:`_FAINT_ALONE` strong.
+    axis read another or none and the reading is at least :data:`_FAINT_ALONE` strong;
+    or by the other axis's peaks on several harmonics of its minor lines, more than chance
+    would put there (:func:`~leafstudio.digitize._grid_coherent.harmonics_confirm`).
     """
     both = _faint_pair(rows, cols)
     candidates = [
@@ -526,6 +529,8 @@ def _faint_grid(
             both = _confirmed(reading, power_at(found[0], minor, -tilt), 1.0)
         elif snr >= _FAINT_ALONE:
             both = _confirmed(reading, power_at(found[0], minor, -tilt), 2.0)
+        if both is None and harmonics_confirm(*found, minor, -tilt):
+            both = _confirmed(reading, (snr, 0.0), 0.0)
     return both
 
 

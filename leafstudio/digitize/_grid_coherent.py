@@ -25,10 +25,12 @@ import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
 
+from leafstudio.digitize._grid_base import chance_tail, promoted
 from leafstudio.digitize._grid_harmonics import (
     MIN_PERIOD_PX,
     _faint_multiple,
     _fundamental,
+    _is_harmonic,
     _jpeg_bins,
     _refine,
 )
@@ -39,6 +41,7 @@ __all__ = [
     "evenly_spaced",
     "faint_axis",
     "family_of",
+    "harmonics_confirm",
     "power_at",
 ]
 
@@ -52,6 +55,9 @@ _MIN_Z: Final[float] = 20.0  # a line's coherent power over its noise floor (abo
 _MIN_PROMINENCE: Final[float] = 4.0  # ... and over its shear's neighbouring frequencies
 _MAX_TILT: Final[float] = math.tan(math.radians(12.0))  # steeper tilts are not searched
 _SHEAR_SLACK: Final[float] = 1.5  # shear bins a grid's harmonic may lie off its tilt's line
+_CONFIRM_SHEAR_SLACK: Final[float] = 3.0  # ... when it confirms the other axis's lines
+_CONFIRM_HITS: Final[int] = 2  # harmonics of one axis's lines the other axis shows, at least
+_CONFIRM_CHANCE: Final[float] = 0.005  # ... which chance alone would give this seldom, at most
 _SIDELOBE_BINS: Final[float] = 2.5  # a weaker peak this close to a stronger one is its sidelobe
 _MIN_EXPLAINED: Final[int] = 3  # peaks on the fundamental's multiples
 _MIN_PERIODS: Final[float] = 6.0  # minor periods along a line, at least
@@ -234,9 +240,8 @@ def faint_axis(
         return None
     nfft = spectrum.nfft
     lowest = max(2.0, 3.0 * nfft / length - 1.0)
-    fundamental, explained = _fundamental(
-        [(p.freq, p.z, p.z) for p in family], enough=_ENOUGH, lowest=lowest
-    )
+    heard = [(p.freq, p.z, p.z) for p in family]
+    fundamental, explained = promoted(*_fundamental(heard, enough=_ENOUGH, lowest=lowest), heard)
     if fundamental is None or len(explained) < _MIN_EXPLAINED:
         return None
     count = int(nfft / MIN_PERIOD_PX / fundamental)
@@ -283,6 +288,31 @@ def power_at(spectrum: CoherentSpectrum, period_px: float, tilt: float) -> tuple
     row = spectrum.power[int(v[at, across]) % n].astype(np.float64)
     found = _refine(row, int(k[at]))
     return float(near[at, across]), abs(found - freq) / max(0.5, _PEAK_SLACK * freq)
+
+
+def harmonics_confirm(
+    spectrum: CoherentSpectrum, length: int, period_px: float, tilt: float
+) -> bool:
+    """Whether the spectrum's peaks show harmonics of lines ``period_px`` apart, beyond chance.
+
+    At least :data:`_CONFIRM_HITS` peaks of :func:`_faint_peaks` on multiples of the
+    lines' frequency (the period and ``tilt`` as in :func:`power_at`; to a bin or 0.4 %)
+    and within :data:`_CONFIRM_SHEAR_SLACK` shear bins of their tilt's line, a count
+    chance would reach (each peak's chance: the share of frequencies within the tolerance
+    of a multiple, times the share of shears within the slack) no more than
+    :data:`_CONFIRM_CHANCE` of the time. Thin faint lines may leave their first harmonic
+    under the noise and show higher ones.
+    """
+    n = spectrum.power.shape[0]
+    per_tilt = n * spectrum.stride_px / spectrum.nfft
+    base = spectrum.nfft * math.hypot(1.0, tilt) / period_px
+    across = min(1.0, (2.0 * _CONFIRM_SHEAR_SLACK + 1.0) / n)
+    hits, expected = 0, 0.0
+    for p in _faint_peaks(spectrum, length):
+        expected += across * min(1.0, 2.0 * max(1.0, 0.004 * p.freq) / base)
+        on_line = abs(_off_line(p, tilt * per_tilt, n)) <= _CONFIRM_SHEAR_SLACK
+        hits += bool(on_line and _is_harmonic(p.freq, base))
+    return hits >= _CONFIRM_HITS and chance_tail(hits, expected) <= _CONFIRM_CHANCE
 
 
 def _faint_peaks(spectrum: CoherentSpectrum, length: int) -> list[_Peak]:

@@ -19,6 +19,7 @@ __all__ = [
     "_faint_multiple",
     "_fundamental",
     "_is_harmonic",
+    "_is_tooth",
     "_jpeg_bins",
     "_minor_multiple",
     "_power_near",
@@ -27,6 +28,8 @@ __all__ = [
 
 #: Periods below this are not searched, pixels.
 MIN_PERIOD_PX: Final[float] = 2.5
+_RISING_TOOTH: Final[float] = 1.25  # a tooth over the harmonic two below it, at least
+_FALLING_TOOTH: Final[float] = 4.0  # ... and over the one two above it
 
 
 def _jpeg_bins(nfft: int) -> list[float]:
@@ -135,19 +138,19 @@ def _faint_multiple(power: dict[int, float], *, floor: float = 20.0) -> int:
     Heavier lines every 5 or 10 minor lines make harmonic 5 (then 10) a tooth: 3x above the
     harmonics either side and 2x above those two away (on 1 mm paper read at a 10 mm period, the 5th
     harmonic, where the 5 mm lines cancel the 10 mm ones, is lower than its even
-    neighbours). A thin line half-way between heavy ones (5 mm squares with heavier lines
-    every 10 mm), or a pattern read at twice its period, makes the even harmonics stronger
-    than the odd ones between them: 2 when the median of ``P[m] / sqrt(P[m-1] P[m+1])`` over
-    the even ``m`` whose triple reaches ``floor`` is at least 1.6 (over two such at least).
+    neighbours); or :data:`_RISING_TOOTH` times above the harmonic two below and
+    :data:`_FALLING_TOOTH` times above the one two above it: the 5 mm lines of 1 mm paper
+    raise the 8th harmonic of its 10 mm pattern near the tooth, but its 12th stays far
+    under it, where 5 mm lines read at 10 mm have their 12th harmonic near their 10th. A thin
+    line half-way between heavy ones (5 mm squares with heavier lines every 10 mm), or a pattern
+    read at twice its period, makes the even harmonics stronger than the odd ones between them:
+    2 when the median of ``P[m] / sqrt(P[m-1] P[m+1])`` over the even ``m`` whose triple reaches
+    ``floor`` is at least 1.6 (over two such at least).
     Otherwise 1.
     """
     top = max(power.values())
     for r in (5, 10):
-        if r not in power or r - 1 not in power or r + 1 not in power:
-            continue
-        beside = max(power[r - 1], power[r + 1])
-        farther = max(power.get(r - 2, 0.0), power.get(r + 2, 0.0))
-        if power[r] >= 0.05 * top and power[r] >= max(3.0 * beside, 2.0 * farther):
+        if _is_tooth(power, r, top):
             return r
     ratios = [
         power[m] / math.sqrt(max(power[m - 1] * power[m + 1], 1e-30))
@@ -157,6 +160,22 @@ def _faint_multiple(power: dict[int, float], *, floor: float = 20.0) -> int:
     if len(ratios) >= 2 and float(np.median(ratios)) >= 1.6:
         return 2
     return 1
+
+
+def _is_tooth(power: dict[int, float], r: int, top: float) -> bool:
+    """Whether harmonic ``r`` is a tooth in ``power`` (see :func:`_faint_multiple`)."""
+    if r not in power or r - 1 not in power or r + 1 not in power:
+        return False
+    beside = max(power[r - 1], power[r + 1])
+    below, above = power.get(r - 2, 0.0), power.get(r + 2, 0.0)
+    return (
+        power[r] >= 0.05 * top
+        and power[r] >= 3.0 * beside
+        and (
+            power[r] >= 2.0 * max(below, above)
+            or (power[r] >= _RISING_TOOTH * below and power[r] >= _FALLING_TOOTH * above)
+        )
+    )
 
 
 def _power_near(spectrum: NDArray[np.float64], freq: float) -> float:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from leafstudio.digitize._grid_base import chance_tail, promoted
+from leafstudio.digitize._grid_harmonics import _faint_multiple, _fundamental
 from leafstudio.digitize.read import Scan, read_scan
 from leafstudio.digitize.scale import detect_grid, find_scale
 from leafstudio.digitize.segment import segment_leaves
@@ -118,17 +121,119 @@ def found_right(case: dict[str, float | int | None], made: SyntheticScan) -> boo
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="faint-grid detection reaches 42/48 pages (21/24 of the 1 mm pages and 21/24 of "
-    "the 5/10 mm squares) so far, 46 needed (issue 14 open)",
-    strict=True,
-)
 def test_faint_grids_are_found_with_their_period() -> None:
     cases = faint_cases(48)
     right = [found_right(case, faint_page(case)) for case in cases]
     assert sum(right) >= 0.95 * len(cases), [
         c for c, ok in zip(cases, right, strict=True) if not ok
     ]
+
+
+def other_faint_cases(count: int, seed: int) -> list[dict[str, float | int | None]]:
+    """Another draw of the same class (other pages, JPEG drawn at random), not tuned on."""
+    rng = np.random.default_rng(seed)
+    out: list[dict[str, float | int | None]] = []
+    for i in range(count):
+        period = [1.0, 1.0, 5.0, 10.0][i % 4]
+        out.append(
+            {
+                "period_mm": period,
+                "px_per_cm": float(rng.uniform(30 if period == 1.0 else 20, 120)),
+                "contrast": float(rng.choice([0.6, 0.4, 0.3] if period == 1.0 else [1.0, 0.7])),
+                "rotation": float(rng.uniform(-4, 4)),
+                "dust": int(rng.choice([0, 40])),
+                "leaf_cm": float(rng.choice([3.0, 7.0, 12.0])),
+                "jpeg": [None, 92, 85][int(rng.integers(3))],
+                "seed": 1000 + seed * 100 + i,
+            }
+        )
+    return out
+
+
+@pytest.mark.slow
+def test_faint_grids_of_another_draw_are_found() -> None:
+    cases = other_faint_cases(48, 7)
+    right = [found_right(case, faint_page(case)) for case in cases]
+    assert sum(right) >= 0.85 * len(cases), [
+        c for c, ok in zip(cases, right, strict=True) if not ok
+    ]
+
+
+def test_a_stray_peak_does_not_halve_the_fundamental() -> None:
+    # Harmonics 1-4 and 10 of a 12-bin pattern, and stray peaks (JPEG beats): two on odd
+    # multiples of 6 bins, one on none. The strays make 6 bins explain "enough".
+    heard = [(12.0 * m, 400.0 / m, 400.0 / m) for m in (1, 2, 3, 4)]
+    heard += [(120.0, 900.0, 900.0), (42.0, 300.0, 300.0), (66.0, 300.0, 300.0)]
+    heard += [(75.0, 300.0, 300.0)]
+    fundamental, explained = _fundamental(heard, enough=0.75)
+    assert fundamental == pytest.approx(6.0, abs=0.05)  # (the sub-harmonic)
+    raised, kept = promoted(fundamental, explained, heard)
+    assert raised == pytest.approx(12.0, abs=0.05)
+    assert sorted(f for _, f, _ in kept) == [12.0, 24.0, 36.0, 48.0, 120.0]
+    # Peaks on many odd multiples are the pattern's own: the fundamental stays.
+    odd = [*heard, (18.0, 300.0, 300.0), (30.0, 300.0, 300.0), (54.0, 300.0, 300.0)]
+    fundamental, explained = _fundamental(odd, enough=0.75)
+    assert promoted(fundamental, explained, odd)[0] == pytest.approx(6.0, abs=0.05)
+
+
+def test_chance_tail_is_the_poisson_tail() -> None:
+    for count, mean in ((0, 0.3), (1, 0.3), (2, 0.05), (3, 1.7), (5, 2.0)):
+        term = [math.exp(-mean) * mean**i / math.factorial(i) for i in range(count)]
+        assert chance_tail(count, mean) == pytest.approx(1.0 - sum(term), abs=1e-12)
+
+
+def test_tooth_of_1_mm_paper_beside_its_5_mm_sidebands() -> None:
+    # 1 mm paper read at its 10 mm pattern: the 5 mm lines raise harmonic 8 near the tooth,
+    # harmonic 12 stays far under it.
+    paper_1mm = dict(
+        enumerate(
+            [
+                1654,
+                2737,
+                1729,
+                3869,
+                1831,
+                3470,
+                2582,
+                3661,
+                1188,
+                5106,
+                603,
+                398,
+                83,
+                171,
+                45,
+                124,
+            ],
+            start=1,
+        )
+    )
+    assert _faint_multiple({k: float(v) for k, v in paper_1mm.items()}) == 10
+    # 5 mm squares read at 10 mm: harmonic 10 is one of the 5 mm lines' own, near 8 and 12.
+    paper_5mm = dict(
+        enumerate(
+            [
+                2546,
+                9387,
+                4097,
+                7578,
+                2557,
+                7183,
+                2762,
+                5009,
+                1733,
+                6560,
+                697,
+                4518,
+                979,
+                1704,
+                637,
+                1475,
+            ],
+            start=1,
+        )
+    )
+    assert _faint_multiple({k: float(v) for k, v in paper_5mm.items()}) != 10
 
 
 @pytest.mark.parametrize("index", [0, 1, 12, 13])  # found today: they must stay found
