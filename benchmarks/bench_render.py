@@ -5,7 +5,10 @@ moving (a new pose, so a new shadow, every frame), the renderer's frame rate
 without MSAA and with 4x MSAA, each beside a *bare draw* of the same triangles (blade and
 petiole) flat-shaded into the same framebuffer in the same run: one matrix, one colour,
 no texture, no ground, no shadow: what the GL can do with this geometry at this size at
-best. The ratio says how much of that ceiling the full picture keeps.
+best. The ratio says how much of that ceiling the full picture keeps. A third row per
+setting, "deformed", draws the bending blade (the six mode fields as vertex attributes, new
+weights every frame, the shadow pass deformed too: ``DeformParams()`` in the model's own
+wind), beside the same ceiling; its ratio to the rigid renderer is printed too.
 
 Timing brackets ``ctx.finish()`` so the GPU (llvmpipe's threads here) has really finished;
 the best of several rounds is reported, as the least disturbed by the machine's other load.
@@ -26,7 +29,8 @@ import numpy as np
 
 from leafstudio.geometry.drawn import blade_with_skirt, petiole_geometry
 from leafstudio.io import load_leaf
-from leafstudio.motion import leaf_pose
+from leafstudio.io.gltf import clip_motion
+from leafstudio.motion import DeformParams, leaf_pose
 from leafstudio.paths import samples_dir
 from leafstudio.render import LeafRenderer, OrbitCamera
 from leafstudio.render.shaders import shader_source
@@ -61,8 +65,13 @@ def main() -> int:
     print(f"GL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}), {w}x{h}")
     renderer = LeafRenderer(ctx)
     renderer.set_model(model)
+    living = LeafRenderer(ctx)
+    living.set_model(model, deform=DeformParams())
     camera = OrbitCamera().frame_model(model, aspect=w / h)
-    poses = leaf_pose(model.motion, np.arange(args.frames) / 30.0).transform
+    times = np.arange(args.frames) / 30.0
+    poses = leaf_pose(model.motion, times).transform
+    motion = clip_motion(model.motion, times, deform=DeformParams())
+    bent_poses, weights = motion.transforms, motion.weights
     vp = camera.view_projection(w / h)
 
     # The ceiling: the same triangles the renderer draws, one flat colour.
@@ -91,6 +100,10 @@ def main() -> int:
         def full(i: int, fbo: moderngl.Framebuffer = fbo) -> None:
             renderer.render(fbo, poses[i % len(poses)], camera)
 
+        def deformed(i: int, fbo: moderngl.Framebuffer = fbo) -> None:
+            k = i % len(bent_poses)
+            living.render(fbo, bent_poses[k], camera, deform_weights=weights[k])
+
         def bare(i: int, fbo: moderngl.Framebuffer = fbo) -> None:
             fbo.use()
             fbo.clear(0.8, 0.85, 0.9, 1.0, depth=1.0)
@@ -101,14 +114,17 @@ def main() -> int:
 
         ceiling = _fps(bare, ctx, args.frames, args.rounds)
         ours = _fps(full, ctx, args.frames, args.rounds)
-        results[samples] = (ours, ceiling)
+        bent = _fps(deformed, ctx, args.frames, args.rounds)
+        results[samples] = (min(ours, bent), ceiling)
         target = TARGET_FPS[samples]
-        verdict = "ok" if ours >= target else "BELOW TARGET"
         label = "no MSAA" if samples == 0 else f"{samples}x MSAA"
-        print(
-            f"{label:>8}: renderer {ours:7.1f} fps | flat ceiling {ceiling:7.1f} fps | "
-            f"ratio {ours / ceiling:5.1%} | target >= {target:.0f} fps: {verdict}"
-        )
+        for name, fps in (("renderer", ours), ("deformed", bent)):
+            verdict = "ok" if fps >= target else "BELOW TARGET"
+            print(
+                f"{label:>8}: {name} {fps:7.1f} fps | flat ceiling {ceiling:7.1f} fps | "
+                f"ratio {fps / ceiling:5.1%} | target >= {target:.0f} fps: {verdict}"
+            )
+        print(f"{label:>8}: deformed / rigid renderer {bent / ours:5.1%}")
         parking.use()
         for attachment in (fbo, *fbo.color_attachments, fbo.depth_attachment):
             if attachment is not None:
@@ -118,6 +134,7 @@ def main() -> int:
     for obj in (vao, vbo, ibo, flat, parking):
         obj.release()
     renderer.release()
+    living.release()
     ctx.release()
     return 0 if all(results[s][0] >= TARGET_FPS[s] for s in results) else 1
 

@@ -12,6 +12,8 @@ Leaf model files
     :class:`LeafModel`, :func:`load_leaf`, :func:`save_leaf`, :func:`export_gltf` (glTF 2.0)
 Wind and motion (paper section 2)
     :class:`MotionParams`, :class:`NoiseChannel`, :func:`leaf_pose`
+The living leaf (beyond the paper: the blade bends, the wind gusts)
+    :class:`DeformParams`, :class:`WindParams`, :func:`motion_pose`
 Pictures
     :func:`render_still`, :func:`render_clip` (headless OpenGL)
 
@@ -19,7 +21,7 @@ Examples
 --------
 >>> import leafstudio
 >>> sorted(leafstudio.__all__)[:3]
-['LeafModel', 'MotionParams', 'NoiseChannel']
+['DeformParams', 'LeafModel', 'MotionParams']
 """
 
 import lazy_loader as _lazy

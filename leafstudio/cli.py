@@ -2,7 +2,8 @@
 
 ``leafstudio digitize`` builds leaf models from scans (with a CSV of measurements),
 ``leafstudio sheet`` writes a contact sheet of what the digitizer found, and
-``leafstudio motion`` prints a leaf's pose over time (eq. 9-13) as CSV.
+``leafstudio motion`` prints a leaf's pose over time (eq. 9-13) as CSV; with ``--model`` in
+that model's own wind, with its blade's deformation weights.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import NoReturn
 import numpy as np
 
 from leafstudio import __version__
-from leafstudio.motion import MotionParams, leaf_pose
+from leafstudio.motion import MotionParams, leaf_pose, motion_pose, wind_response
 from leafstudio.noise import METHODS, NoiseChannel
 
 __all__ = [
@@ -100,6 +101,12 @@ def _add_motion_parser(commands: argparse._SubParsersAction[argparse.ArgumentPar
     )
     motion.add_argument("--seed", type=int, help="seed of the x channel (y, roll get seed+1, +2)")
     motion.add_argument("--helix", type=float, help="helix coupling a of eq. (13) (default 0.5)")
+    motion.add_argument(
+        "--model",
+        metavar="FILE",
+        help="start from this leaf model's own motion (its wind and blade deformation): print "
+        "the pose in its wind, plus the deformation weights and the wind speed as columns",
+    )
 
 
 def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -179,6 +186,12 @@ def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentPar
         "--seconds", type=float, default=10.0, help="animation length, at most 3600 (default 10)"
     )
     export.add_argument("--fps", type=float, default=30.0, help="keyframes per second (default 30)")
+    export.add_argument(
+        "--loop",
+        action="store_true",
+        help="make a seamless loop of --seconds: the key at --seconds equals the first (every "
+        "channel, every mode of the blade and the gusts loop); --seconds x --fps must be whole",
+    )
 
 
 def _add_sheet_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -196,6 +209,10 @@ def _add_sheet_parser(commands: argparse._SubParsersAction[argparse.ArgumentPars
 
 def _motion_params(args: argparse.Namespace) -> MotionParams:
     params = MotionParams()
+    if args.model is not None:
+        from leafstudio.io import load_leaf
+
+        params = load_leaf(args.model).motion
     channels = {}
     for offset, name in enumerate(("channel_x", "channel_y", "channel_roll")):
         channel: NoiseChannel = getattr(params, name)
@@ -219,9 +236,18 @@ def _run_motion(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed: must be in [0, 2**63 - 3], got {shown}")
     params = _motion_params(args)
     t = np.arange(frames) / args.fps
-    pose = leaf_pose(params, t)
+    extra: list[np.ndarray] = []
+    header = "t_s,x_deg,y_deg,roll_deg,shift_x_cm,shift_y_cm,noise_x,noise_y,noise_roll"
+    if args.model is None:
+        pose = leaf_pose(params, t)
+    else:  # the model's own wind and blade
+        pose, weights = motion_pose(params, t)
+        wind = wind_response(params.wind, t)
+        header += ",bend_rad,fold_rad,flutter_sin_cm,flutter_cos_cm,wind_m_s"
+        extra = [weights.bend_rad, weights.fold_rad, weights.flutter_sin_cm]
+        extra += [weights.flutter_cos_cm, wind.speed_m_s]
     out = sys.stdout
-    out.write("t_s,x_deg,y_deg,roll_deg,shift_x_cm,shift_y_cm,noise_x,noise_y,noise_roll\n")
+    out.write(header + "\n")
     columns = np.column_stack(
         [
             t,
@@ -233,6 +259,7 @@ def _run_motion(args: argparse.Namespace) -> int:
             pose.noise_x,
             pose.noise_y,
             pose.noise_roll,
+            *extra,
         ]
     )
     np.savetxt(out, columns, delimiter=",", fmt="%.6f")
@@ -263,10 +290,12 @@ def _run_digitize(args: argparse.Namespace) -> int:
 def _run_export(args: argparse.Namespace) -> int:
     from leafstudio.io import export_gltf, load_leaf
     from leafstudio.io.gltf import MAX_KEYFRAMES
-    from leafstudio.render_cli import check_seconds_fps
+    from leafstudio.render_cli import check_seconds_fps, living_options
 
     check_seconds_fps(args.seconds, args.fps, MAX_KEYFRAMES, endpoint=True)
-    export_gltf(load_leaf(args.model), args.out, seconds=args.seconds, fps=args.fps)
+    model = load_leaf(args.model)
+    options = living_options(model, seconds=args.seconds, fps=args.fps, loop=args.loop)
+    export_gltf(model, args.out, **options)
     print(f"wrote {args.out}")
     return 0
 
@@ -275,7 +304,13 @@ def _run_render(args: argparse.Namespace) -> int:
     from leafstudio.render_cli import run_render
 
     return run_render(
-        args.model, args.out, seconds=args.seconds, fps=args.fps, size=args.size, t=args.t
+        args.model,
+        args.out,
+        seconds=args.seconds,
+        fps=args.fps,
+        size=args.size,
+        t=args.t,
+        loop=args.loop,
     )
 
 

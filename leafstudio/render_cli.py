@@ -23,13 +23,15 @@ import re
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 __all__ = [
+    "LOOP_HELP",
     "MAX_SECONDS",
     "add_render_parser",
     "check_seconds_fps",
     "check_time",
+    "living_options",
     "parse_size",
     "run_render",
 ]
@@ -156,6 +158,36 @@ def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentPars
     render.add_argument(
         "--t", type=float, default=0.0, help="time of a still, 0 to 3600 s (default 0)"
     )
+    render.add_argument("--loop", action="store_true", help=LOOP_HELP)
+
+
+#: The ``--loop`` option's help, shared by ``render`` and ``export``.
+LOOP_HELP = (
+    "make a seamless loop of --seconds: the frame after the last equals the first (every "
+    "channel, every mode of the blade and the gusts loop); --seconds x --fps must be whole"
+)
+
+
+def living_options(model: Any, *, seconds: float, fps: float, loop: bool) -> dict[str, Any]:
+    """The keyword arguments that animate `model` as the app does, for export and clips.
+
+    ``seconds``, ``fps``, the model's own ``deform`` and ``wind`` (read with
+    ``getattr(model.motion, ..., None)``) and ``loop_s`` (``seconds`` when `loop`, else
+    None). A switched-off deformation and the still reference wind (``WindParams()``, whose
+    pose is eq. 9-13) are passed as None, so a rigid leaf's file and clip are today's, byte
+    for byte.
+    """
+    from leafstudio.motion import WindParams
+
+    deform = getattr(model.motion, "deform", None)
+    wind = getattr(model.motion, "wind", None)
+    return {
+        "seconds": seconds,
+        "fps": fps,
+        "deform": deform if deform is not None and deform.enabled else None,
+        "wind": None if wind is None or wind == WindParams() else wind,
+        "loop_s": float(seconds) if loop else None,
+    }
 
 
 class _ProgressBar:
@@ -190,6 +222,7 @@ def run_render(
     fps: float = 30.0,
     size: str = "1280x720",
     t: float = 0.0,
+    loop: bool = False,
     stderr: TextIO | None = None,
 ) -> int:
     """Render the leaf model at `model_path` to `out`; the ``leafstudio render`` command.
@@ -206,6 +239,8 @@ def run_render(
         ``"WIDTHxHEIGHT"``.
     t : float, keyword-only
         Time of the still, in seconds (0 to :data:`MAX_SECONDS`).
+    loop : bool, keyword-only
+        Clips only: a seamless loop of `seconds` (``seconds * fps`` whole frames).
     stderr : text stream, keyword-only
         Where errors and the progress bar go (default ``sys.stderr``).
 
@@ -222,6 +257,7 @@ def run_render(
     suffix = target.suffix.lower()
 
     from leafstudio.io import LeafModelError, load_leaf
+    from leafstudio.motion import loop_frame_times
     from leafstudio.render.offscreen import (
         CLIP_SUFFIXES,
         MAX_CLIP_FRAMES,
@@ -239,6 +275,8 @@ def run_render(
         if suffix in CLIP_SUFFIXES:
             check_seconds_fps(seconds, fps, MAX_CLIP_FRAMES)
             clip_times_s(seconds, fps)  # the renderer's own rules too
+            if loop:
+                loop_frame_times(seconds, fps)  # a whole number of frames
         else:
             check_time(t)
         folder = target.parent if str(target.parent) else Path(".")
@@ -254,12 +292,14 @@ def run_render(
 
     from leafstudio.render.offscreen import render_clip, render_still, write_png
 
+    options = living_options(model, seconds=seconds, fps=fps, loop=loop)
     try:
         if suffix in STILL_SUFFIXES:
-            write_png(render_still(model, t, dims), target)
+            still = render_still(model, t, dims, deform=options["deform"], wind=options["wind"])
+            write_png(still, target)
         else:
             bar = _ProgressBar(err, target.name)
-            render_clip(model, seconds, fps, dims, target, progress=bar)
+            render_clip(model, size=dims, path=target, progress=bar, **options)
     except Exception as error:  # no EGL context, a GL or ffmpeg failure: report, don't trace
         print(
             f"{prefix}: rendering {target.name} failed: {type(error).__name__}: {error}", file=err

@@ -19,7 +19,7 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from leafstudio._pools import LazyPool
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import ALL_FIELDS, LeafDocument
-from leafstudio.motion import MotionParams
+from leafstudio.motion import DeformWeights, LeafPose, MotionParams, motion_pose
 from leafstudio.noise import NoiseChannel
 
 __all__ = [
@@ -103,6 +103,13 @@ class LiveMotion(QObject):
     def params(self) -> MotionParams:
         """What the views draw now."""
         return self._params
+
+    def pose_at(self, time_s: float) -> tuple[LeafPose, DeformWeights]:
+        """The pose the views draw at `time_s` (>= 0), with the blade's deformation weights.
+
+        :func:`leafstudio.motion.motion_pose` of :attr:`params` (in their wind, not looped).
+        """
+        return motion_pose(self._params, time_s)
 
     @property
     def pending(self) -> bool:

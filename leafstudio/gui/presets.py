@@ -66,13 +66,16 @@ def params_to_dict(params: MotionParams) -> dict[str, Any]:
 def params_from_dict(data: Any) -> MotionParams:
     """Inverse of :func:`params_to_dict` (and of :meth:`MotionParams.as_dict`).
 
+    A preset stored before the living blade (no ``deform`` and ``wind``) loads with the
+    defaults ``DeformParams()`` and ``WindParams()``.
+
     Raises
     ------
     leafstudio.motion.MotionDictError
         A ValueError naming the field (``preset.channel_x.hurst: ...``) when a value is
         missing, unknown, of the wrong type or out of range.
     """
-    return motion_from_dict(data, "preset", channel_keys="field")
+    return motion_from_dict(data, "preset", channel_keys="field", living="optional")
 
 
 def user_presets() -> dict[str, MotionParams]:

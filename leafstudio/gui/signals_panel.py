@@ -25,7 +25,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.uifile import child, load_ui
-from leafstudio.motion import MotionParams, leaf_pose
+from leafstudio.motion import REFERENCE_SPEED_M_S, MotionParams, wind_pose, wind_response
 from leafstudio.noise import slope_of_spectrum, welch_spectrum
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "SERIES",
     "SPECTRUM_MS",
     "WINDOW_S",
+    "WIND_SERIES",
     "SignalHistory",
     "SignalsPanel",
     "pose_limit_deg",
@@ -48,8 +49,11 @@ SPECTRUM_MS = 500
 #: Shortest time between two refills of the history while parameters change, milliseconds.
 REFILL_MS = 120
 
-#: Row names of :class:`SignalHistory`'s buffer: the noises and the pose angles (degrees).
+#: Row names of :class:`SignalHistory`'s buffer: the noises and the pose angles (degrees), in
+#: the leaf's wind; the buffer's last row is the wind's strength (:data:`WIND_SERIES`).
 SERIES = ("Nx", "Ny", "NR", "x", "y", "R")
+#: Name of the wind-strength row, v(t) / REFERENCE_SPEED_M_S (gusts included, not lagged).
+WIND_SERIES = "wind"
 _COLOURS = ("#e6550d", "#31a354", "#3182bd")
 _CHANNELS = ("channel_x", "channel_y", "channel_roll")
 
@@ -72,7 +76,7 @@ class SignalHistory:
 
     def __init__(self, capacity: int = int(HISTORY_S * SAMPLE_HZ)) -> None:
         self.capacity = capacity
-        self._data = np.zeros((len(SERIES), capacity))
+        self._data = np.zeros((len(SERIES) + 1, capacity))
         self._times = np.zeros(capacity)
         self._next = 0  # ring position written next
         self._count = 0
@@ -85,7 +89,9 @@ class SignalHistory:
         return self._count
 
     def _sample(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
-        pose = leaf_pose(self.params, k / SAMPLE_HZ)
+        t = k / SAMPLE_HZ
+        pose = wind_pose(self.params, self.params.wind, t)
+        wind = wind_response(self.params.wind, t).speed_m_s / REFERENCE_SPEED_M_S
         return np.stack(
             [
                 pose.noise_x,
@@ -94,6 +100,7 @@ class SignalHistory:
                 np.degrees(pose.angle_x_rad),
                 np.degrees(pose.angle_y_rad),
                 np.degrees(pose.roll_rad),
+                wind,
             ]
         )
 
@@ -174,7 +181,10 @@ class SignalsPanel(QWidget):
         self.spectrum_plot = self.graphics.addPlot(
             row=0, col=1, rowspan=2, title="Spectrum (Welch, last 60 s)"
         )
-        for plot in (self.noise_plot, self.pose_plot):
+        self.wind_plot = self.graphics.addPlot(
+            row=2, col=0, title="Wind strength v / v_ref (v_ref = 3 m/s)"
+        )
+        for plot in (self.noise_plot, self.pose_plot, self.wind_plot):
             plot.setXRange(-WINDOW_S, 0.0, padding=0)
             plot.setMouseEnabled(x=False, y=False)
             plot.enableAutoRange(x=False, y=False)
@@ -202,6 +212,7 @@ class SignalsPanel(QWidget):
             # Cosmetic 1-px pens: Qt's raster engine strokes wider lines far more slowly.
             curve = plot.plot(pen=pg.mkPen(_COLOURS[i % 3], width=1), name=name)
             self.curves[name] = curve
+        self.curves[WIND_SERIES] = self.wind_plot.plot(pen=pg.mkPen("#756bb1", width=1))
         self.spectrum_curves: list[pg.PlotDataItem] = []
         self.fitted_slopes: list[float] = [math.nan] * 3
         for i, name in enumerate(SERIES[:3]):
@@ -247,6 +258,10 @@ class SignalsPanel(QWidget):
         ago = times - self._clock.time_s
         for row, name in enumerate(SERIES):
             self.curves[name].setData(ago, data[row], skipFiniteCheck=True)
+        wind = data[len(SERIES)]
+        self.curves[WIND_SERIES].setData(ago, wind, skipFiniteCheck=True)
+        top = max(2.0, float(wind.max()) if wind.size else 2.0)
+        self.wind_plot.setYRange(0.0, top, padding=0.05)
 
     def update_spectra(self) -> None:
         """Welch spectra of Nx, Ny, NR over the history, with the fitted slope in the legend."""

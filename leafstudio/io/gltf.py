@@ -58,9 +58,11 @@ The ``leaf`` node's pivot is the petiole base (the leaf frame's origin), and its
 paper's single model matrix (eq. 9-13). Between keyframes viewers slerp, which differs from
 evaluating the noise there by far less than a frame's motion.
 
-The whole leaf is rigid: blade and petiole move together under M(t), as in the paper's
-OpenGL matrix stack. A petiole that bends so its base stays fixed would need a skin (joints
-along the petiole and per-vertex weights) and is left out of the export.
+By default the whole leaf is rigid: blade and petiole move together under M(t), as in the
+paper's OpenGL matrix stack. With ``deform`` the blade bends by six morph targets with an
+animated ``weights`` channel and the petiole is skinned (base fixed, top on the blade), as
+:mod:`leafstudio.io._gltf_deform` describes; with ``wind`` the pose is
+:func:`~leafstudio.motion.wind_pose`; with ``loop_s`` the clip loops (``docs/blender.md``).
 
 Materials
 ---------
@@ -90,8 +92,17 @@ from scipy.spatial.transform import Rotation
 import leafstudio
 from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn
 from leafstudio.io._atomic import atomic_write
+from leafstudio.io._gltf_deform import (
+    ClipMotion,
+    add_morph_targets,
+    add_skinned_petiole,
+    add_weights_channels,
+    blade_fields,
+    clip_motion,
+    loop_times_s,
+)
 from leafstudio.model import LeafModel, Petiole
-from leafstudio.motion import leaf_pose
+from leafstudio.motion import DeformParams, WindParams
 
 __all__ = [
     "ALPHA_CUTOFF",
@@ -101,6 +112,8 @@ __all__ = [
     "METRES_PER_CM",
     "PETIOLE_BASE_COLOR",
     "ROUGHNESS",
+    "ClipMotion",
+    "clip_motion",
     "export_gltf",
     "keyframe_times_s",
     "rotation_quaternions_xyzw",
@@ -146,6 +159,9 @@ def export_gltf(
     *,
     seconds: float = 10.0,
     fps: float = 30.0,
+    deform: DeformParams | None = None,
+    wind: WindParams | None = None,
+    loop_s: float | None = None,
 ) -> None:
     """Write `model` as binary glTF 2.0 with its motion baked as keyframes.
 
@@ -162,6 +178,17 @@ def export_gltf(
     fps : float, keyword-only
         Keyframes per second, > 0; keyframe ``i`` is at ``i / fps`` seconds, for
         ``i = 0 .. floor(seconds * fps)``. That must make 2 to :data:`MAX_KEYFRAMES` keys.
+    deform : DeformParams, keyword-only, optional
+        Bend the blade: six morph targets with an animated ``weights`` channel, and the
+        petiole skinned so its base stays and its top follows the blade (module notes of
+        :mod:`leafstudio.io._gltf_deform`). None: today's rigid leaf, the same file.
+    wind : WindParams, keyword-only, optional
+        Bake :func:`~leafstudio.motion.wind_pose` in this wind (and scale the modes by it).
+    loop_s : float, keyword-only, optional
+        A seamless loop of this length (replacing `seconds`): keys at
+        ``loop_frame_times(loop_s, fps)`` and at ``t = loop_s``, which holds the first
+        frame's pose and weights again; every channel and the gusts loop. ``loop_s * fps``
+        must be a whole number.
 
     Raises
     ------
@@ -188,8 +215,14 @@ def export_gltf(
     target = Path(os.fspath(path))
     if target.suffix.lower() == ".gltf":
         raise ValueError(f"path: export_gltf writes binary glTF, use a .glb suffix, got {target}")
-    times_s = keyframe_times_s(seconds, fps)
-    data = _build_glb(model, times_s)
+    if loop_s is None:
+        times_s = keyframe_times_s(seconds, fps)
+    else:
+        times_s = loop_times_s(_positive_finite(loop_s, "loop_s"), _positive_finite(fps, "fps"))
+        if len(times_s) > MAX_KEYFRAMES:
+            raise ValueError(f"loop_s, fps: at most {MAX_KEYFRAMES} keyframes")
+    motion = clip_motion(model.motion, times_s, deform=deform, wind=wind, loop_s=loop_s)
+    data = _build_glb(model, motion.times_s, motion.transforms, motion.weights, deform)
     atomic_write(target, data)
 
 
@@ -312,7 +345,7 @@ class _GlbBuilder:
     ) -> int:
         """A float32 accessor of type `kind` ("SCALAR", "VEC2", ...); min/max when `bounds`."""
         arr = np.ascontiguousarray(values, dtype="<f4")
-        width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[kind]
+        width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}[kind]
         arr = arr.reshape(-1, width)
         accessor = pygltflib.Accessor(
             bufferView=self._view(arr.tobytes(), target),
@@ -323,6 +356,18 @@ class _GlbBuilder:
         if bounds:
             accessor.min = [float(v) for v in arr.min(axis=0)]
             accessor.max = [float(v) for v in arr.max(axis=0)]
+        self.gltf.accessors.append(accessor)
+        return len(self.gltf.accessors) - 1
+
+    def bytes_vec4(self, values: ArrayLike) -> int:
+        """An unsigned-byte VEC4 vertex accessor (a skin's ``JOINTS_0``)."""
+        arr = np.ascontiguousarray(values, dtype="u1").reshape(-1, 4)
+        accessor = pygltflib.Accessor(
+            bufferView=self._view(arr.tobytes(), _ARRAY_BUFFER),
+            componentType=pygltflib.UNSIGNED_BYTE,
+            count=int(arr.shape[0]),
+            type=pygltflib.VEC4,
+        )
         self.gltf.accessors.append(accessor)
         return len(self.gltf.accessors) - 1
 
@@ -389,7 +434,13 @@ class _GlbBuilder:
         return b"".join(self.gltf.save_to_bytes())
 
 
-def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
+def _build_glb(
+    model: LeafModel,
+    times_s: FloatArray,
+    transforms: FloatArray,
+    weights: FloatArray,
+    deform: DeformParams | None,
+) -> bytes:
     """Assemble the whole ``.glb``: asset, blade, petiole, node tree, scene and animation."""
     builder = _GlbBuilder()
     gltf = builder.gltf
@@ -397,12 +448,14 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
         version="2.0",
         generator=f"LeafStudio {leafstudio.__version__} (pygltflib {pygltflib.__version__})",
     )
-    children = [_add_lamina(builder, model)]
-    if model.petiole.present:
+    lamina = _add_lamina(builder, model)
+    children = [lamina]
+    if deform is not None:
+        add_morph_targets(builder, gltf.nodes[lamina].mesh, *blade_fields(model, deform))
+    elif model.petiole.present:
         children.append(_add_petiole(builder, model.petiole))
 
     # Motion: M(t) = [R S; 0 1] per keyframe (eq. 9-13), rotation and shift (in metres).
-    transforms = leaf_pose(model.motion, times_s).transform
     quaternions = rotation_quaternions_xyzw(transforms)
     translations_m = transforms[:, :3, 3] * METRES_PER_CM
     leaf = builder.node(
@@ -411,12 +464,27 @@ def _build_glb(model: LeafModel, times_s: FloatArray) -> bytes:
         rotation=[float(v) for v in quaternions[0].astype(np.float32)],
         translation=[float(v) for v in translations_m[0].astype(np.float32)],
     )
+    root_children = [leaf]
+    morphed = [lamina] if deform is not None else []
+    petiole_node: int | None = None
+    if deform is not None and model.petiole.present:
+        base = builder.node("petiole_base")
+        root_children.append(base)
+        mesh = gltf.nodes[_add_petiole(builder, model.petiole)].mesh
+        gltf.nodes.pop()  # the plain node; the skinned one is a scene root
+        petiole_node = add_skinned_petiole(builder, model, deform, mesh, (base, leaf))
+        morphed.append(petiole_node)
     root = builder.node(
-        "leaf_frame", children=[leaf], rotation=[float(v) for v in LEAF_TO_GLTF_QUATERNION_XYZW]
+        "leaf_frame",
+        children=root_children,
+        rotation=[float(v) for v in LEAF_TO_GLTF_QUATERNION_XYZW],
     )
-    gltf.scenes.append(pygltflib.Scene(name="leaf", nodes=[root]))
+    roots = [root] if petiole_node is None else [root, petiole_node]
+    gltf.scenes.append(pygltflib.Scene(name="leaf", nodes=roots))
     gltf.scene = 0
     _add_wind_animation(builder, leaf, times_s, quaternions, translations_m)
+    if morphed:
+        add_weights_channels(builder, morphed, weights)
     return builder.to_bytes()
 
 

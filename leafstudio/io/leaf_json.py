@@ -1,4 +1,4 @@
-"""The leaf model file, version 3: one self-contained JSON (version-1 and -2 models load too).
+"""The leaf model file, version 4: one self-contained JSON (versions 1 to 3 load too).
 
 ``docs/leaf-model.md`` documents the format; ``leaf-model.schema.json`` beside this module is
 its JSON Schema. The promises:
@@ -100,9 +100,9 @@ __all__ = [
 
 FORMAT = "leafstudio.leaf"
 #: The version :func:`save_leaf` writes.
-VERSION = 3
-#: The versions :func:`load_leaf` reads.
-READABLE_VERSIONS = (1, 2, 3)
+VERSION = 4
+#: The versions :func:`load_leaf` reads (1-3 with a rigid blade in the reference wind).
+READABLE_VERSIONS = (1, 2, 3, 4)
 #: Most warnings a model may carry (the digitiser gives a handful at most).
 MAX_WARNINGS = 64
 
@@ -198,9 +198,10 @@ def save_leaf(
     texture: TextureMode = "embedded",
     embed_texture: bool | None = None,
 ) -> None:
-    """Write `model` to `path` atomically, in format version 3.
+    """Write `model` to `path` atomically, in format version 4.
 
-    Version 3 is version 2 with the optional ``corrections`` object.
+    Version 3 is version 2 with the optional ``corrections`` object; version 4 adds the
+    blade's deformation and the wind (``motion.deform``, ``motion.wind``).
 
     Parameters
     ----------
@@ -316,8 +317,10 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     ----------
     path : path-like
         The ``.json`` file written by :func:`save_leaf` (or by hand, following
-        ``docs/leaf-model.md``): format version 3 or 2, or a version-1 model (a JSON and a PNG
-        beside it, or a ``png_base64`` texture).
+        ``docs/leaf-model.md``): format version 4, 3 or 2, or a version-1 model (a JSON and a
+        PNG beside it, or a ``png_base64`` texture). Versions 1-3 have no ``motion.deform``
+        or ``motion.wind``: they load as today's motion, ``DeformParams.rigid()`` in the
+        reference wind ``WindParams()``.
 
     Returns
     -------
@@ -370,6 +373,8 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
         )
     if version < 1:
         raise reader.error("version", f"must be >= 1, got {version}")
+    if "corrections" in top and version < 3:
+        raise reader.error("corrections", f"needs format version 3, the file says {version}")
     if "generator" in top:
         reader.text(top["generator"], "generator")
     if "extras" in top:
@@ -388,10 +393,8 @@ def load_leaf(path: str | os.PathLike[str]) -> LeafModel:
     petiole = _read_petiole(reader, top["petiole"])
     measurements = _read_measurements(reader, top["measurements"])
     landmarks = _read_landmarks(reader, top["landmarks"])
-    motion = _read_motion(reader, top["motion"])
+    motion = _read_motion(reader, top["motion"], version)
     warnings = _read_warnings(reader, top.get("warnings", []))
-    if "corrections" in top and version < 3:
-        raise reader.error("corrections", f"needs format version 3, the file says {version}")
     corrections = (
         corrections_from_json(reader, top["corrections"]) if "corrections" in top else None
     )
@@ -585,9 +588,9 @@ def _read_landmarks(reader: Reader, value: Any) -> Landmarks:
         )
 
 
-def _read_motion(reader: Reader, value: Any) -> MotionParams:
+def _read_motion(reader: Reader, value: Any, version: int) -> MotionParams:
     """The ``"motion"`` object, read by :func:`leafstudio.motion.motion_from_dict`."""
     try:
-        return motion_from_dict(value, "motion")
+        return motion_from_dict(value, "motion", living="required" if version >= 4 else "rigid")
     except MotionDictError as error:  # its path, e.g. motion.x.hurst, names the field
         raise reader.error(error.where, error.reason) from error

@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import check_finite
-from leafstudio.motion.codec import CHANNEL_SETTINGS, MotionDictError
-from leafstudio.motion.codec import _channel as _read_channel  # the one strict channel reader
+from leafstudio.motion.channel_dict import MotionDictError, channel_from_dict, channel_to_dict
+from leafstudio.motion.channel_dict import read_real as _read_real
 from leafstudio.motion.loop import sample_channel, wrap_times
 from leafstudio.motion.wind import WindParams, wind_response
 from leafstudio.noise import NoiseChannel
@@ -162,15 +162,15 @@ def deform_to_dict(params: DeformParams) -> dict[str, Any]:
     """JSON-ready form: ``enabled``, the amplitudes, ``flutter_wavelength_cm``, the channels.
 
     The channels are keyed ``bend``, ``fold``, ``flutter``, each the five settings of
-    :data:`~leafstudio.motion.codec.CHANNEL_SETTINGS` (the motion codec's channel form).
+    :data:`~leafstudio.motion.channel_dict.CHANNEL_SETTINGS` (the motion codec's channel
+    form).
     """
     out: dict[str, Any] = {"enabled": params.enabled}
     for name, _ in DEFORM_AMPLITUDES:
         out[name] = getattr(params, name)
     out["flutter_wavelength_cm"] = params.flutter_wavelength_cm
     for key, name in DEFORM_CHANNELS:
-        channel = getattr(params, name)
-        out[key] = {setting: getattr(channel, setting) for setting in CHANNEL_SETTINGS}
+        out[key] = channel_to_dict(getattr(params, name))
     return out
 
 
@@ -201,9 +201,9 @@ def deform_from_dict(data: Any, where: str = "deform") -> DeformParams:
             raise MotionDictError(prefix + str(key), "unknown key (see docs/motion-beyond.md)")
     values: dict[str, Any] = {"enabled": data["enabled"]}
     for name in (*(n for n, _ in DEFORM_AMPLITUDES), "flutter_wavelength_cm"):
-        values[name] = data[name]
+        values[name] = _read_real(data[name], prefix + name)
     for key, name in DEFORM_CHANNELS:
-        values[name] = _read_channel(data[key], prefix + key)
+        values[name] = channel_from_dict(data[key], prefix + key)
     try:
         return DeformParams(**values)
     except ValueError as error:

@@ -1,4 +1,9 @@
-"""The leaf-motion parameters of the paper's section 2.2: W, D, a and three noise channels."""
+"""The leaf-motion parameters: the paper's W, D, a and three channels, the blade, the wind.
+
+The paper's section 2.2 (eq. 9-13) gives the rigid motion; :class:`MotionParams` adds the
+blade's deformation (:class:`~leafstudio.motion.deform_params.DeformParams`) and the wind
+(:class:`~leafstudio.motion.wind.WindParams`) of ``docs/motion-beyond.md``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from leafstudio._checks import check_finite
+from leafstudio.motion.deform_params import DeformParams
+from leafstudio.motion.wind import WindParams
 from leafstudio.noise import NoiseChannel
 
 __all__ = ["MAX_ANGLE_RAD", "MAX_HELIX_COUPLING", "MAX_SHIFT_CM", "MotionParams"]
@@ -53,13 +60,20 @@ class MotionParams:
         a of eq. (13): how much roll follows the swing, ``R = WR NR + a x`` (the paper's Fig. 2).
     channel_x, channel_y, channel_roll : NoiseChannel
         Nx, Ny, NR: each channel's H, period, phase, seed and generator.
+    deform : DeformParams
+        The blade's bend, fold and flutter; the default is the living blade (new leaves are
+        not flat), ``DeformParams.rigid()`` the paper's flat rigid blade.
+    wind : WindParams
+        The wind the leaf is in; the default, the reference wind with gusts off, makes the
+        rigid part of the motion exactly eq. (9)-(13).
 
     Raises
     ------
     ValueError
         Naming the field, for NaN or infinite values, negative amplitudes, angles above a
-        quarter turn, shifts above 1 m, |a| > 5, or a channel that is not a NoiseChannel
-        (the channels validate their own H, period, phase, seed and method).
+        quarter turn, shifts above 1 m, |a| > 5, a channel that is not a NoiseChannel, a
+        deform that is not a DeformParams or a wind that is not a WindParams (each validates
+        its own fields).
     """
 
     max_angle_x_rad: float = math.radians(8.0)
@@ -71,6 +85,8 @@ class MotionParams:
     channel_x: NoiseChannel = field(default_factory=_default_x)
     channel_y: NoiseChannel = field(default_factory=_default_y)
     channel_roll: NoiseChannel = field(default_factory=_default_roll)
+    deform: DeformParams = field(default_factory=DeformParams)
+    wind: WindParams = field(default_factory=WindParams)
 
     def __post_init__(self) -> None:
         for name in ("max_angle_x_rad", "max_angle_y_rad", "max_roll_rad"):
@@ -87,6 +103,10 @@ class MotionParams:
         for name in ("channel_x", "channel_y", "channel_roll"):
             if not isinstance(getattr(self, name), NoiseChannel):
                 raise ValueError(f"{name}: must be a NoiseChannel, got {getattr(self, name)!r}")
+        if not isinstance(self.deform, DeformParams):
+            raise ValueError(f"deform: must be a DeformParams, got {self.deform!r}")
+        if not isinstance(self.wind, WindParams):
+            raise ValueError(f"wind: must be a WindParams, got {self.wind!r}")
 
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -96,7 +116,7 @@ class MotionParams:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain-data form keyed by field name: amplitudes as floats, channels as dicts.
+        """Plain-data form keyed by field name: amplitudes as floats, the rest as dicts.
 
         The same as ``motion_to_dict(self, channel_keys="field")``
         (:mod:`leafstudio.motion.codec`, which also reads it back).

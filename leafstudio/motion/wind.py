@@ -30,9 +30,10 @@ The wind (``docs/motion-beyond.md`` has the equations beside the paper's eq. 9-1
   ``(cos psi, sin psi, 0)``. Wind along the petiole streams the leaf and leans it nowhere
   (:func:`azimuth_in_leaf_frame` projects a 3-D wind direction).
 
-So :func:`wind_pose` gives ``x = Wx a(q) Nx + delta cos psi``, ``y = Wy a(q) Ny - delta sin
-psi``, ``R = WR a(q) NR + a_helix x``, ``S = D a(q) N``: with gusts off and ``v_mean = v_ref``,
-``a = 1`` and ``delta = 0`` and the pose is :func:`~leafstudio.motion.leaf_pose`'s exactly.
+So :func:`~leafstudio.motion.living.wind_pose` gives ``x = Wx a(q) Nx + delta cos psi``,
+``y = Wy a(q) Ny - delta sin psi``, ``R = WR a(q) NR + a_helix x``, ``S = D a(q) N``: with
+gusts off and ``v_mean = v_ref``, ``a = 1`` and ``delta = 0`` and the pose is
+:func:`~leafstudio.motion.leaf_pose`'s exactly.
 """
 
 from __future__ import annotations
@@ -46,10 +47,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import check_finite
-from leafstudio.motion.codec import MotionDictError
-from leafstudio.motion.loop import check_loop, sample_channel, wrap_times
-from leafstudio.motion.params import MotionParams
-from leafstudio.motion.pose import LeafPose, pose_transform
+from leafstudio.motion.channel_dict import MotionDictError
+from leafstudio.motion.channel_dict import read_real as _read_real
+from leafstudio.motion.loop import check_loop
 
 __all__ = [
     "GUST_BLOCK_INTERVALS",
@@ -62,7 +62,6 @@ __all__ = [
     "azimuth_in_leaf_frame",
     "gust_arrivals",
     "wind_from_dict",
-    "wind_pose",
     "wind_response",
     "wind_to_dict",
 ]
@@ -208,8 +207,12 @@ def wind_from_dict(data: Any, where: str = "wind") -> WindParams:
     for key in data:
         if key not in WIND_FIELDS:
             raise MotionDictError(prefix + str(key), "unknown key (see docs/motion-beyond.md)")
+    values = {key: data[key] for key in WIND_FIELDS}
+    for key in WIND_FIELDS:
+        if key not in ("gusts", "gust_seed"):  # a huge integer reads as "must be finite"
+            values[key] = _read_real(values[key], prefix + key)
     try:
-        return WindParams(**{key: data[key] for key in WIND_FIELDS})
+        return WindParams(**values)
     except ValueError as error:
         name, _, reason = str(error).partition(":")
         raise MotionDictError(prefix + name, reason.strip()) from error
@@ -380,83 +383,6 @@ def wind_response(wind: WindParams, t: ArrayLike, *, loop_s: float | None = None
     )
 
 
-def _phased_times(
-    times: FloatArray, leaf_phase_s: ArrayLike | None
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The times each channel reads (x, y, roll), as :func:`leaf_pose` phases them."""
-    if leaf_phase_s is None:
-        return times, times, times
-    phases = np.asarray(leaf_phase_s, dtype=np.float64)
-    if phases.ndim == 1:
-        phases = np.repeat(phases[:, None], 3, axis=1)
-    if phases.ndim != 2 or phases.shape[1] != 3:
-        raise ValueError(
-            f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
-        )
-    if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
-        raise ValueError("leaf_phase_s: must be finite and >= 0")
-    expand = (slice(None),) + (None,) * times.ndim
-    tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
-    return tx, ty, tr
-
-
-def wind_pose(
-    motion: MotionParams,
-    wind: WindParams,
-    t: ArrayLike,
-    *,
-    leaf_phase_s: ArrayLike | None = None,
-    loop_s: float | None = None,
-) -> LeafPose:
-    """The leaf's pose in `wind` at times `t`: eq. (9)-(13) scaled, plus the leeward lean.
-
-    Parameters
-    ----------
-    motion : MotionParams
-        The leaf's motion in the reference wind (W, D, a and the channels).
-    wind : WindParams
-        The wind and the leaf's response.
-    t : array_like of float
-        Times in seconds, >= 0, any shape.
-    leaf_phase_s : array_like, keyword-only, optional
-        Per-leaf channel offsets, as for :func:`~leafstudio.motion.leaf_pose`. The gusts are
-        the wind's, so every leaf meets them at the same times.
-    loop_s : float, keyword-only, optional
-        Loop the channels and the gusts with this period (:mod:`leafstudio.motion.loop`).
-
-    Returns
-    -------
-    LeafPose
-        As :func:`~leafstudio.motion.leaf_pose` returns; equal to it when ``wind.gusts`` is
-        off, ``wind.speed_m_s == REFERENCE_SPEED_M_S`` and `loop_s` is None.
-    """
-    times = np.asarray(t, dtype=np.float64)
-    if loop_s is not None:
-        times = wrap_times(times, loop_s)  # t = T reads exactly as t = 0, phases included
-    tx, ty, tr = _phased_times(times, leaf_phase_s)
-    nx = sample_channel(motion.channel_x, tx, loop_s)
-    ny = sample_channel(motion.channel_y, ty, loop_s)
-    nr = sample_channel(motion.channel_roll, tr, loop_s)
-    response = wind_response(wind, times, loop_s=loop_s)
-    a = response.scale
-    x = motion.max_angle_x_rad * nx * a + response.lean_x_rad  # eq. (9), scaled and leaning
-    y = motion.max_angle_y_rad * ny * a + response.lean_y_rad  # eq. (10)
-    shift_x = motion.max_shift_x_cm * nx * a  # eq. (11)
-    shift_y = motion.max_shift_y_cm * ny * a  # eq. (12)
-    roll = motion.max_roll_rad * nr * a + motion.helix_coupling * x  # eq. (13)
-    return LeafPose(
-        angle_x_rad=x,
-        angle_y_rad=y,
-        roll_rad=roll,
-        shift_x_cm=shift_x,
-        shift_y_cm=shift_y,
-        noise_x=nx,
-        noise_y=ny,
-        noise_roll=nr,
-        transform=pose_transform(x, y, roll, shift_x, shift_y),
-    )
-
-
 def azimuth_in_leaf_frame(direction: ArrayLike) -> tuple[float, float]:
     """A wind direction in the leaf's frame as (azimuth psi, fraction of its speed that leans).
 
@@ -470,3 +396,15 @@ def azimuth_in_leaf_frame(direction: ArrayLike) -> tuple[float, float]:
         raise ValueError(f"direction: must be a finite, non-zero 3-vector, got {d.tolist()}")
     cross = math.hypot(float(d[0]), float(d[1]))
     return math.atan2(float(d[1]), float(d[0])), cross / float(np.linalg.norm(d))
+
+
+def __getattr__(name: str) -> Any:
+    """``wind_pose``, re-exported lazily from :mod:`leafstudio.motion.living`.
+
+    living imports this module, so this module cannot import it at load time.
+    """
+    if name == "wind_pose":
+        from leafstudio.motion.living import wind_pose
+
+        return wind_pose
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

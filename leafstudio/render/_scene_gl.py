@@ -1,15 +1,19 @@
 """GL resources of :class:`~leafstudio.render.renderer.LeafRenderer`: programs, meshes, textures.
 
 The renderer decides what to draw each frame; this module creates and fills what it draws
-with: the six shader programs (:class:`ScenePrograms`), an uploaded mesh and its VAOs
-(:class:`Mesh`), the blade texture, the ground's vertex buffer (:func:`ground_vertices`) and
-the ground shadow's textures (:class:`ShadowTextures`). Every object made is appended to a
-list the caller releases, in reverse, when it is done (the contexts use ``gc_mode=None``).
+with: the six shader programs (:class:`ScenePrograms`, and the four ``DEFORM`` ones of the
+bending blade, :class:`DeformPrograms`, compiled when first needed), an uploaded mesh, its
+deformation fields and its VAOs (:class:`Mesh`), the blade texture, the ground's vertex
+buffer (:func:`ground_vertices`) and the ground shadow's textures (:class:`ShadowTextures`).
+Every object made is appended to a list the caller releases, in reverse, when it is done
+(the contexts use ``gc_mode=None``).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import moderngl
 import numpy as np
@@ -23,17 +27,23 @@ if TYPE_CHECKING:
     from leafstudio.render.renderer import Scene
 
 __all__ = [
+    "DEFORM_LAYOUT",
     "GAMMA",
     "GL_SAMPLE_ALPHA_TO_COVERAGE",
     "GL_SAMPLE_ALPHA_TO_ONE",
     "GROUND_SHADOW_TEXELS",
+    "DeformPrograms",
     "Mesh",
     "ScenePrograms",
     "ShadowTextures",
     "blade_texture",
+    "capped_texture",
+    "deform_vertex_data",
     "ground_vertices",
+    "linear_to_srgb",
     "pose_matrix",
     "set_uniform",
+    "srgb_to_linear",
 ]
 
 F32 = NDArray[np.float32]
@@ -68,6 +78,37 @@ def pose_matrix(pose: LeafPose | ArrayLike | None) -> F32:
     return m.astype(np.float32)
 
 
+def srgb_to_linear(rgb: ArrayLike) -> F64:
+    """The sRGB transfer function's inverse, element-wise on values in [0, 1]."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(
+        np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4), dtype=np.float64
+    )
+
+
+def linear_to_srgb(rgb: ArrayLike) -> F64:
+    """The sRGB transfer function, element-wise (values clipped to [0, 1])."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(
+        np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055), dtype=np.float64
+    )
+
+
+def capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
+    """`rgba` box-reduced by the smallest integer factor that brings its sides to `max_px`.
+
+    Colour is averaged weighted by alpha (PIL's premultiplied reduce), so the transparent
+    surround lends the edge none of its colour; ``max_px <= 0`` returns `rgba` as it is.
+    """
+    factor = math.ceil(max(rgba.shape[:2]) / max_px) if max_px > 0 else 1
+    if factor <= 1:
+        return np.ascontiguousarray(rgba)
+    from PIL import Image
+
+    reduced = Image.fromarray(np.ascontiguousarray(rgba), "RGBA").reduce(factor)
+    return np.asarray(reduced, dtype=np.uint8)
+
+
 def set_uniform(program: moderngl.Program, name: str, value: Any) -> None:
     """Set a uniform if the program has it (the compiler drops unused ones).
 
@@ -85,14 +126,30 @@ def set_uniform(program: moderngl.Program, name: str, value: Any) -> None:
         member.value = value
 
 
-def _vertex_array(
-    ctx: moderngl.Context,
-    program: moderngl.Program,
-    buffer: moderngl.Buffer,
-    layout: list[tuple[str, int]],
-    index_buffer: moderngl.Buffer,
-) -> moderngl.VertexArray:
-    """A VAO for an interleaved float32 buffer; attributes the program lacks are skipped."""
+#: The deformation's vertex attributes, in the order of :func:`deform_vertex_data`'s columns.
+DEFORM_LAYOUT: tuple[tuple[str, int], ...] = (
+    *((f"in_d{k}", 3) for k in range(6)),
+    *((f"in_n{k}", 3) for k in range(6)),
+)
+
+
+def deform_vertex_data(positions: ArrayLike, normals: ArrayLike) -> F32:
+    """The six D_k and six N_k fields (each (6, V, 3)) as one (V, 36) float32 array.
+
+    Columns follow :data:`DEFORM_LAYOUT`: ``in_d0 .. in_d5`` then ``in_n0 .. in_n5``.
+    """
+    d = np.asarray(positions, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    if d.shape != n.shape or d.ndim != 3 or d.shape[0] != 6 or d.shape[2] != 3:
+        raise ValueError(f"fields: need two (6, V, 3) arrays, got {d.shape} and {n.shape}")
+    stacked = np.concatenate([d, n], axis=0)  # (12, V, 3)
+    return np.ascontiguousarray(stacked.transpose(1, 0, 2).reshape(d.shape[1], 36), np.float32)
+
+
+def _buffer_format(
+    program: moderngl.Program, buffer: moderngl.Buffer, layout: Sequence[tuple[str, int]]
+) -> tuple[Any, ...]:
+    """One VAO content entry for an interleaved float32 buffer; absent attributes skipped."""
     fmt: list[str] = []
     names: list[str] = []
     for name, width in layout:
@@ -101,13 +158,26 @@ def _vertex_array(
             names.append(name)
         else:
             fmt.append(f"{width}x4")
-    return ctx.vertex_array(
-        program, [(buffer, " ".join(fmt), *names)], index_buffer=index_buffer, index_element_size=4
-    )
+    return (buffer, " ".join(fmt), *names)
+
+
+def _vertex_array(
+    ctx: moderngl.Context,
+    program: moderngl.Program,
+    buffers: Sequence[tuple[moderngl.Buffer, Sequence[tuple[str, int]]]],
+    index_buffer: moderngl.Buffer,
+) -> moderngl.VertexArray:
+    """A VAO over interleaved float32 buffers; attributes the program lacks are skipped."""
+    content = [_buffer_format(program, buffer, layout) for buffer, layout in buffers]
+    return ctx.vertex_array(program, content, index_buffer=index_buffer, index_element_size=4)
 
 
 class Mesh:
-    """One uploaded mesh: its buffers and a VAO for the colour and the shadow programs.
+    """One uploaded mesh: its buffers and VAOs for the colour and the shadow programs.
+
+    With `fields` (the deformation's, :func:`deform_vertex_data`) a second buffer holds
+    them and :attr:`deform_vaos` draws with the ``DEFORM`` programs; :attr:`vaos` are the
+    rigid programs' either way.
 
     Parameters
     ----------
@@ -121,6 +191,10 @@ class Mesh:
         Vertex indices, three per triangle.
     layout : list of (str, int)
         Attribute names and widths (floats).
+    fields : ndarray, shape (N, 36), float32, optional
+        The deformation's per-vertex fields (:data:`DEFORM_LAYOUT`).
+    deform_programs : (moderngl.Program, moderngl.Program), optional
+        The ``DEFORM`` colour and shadow programs; needed with `fields`.
     """
 
     def __init__(
@@ -130,16 +204,35 @@ class Mesh:
         data: F32,
         triangles: NDArray[np.int32],
         layout: list[tuple[str, int]],
+        *,
+        fields: F32 | None = None,
+        deform_programs: tuple[moderngl.Program, moderngl.Program] | None = None,
     ) -> None:
         self.vbo = ctx.buffer(np.ascontiguousarray(data, dtype=np.float32).tobytes())
         self.ibo = ctx.buffer(np.ascontiguousarray(triangles, dtype=np.int32).tobytes())
         self.count = int(triangles.size)
-        self.vaos = tuple(_vertex_array(ctx, p, self.vbo, layout, self.ibo) for p in programs)
+        self.vaos = tuple(_vertex_array(ctx, p, [(self.vbo, layout)], self.ibo) for p in programs)
+        self.fields_vbo: moderngl.Buffer | None = None
+        self.deform_vaos: tuple[moderngl.VertexArray, ...] = ()
+        if fields is not None:
+            if deform_programs is None or fields.shape != (len(data), 36):
+                raise ValueError(f"fields: need deform programs and shape ({len(data)}, 36)")
+            self.fields_vbo = ctx.buffer(np.ascontiguousarray(fields, np.float32).tobytes())
+            buffers = [(self.vbo, layout), (self.fields_vbo, DEFORM_LAYOUT)]
+            self.deform_vaos = tuple(
+                _vertex_array(ctx, p, buffers, self.ibo) for p in deform_programs
+            )
+
+    @property
+    def deformable(self) -> bool:
+        """Whether the mesh carries deformation fields (:attr:`deform_vaos`)."""
+        return self.fields_vbo is not None
 
     @property
     def objects(self) -> tuple[Any, ...]:
         """The GPU objects it holds (VAOs first, in release order)."""
-        return (*self.vaos, self.ibo, self.vbo)
+        extra = () if self.fields_vbo is None else (self.fields_vbo,)
+        return (*self.deform_vaos, *self.vaos, self.ibo, self.vbo, *extra)
 
     def release(self) -> None:
         """Release its VAOs and buffers."""
@@ -181,6 +274,36 @@ class ScenePrograms:
             set_uniform(prog, "u_texture", 0)
         set_uniform(self.petiole_shadow, "u_texture", 0)
         set_uniform(self.ground, "u_shadow", 1)
+        self._program = program
+        self._deformed: DeformPrograms | None = None
+
+    def deformed(self) -> DeformPrograms:
+        """The four ``DEFORM`` programs, compiled on first use (a rigid session never pays)."""
+        if self._deformed is None:
+            program = self._program
+            deform: dict[str, DefineValue] = {"DEFORM": None}
+            self._deformed = DeformPrograms(
+                blade=program("scene.vert", "leaf.frag", deform),
+                petiole=program("scene.vert", "leaf.frag", {**deform, "PETIOLE": None}),
+                blade_shadow=program(
+                    "scene.vert", "shadow.frag", {**deform, "SHADOW": None, "ALPHA_TEST": None}
+                ),
+                petiole_shadow=program(
+                    "scene.vert", "shadow.frag", {**deform, "SHADOW": None, "PETIOLE": None}
+                ),
+            )
+            for prog in self._deformed:
+                set_uniform(prog, "u_texture", 0)
+        return self._deformed
+
+
+class DeformPrograms(NamedTuple):
+    """The blade's and the petiole's colour and shadow programs compiled with ``DEFORM``."""
+
+    blade: moderngl.Program
+    petiole: moderngl.Program
+    blade_shadow: moderngl.Program
+    petiole_shadow: moderngl.Program
 
 
 def blade_texture(ctx: moderngl.Context, rgba: NDArray[np.uint8]) -> moderngl.Texture:

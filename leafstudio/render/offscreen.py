@@ -13,6 +13,11 @@ same call writes the same bytes:
 * ``.gif``: Pillow, one 256-colour palette for the whole clip (taken from frames spread
   over it) so colours do not flicker from frame to frame, Floyd-Steinberg dithering.
 
+The blade bends (``deform``), the leaf moves in a wind (``wind``) and a clip loops
+(``loop_s``: frames at ``loop_frame_times``, the frame after the last is the first) when
+asked; the motion comes from :func:`leafstudio.io.gltf.clip_motion`, the same samples the
+glTF export bakes. Without them, the rigid leaf of eq. 9-13, pixel for pixel as before.
+
 Files are written to a temporary name beside the target and renamed into place, so a
 failed or interrupted render never leaves a truncated file under the requested name.
 """
@@ -34,8 +39,9 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from leafstudio.io.gltf import clip_motion
 from leafstudio.model import LeafModel
-from leafstudio.motion import leaf_pose
+from leafstudio.motion import DeformParams, WindParams, loop_frame_times
 from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.renderer import LeafRenderer, RenderSettings
 
@@ -232,13 +238,16 @@ class OffscreenRenderer:
         """The renderer's settings (mutable)."""
         return self.renderer.settings
 
-    def set_model(self, model: LeafModel) -> None:
-        """Upload `model` (releasing the previous one)."""
-        self.renderer.set_model(model)
+    def set_model(self, model: LeafModel, *, deform: DeformParams | None = None) -> None:
+        """Upload `model` (releasing the previous one), with its mode fields for `deform`."""
+        self.renderer.set_model(model, deform=deform)
 
-    def render(self, pose: Any, camera: OrbitCamera) -> UInt8Image:
-        """One frame at `pose` (a 4 x 4 transform or a one-time LeafPose) as RGBA."""
-        self.renderer.render(self._msaa, pose, camera)
+    def render(self, pose: Any, camera: OrbitCamera, *, deform_weights: Any = None) -> UInt8Image:
+        """One frame at `pose` (a 4 x 4 transform or a one-time LeafPose) as RGBA.
+
+        `deform_weights`: the six mode weights of this frame (see :meth:`LeafRenderer.render`).
+        """
+        self.renderer.render(self._msaa, pose, camera, deform_weights=deform_weights)
         if self._msaa is not self._resolved:
             self.ctx.copy_framebuffer(dst=self._resolved, src=self._msaa)
         w, h = self.size
@@ -284,6 +293,8 @@ def render_still(
     camera: OrbitCamera | None = None,
     settings: RenderSettings | None = None,
     ctx: moderngl.Context | None = None,
+    deform: DeformParams | None = None,
+    wind: WindParams | None = None,
 ) -> UInt8Image:
     """The leaf at time `t_s` of its motion (paper eq. 9-13), as an RGBA image.
 
@@ -304,6 +315,8 @@ def render_still(
     ctx : moderngl.Context, optional
         A current context to use; default: a new EGL standalone context, released after
         (any EGL context current before stays current).
+    deform, wind : keyword-only, optional
+        Bend the blade / pose it in this wind (:func:`~leafstudio.io.gltf.clip_motion`).
 
     Returns
     -------
@@ -313,13 +326,14 @@ def render_still(
     if not (math.isfinite(t_s) and t_s >= 0.0):
         raise ValueError(f"t_s: must be finite and >= 0, got {t_s!r}")
     size = _check_size(size)
-    pose = leaf_pose(model.motion, float(t_s))
+    motion = clip_motion(model.motion, np.array([float(t_s)]), deform=deform, wind=wind)
     with (
         _standalone_context(ctx) as context,
         OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
     ):
-        off.set_model(model)
-        return off.render(pose, _camera_for(model, size, camera))
+        off.set_model(model, deform=deform)
+        cam = _camera_for(model, size, camera)
+        return off.render(motion.transforms[0], cam, deform_weights=motion.weights[0])
 
 
 def write_png(rgba: UInt8Image, path: str | os.PathLike[str]) -> Path:
@@ -342,6 +356,9 @@ def render_clip(
     settings: RenderSettings | None = None,
     progress: ProgressCallback | None = None,
     ctx: moderngl.Context | None = None,
+    deform: DeformParams | None = None,
+    wind: WindParams | None = None,
+    loop_s: float | None = None,
 ) -> int:
     """Render `seconds` of the leaf's motion at `fps` to an ``.mp4`` or ``.gif`` file.
 
@@ -365,6 +382,12 @@ def render_clip(
         ``progress(done, total)`` after each frame.
     ctx : moderngl.Context, optional
         As for :func:`render_still`.
+    deform, wind : keyword-only, optional
+        Bend the blade / move the leaf in this wind.
+    loop_s : float, keyword-only, optional
+        A seamless loop of this length (replacing `seconds`): frames at
+        ``loop_frame_times(loop_s, fps)``; the frame after the last equals the first, so a
+        player repeating the clip shows no seam. ``loop_s * fps`` must be whole.
 
     Returns
     -------
@@ -386,19 +409,22 @@ def render_clip(
             f"got {suffix or 'no suffix'!r}"
         )
     size = _check_size(size)
-    times = clip_times_s(seconds, fps)
-    transforms = leaf_pose(model.motion, times).transform
+    times = clip_times_s(seconds, fps) if loop_s is None else loop_frame_times(loop_s, fps)
+    motion = clip_motion(model.motion, times, deform=deform, wind=wind, loop_s=loop_s)
+    transforms, weights = motion.transforms, motion.weights if deform is not None else None
     total = len(times)
 
     with (
         _standalone_context(ctx) as context,
         OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
     ):
-        off.set_model(model)
+        off.set_model(model, deform=deform)
         cam = _camera_for(model, size, camera)
 
         def frame(i: int) -> UInt8Image:
-            return off.render(transforms[i], cam)
+            return off.render(
+                transforms[i], cam, deform_weights=None if weights is None else weights[i]
+            )
 
         def frames() -> Iterator[UInt8Image]:
             for i in range(total):

@@ -15,8 +15,14 @@ The picture (paper section 1 and 2.2, as docs/leaf-model.md's conventions read t
 * The petiole is the paper's ``gluCylinder`` bent along its centreline. Its base stays
   fixed and its top follows the blade (``shaders/scene.vert``); with
   ``RenderSettings.rigid_petiole`` it moves with the blade's single matrix as in the paper.
-* One directional sun and a sky/ground hemisphere light the scene (per vertex: the blade
-  is flat and the sun directional); a ground plane below the leaf catches its soft shadow
+* The blade bends (``docs/motion-beyond.md``): with ``set_model(model, deform=...)`` the six
+  mode fields D_k and normal fields N_k ride as vertex attributes (the petiole gets the
+  blade's, so the blade stays on it) and ``render(..., deform_weights=w)`` passes the six
+  weights w_k(t) as uniforms; the vertex shader adds ``sum w_k D_k`` before the pose and
+  lights with ``normalize(n0 + sum w_k N_k)``, and the shadow pass deforms alike. With no
+  weights (or all zero) the rigid programs draw: today's pixels exactly.
+* One directional sun and a sky/ground hemisphere light the scene (per vertex: the rigid
+  blade is flat and the sun directional); a ground plane below the leaf catches its soft shadow
   (the silhouette projected along the sun and blurred), so the flap (eq. 10) reads in
   depth.
 
@@ -38,6 +44,8 @@ from numpy.typing import ArrayLike, NDArray
 from leafstudio.geometry.drawn import blade_as_drawn, petiole_as_drawn, petiole_uv
 from leafstudio.model import LeafModel
 from leafstudio.motion import LeafPose
+from leafstudio.motion.deform_params import DeformParams, DeformWeights
+from leafstudio.render._deform_gl import deform_fields, leaf_draws, weights_vector
 from leafstudio.render._scene_gl import (
     GAMMA,
     GL_SAMPLE_ALPHA_TO_COVERAGE,
@@ -47,9 +55,12 @@ from leafstudio.render._scene_gl import (
     ScenePrograms,
     ShadowTextures,
     blade_texture,
+    capped_texture,
     ground_vertices,
+    linear_to_srgb,
     pose_matrix,
     set_uniform,
+    srgb_to_linear,
 )
 from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
 
@@ -58,43 +69,13 @@ __all__ = [
     "LeafRenderer",
     "RenderSettings",
     "Scene",
+    "capped_texture",
     "linear_to_srgb",
     "srgb_to_linear",
 ]
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
-
-
-def srgb_to_linear(rgb: ArrayLike) -> F64:
-    """The sRGB transfer function's inverse, element-wise on values in [0, 1]."""
-    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
-    return np.asarray(
-        np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4), dtype=np.float64
-    )
-
-
-def linear_to_srgb(rgb: ArrayLike) -> F64:
-    """The sRGB transfer function, element-wise (values clipped to [0, 1])."""
-    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
-    return np.asarray(
-        np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055), dtype=np.float64
-    )
-
-
-def capped_texture(rgba: NDArray[np.uint8], max_px: int) -> NDArray[np.uint8]:
-    """`rgba` box-reduced by the smallest integer factor that brings its sides to `max_px`.
-
-    Colour is averaged weighted by alpha (PIL's premultiplied reduce), so the transparent
-    surround lends the edge none of its colour; ``max_px <= 0`` returns `rgba` as it is.
-    """
-    factor = math.ceil(max(rgba.shape[:2]) / max_px) if max_px > 0 else 1
-    if factor <= 1:
-        return np.ascontiguousarray(rgba)
-    from PIL import Image
-
-    reduced = Image.fromarray(np.ascontiguousarray(rgba), "RGBA").reduce(factor)
-    return np.asarray(reduced, dtype=np.uint8)
 
 
 @dataclass
@@ -303,7 +284,11 @@ class LeafRenderer:
         return (*self._static, *model)
 
     def set_model(
-        self, model: LeafModel | None, *, texture_rgba: NDArray[np.uint8] | None = None
+        self,
+        model: LeafModel | None,
+        *,
+        texture_rgba: NDArray[np.uint8] | None = None,
+        deform: DeformParams | None = None,
     ) -> None:
         """Upload `model` (blade mesh, texture, petiole tube); release the previous one's.
 
@@ -315,6 +300,9 @@ class LeafRenderer:
             The blade texture to upload instead of ``model.texture_rgba``, already reduced
             by the caller (``capped_texture(model.texture_rgba, settings.max_texture_px)``,
             e.g. on another thread while the previous leaf is still drawn).
+        deform : DeformParams, keyword-only, optional
+            Upload the blade's and the petiole's mode fields (with this flutter wavelength),
+            so that :meth:`render` can bend the blade. None: the rigid leaf only.
         """
         self._check_alive()
         self._release_model()
@@ -325,12 +313,15 @@ class LeafRenderer:
             # Blade: position, normal, uv (v = 0 at the texture's first row: uploading the
             # array unflipped puts that row at t = 0, so the scan is right side up).
             verts, normals, uv, tris = blade_as_drawn(model)  # skirted (geometry.drawn)
+            fields, programs = deform_fields(self._programs, model, deform)
             self._blade = Mesh(
                 ctx,
                 (self._programs.blade, self._programs.blade_shadow),
                 np.hstack([verts, normals, uv]).astype(np.float32),
                 tris,
                 [("in_position", 3), ("in_normal", 3), ("in_uv", 2)],
+                fields=fields[0],
+                deform_programs=programs[0],
             )
             if texture_rgba is None:
                 texture_rgba = capped_texture(model.texture_rgba, self.settings.max_texture_px)
@@ -345,6 +336,8 @@ class LeafRenderer:
                     np.hstack([v, n, petiole_uv(model, v), s[:, None]]).astype(np.float32),
                     t,
                     [("in_position", 3), ("in_normal", 3), ("in_uv", 2), ("in_arc", 1)],
+                    fields=fields[1],
+                    deform_programs=programs[1],
                 )
         except BaseException:
             self._release_model()
@@ -383,7 +376,7 @@ class LeafRenderer:
         self._ground_vbo.write(ground_vertices(self._scene, region).tobytes())
         self._ground_key = key
 
-    def _shadow_pass(self, model_m: F32, sun: F64) -> None:
+    def _shadow_pass(self, model_m: F32, sun: F64, weights: F32 | None) -> None:
         """The leaf's silhouette projected along the sun onto the ground, then blurred.
 
         The silhouette is rasterised into a ground-aligned texture, read back, blurred by a
@@ -395,6 +388,7 @@ class LeafRenderer:
         region = self._scene.ground_shadow_region(sun)
         key = (
             model_m.tobytes(),
+            None if weights is None else weights.tobytes(),
             sun.tobytes(),
             settings.rigid_petiole,
             region,
@@ -407,14 +401,13 @@ class LeafRenderer:
         self._shadows.silhouette_fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.disable(moderngl.DEPTH_TEST)
         self._texture.use(0)
-        draws = [(self._programs.blade_shadow, self._blade)]
-        if self._petiole is not None:
-            draws.append((self._programs.petiole_shadow, self._petiole))
-        for prog, mesh in draws:
+        for prog, vao, mesh, _ in reversed(
+            leaf_draws(self._petiole, self._blade, weights, shadow=True)
+        ):
             set_uniform(prog, "u_model", model_m)
             set_uniform(prog, "u_view_proj", projection)
             set_uniform(prog, "u_rigid", bool(settings.rigid_petiole))
-            mesh.vaos[1].render(moderngl.TRIANGLES, vertices=mesh.count)
+            vao.render(moderngl.TRIANGLES, vertices=mesh.count)
         self.ctx.enable(moderngl.DEPTH_TEST)
         self._shadows.blur(settings.shadow_softness_cm / (region[2] / GROUND_SHADOW_TEXELS) / 2.0)
         self._region = region
@@ -427,6 +420,7 @@ class LeafRenderer:
         camera: OrbitCamera,
         *,
         clear: bool = True,
+        deform_weights: DeformWeights | ArrayLike | None = None,
     ) -> None:
         """Draw the leaf at `pose` seen by `camera` into `fbo` (its viewport).
 
@@ -442,16 +436,28 @@ class LeafRenderer:
             The view; its aspect comes from the framebuffer's viewport.
         clear : bool, keyword-only
             Clear colour and depth first (to the background, or transparent).
+        deform_weights : DeformWeights or array_like (6,), keyword-only, optional
+            The blade's six mode weights at this time (``deform_weights`` of
+            :mod:`leafstudio.motion.deform_params`, in ``FIELD_NAMES`` order); needs the
+            fields uploaded by ``set_model(..., deform=...)``. None or all zero: the rigid
+            leaf, drawn by the rigid programs.
 
         Notes
         -----
         Sets the GL state it needs (depth test on, no culling, no blending) and leaves
-        alpha-to-coverage off afterwards. The shadow is redrawn only when the pose, the sun
-        or the petiole mode changed, not when only the camera moves.
+        alpha-to-coverage off afterwards. The shadow is redrawn only when the pose, the weights,
+        the sun or the petiole mode changed, not when only the camera moves.
+
+        Raises
+        ------
+        ValueError
+            For a bad pose, weights that are not six finite numbers, or non-zero weights
+            for a model uploaded without ``deform``.
         """
         self._check_alive()
         settings = self.settings
         model_m = pose_matrix(pose)
+        weights = weights_vector(deform_weights, self._blade)
         _, _, width, height = fbo.viewport
         view_proj = camera.view_projection(width / max(height, 1))
         sun = settings.sun_unit()
@@ -464,14 +470,14 @@ class LeafRenderer:
         self.ctx.enable_only(moderngl.DEPTH_TEST)
         self.ctx.depth_func = "<"
         if shadow:
-            self._shadow_pass(model_m, sun)
+            self._shadow_pass(model_m, sun, weights)
 
         fbo.use()
         if clear:
             self._clear(fbo)
         if self._blade is None or self._texture is None:
             return
-        self._draw_leaf(fbo, model_m, view_proj, camera, sun)
+        self._draw_leaf(fbo, model_m, view_proj, camera, sun, weights)
         if ground and scene is not None:
             self._draw_ground(view_proj, sun, shadow, scene)
 
@@ -500,6 +506,7 @@ class LeafRenderer:
         view_proj: F32,
         camera: OrbitCamera,
         sun: F64,
+        weights: F32 | None,
     ) -> None:
         """The colour pass: the petiole, then the blade (alpha-to-coverage when MSAA)."""
         assert self._blade is not None and self._texture is not None
@@ -508,17 +515,14 @@ class LeafRenderer:
         eye = camera.eye_cm.astype(np.float32)
         self._texture.use(0)
         multisampled = fbo.samples > 0
-        draws = [(self._programs.blade, self._blade)]
-        if self._petiole is not None:
-            draws.insert(0, (self._programs.petiole, self._petiole))
-        for prog, mesh in draws:
+        for prog, vao, mesh, blade in leaf_draws(self._petiole, self._blade, weights, shadow=False):
             self._set_leaf_uniforms(prog, model_m, view_proj, eye, sun_f)
-            a2c = multisampled and prog is self._programs.blade
+            a2c = multisampled and blade
             set_uniform(prog, "u_alpha_to_coverage", a2c)
             if a2c:
                 ctx.enable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
                 ctx.enable_direct(GL_SAMPLE_ALPHA_TO_ONE)
-            mesh.vaos[0].render(moderngl.TRIANGLES, vertices=mesh.count)
+            vao.render(moderngl.TRIANGLES, vertices=mesh.count)
             if a2c:
                 ctx.disable_direct(GL_SAMPLE_ALPHA_TO_COVERAGE)
                 ctx.disable_direct(GL_SAMPLE_ALPHA_TO_ONE)

@@ -98,7 +98,7 @@ def test_a_model_without_corrections_or_with_all_is_refused(
     ("old", "new", "words"),
     [
         ('"kind": "not_leaf"', '"kind": "maybe"', "corrections.strokes[0].kind"),
-        ('"version": 3', '"version": 2', "corrections: needs format version 3"),
+        ('"version": 4', '"version": 2', "corrections: needs format version 3"),
         ('"scan_size_px": [', '"scan_size_px": [0, ', "corrections.scan_size_px"),
     ],
 )

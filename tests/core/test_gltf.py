@@ -40,7 +40,7 @@ from leafstudio.io.gltf import (
     rotation_quaternions_xyzw,
 )
 from leafstudio.model import LeafModel, Petiole
-from leafstudio.motion import MotionParams, leaf_pose
+from leafstudio.motion import DeformParams, MotionParams, WindParams, leaf_pose
 from leafstudio.paths import samples_dir
 
 # Only pre-releases of gltf-validator 2 exist, so "gltf-validator@2" matches nothing: pin.
@@ -86,6 +86,15 @@ def exported(model: LeafModel, tmp_path_factory: pytest.TempPathFactory) -> Path
 def exported_bare(bare_model: LeafModel, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("gltf") / "bare.glb"
     export_gltf(bare_model, path, seconds=2.0, fps=24.0)
+    return path
+
+
+@pytest.fixture(scope="module")
+def exported_living(model: LeafModel, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The living leaf: bending blade (morph targets), skinned petiole, gusty wind, a loop."""
+    path = tmp_path_factory.mktemp("gltf") / "living.glb"
+    wind = WindParams(speed_m_s=6.0, gusts=True, gust_interval_s=1.5)
+    export_gltf(model, path, fps=24.0, deform=DeformParams(), wind=wind, loop_s=2.5)
     return path
 
 
@@ -216,7 +225,7 @@ def _trs(rotation: ArrayLike | None, translation: ArrayLike | None) -> F64:
 # (1) the Khronos validator
 
 
-@pytest.mark.parametrize("which", ["exported", "exported_bare"])
+@pytest.mark.parametrize("which", ["exported", "exported_bare", "exported_living"])
 def test_khronos_validator_reports_no_errors_or_warnings(
     which: str, request: pytest.FixtureRequest, validate_glb: Callable[[Path], dict[str, Any]]
 ) -> None:

@@ -184,7 +184,7 @@ def test_the_default_model_is_one_self_contained_version_2_file(
     save_leaf(small_model, target)
     assert [p.name for p in tmp_path.iterdir()] == ["leaf.json"]
     doc = json.loads(target.read_text())
-    assert doc["version"] == VERSION == 3
+    assert doc["version"] == VERSION == 4
     assert doc["texture"]["data_uri"].startswith("data:image/png;base64,")
     png = base64.b64decode(doc["texture"]["data_uri"].split(",", 1)[1])
     assert hashlib.sha256(png).hexdigest() == doc["texture"]["sha256"]
@@ -203,6 +203,7 @@ def test_version_1_models_load_both_forms(small_model: LeafModel, tmp_path: Path
     save_leaf(small_model, tmp_path / "v2.json")
     doc = json.loads((tmp_path / "v2.json").read_text())
     doc["version"] = 1
+    del doc["motion"]["deform"], doc["motion"]["wind"]  # format 4's, unknown to version 1
     texture = doc["texture"]
     del texture["sha256"]
     texture["png_base64"] = texture.pop("data_uri").split(",", 1)[1]
@@ -631,7 +632,7 @@ def test_every_version_1_file_of_the_suite_loads_and_resaves_as_version_3(tmp_pa
         old = load_leaf(path)
         assert old.corrections is None
         save_leaf(old, tmp_path / path.name)
-        assert json.loads((tmp_path / path.name).read_text())["version"] == 3
+        assert json.loads((tmp_path / path.name).read_text())["version"] == VERSION == 4
         new = load_leaf(tmp_path / path.name)
         assert new.measurements == old.measurements and new.motion == old.motion
         np.testing.assert_array_equal(new.texture_rgba, old.texture_rgba)

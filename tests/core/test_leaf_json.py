@@ -186,7 +186,7 @@ def _delete(doc: dict[str, Any], path: str) -> None:
 EDITS: list[tuple[str, Any, str]] = [
     # (json path to set, value, expected message fragment)
     ("format", "leafstudio.tree", "format: not a LeafStudio leaf model"),
-    ("version", 4, "version: written by a newer LeafStudio (version 4)"),
+    ("version", 5, "version: written by a newer LeafStudio (version 5)"),
     ("version", "1", "version: must be an integer"),
     ("version", 0, "version: must be >= 1"),
     ("colour", "green", "colour: unknown key"),
@@ -231,6 +231,19 @@ EDITS: list[tuple[str, Any, str]] = [
     ("motion.max_angle_x_rad", int("9" * 400), "motion.max_angle_x_rad: must be finite"),
     ("motion.x.period_s", 1e-310, "motion.x: period_s: must be in [0.1, 3600]"),
     ("motion.x.phase_s", 1e17, "motion.x: phase_s: must be in [0, 3600]"),
+    # format 4: the blade's deformation and the wind, strict like the rest
+    ("motion.deform.bend_rad", 2.0, "motion.deform.bend_rad: must be in [0, 0.785398], got 2.0"),
+    ("motion.deform.enabled", 1, "motion.deform.enabled: must be a boolean, got 1"),
+    ("motion.deform.flutter.hurst", 1.5, "motion.deform.flutter.hurst: must be in (0, 1)"),
+    ("motion.deform.fold_rad", True, "motion.deform.fold_rad: must be a number, got a boolean"),
+    ("motion.deform.spin_rad", 0.1, "motion.deform.spin_rad: unknown key"),
+    ("motion.deform", [], "motion.deform: must be an object"),
+    ("motion.wind.speed_m_s", -1.0, "motion.wind.speed_m_s: must be in [0, 60], got -1.0"),
+    ("motion.wind.gust_rise_s", math.nan, "motion.wind.gust_rise_s: must be finite"),
+    ("motion.wind.gusts", "yes", "motion.wind.gusts: must be a boolean"),
+    ("motion.wind.gust_seed", -3, "motion.wind.gust_seed: must be in [0, 2**63)"),
+    ("motion.wind.gust_min_m_s", 9.0, "motion.wind.gust_min_m_s: must be <= gust_max_m_s"),
+    ("motion.wind.speed_m_s", int("9" * 400), "motion.wind.speed_m_s: must be finite"),
     # the digitiser's warnings
     ("warnings", "none", "warnings: must be a list"),
     ("warnings", [{"code": "merged"}], "warnings[0].message: missing"),

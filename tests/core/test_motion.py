@@ -179,6 +179,8 @@ def test_bad_leaf_phases_are_rejected() -> None:
         ("channel_x", 0.5),
         ("channel_roll", None),
         ("max_angle_x_rad", "0.1"),
+        ("deform", None),
+        ("wind", {"speed_m_s": 3.0}),
     ],
 )
 def test_construction_validates_every_field(field: str, value: object) -> None:
@@ -203,5 +205,7 @@ def test_as_dict_holds_every_field() -> None:
         "channel_x",
         "channel_y",
         "channel_roll",
+        "deform",
+        "wind",
     }
     assert set(d["channel_x"]) == {"hurst", "period_s", "phase_s", "seed", "method"}

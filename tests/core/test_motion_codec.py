@@ -54,10 +54,17 @@ def test_a_round_trip_gives_the_same_parameters(params: MotionParams, keys: Any)
 
 def test_the_form_has_a_fixed_key_order() -> None:
     short = motion_to_dict(EDITED)
-    assert list(short) == [*AMPLITUDE_FIELDS, "x", "y", "roll"]
+    assert list(short) == [*AMPLITUDE_FIELDS, "x", "y", "roll", "deform", "wind"]
     assert all(list(short[key]) == list(CHANNEL_SETTINGS) for key, _ in CHANNELS)
     field = motion_to_dict(EDITED, channel_keys="field")
-    assert list(field) == [*AMPLITUDE_FIELDS, "channel_x", "channel_y", "channel_roll"]
+    assert list(field) == [
+        *AMPLITUDE_FIELDS,
+        "channel_x",
+        "channel_y",
+        "channel_roll",
+        "deform",
+        "wind",
+    ]
     assert field == EDITED.as_dict()
     assert (
         field["channel_y"]
@@ -79,10 +86,16 @@ def test_the_sample_models_motion_section_reads_and_writes_back_equal() -> None:
 
 
 def test_a_preset_saved_by_an_older_version_loads() -> None:
-    assert motion_from_dict(json.loads(OLD_PRESET), "preset", channel_keys="field") == (
+    old = json.loads(OLD_PRESET)
+    assert motion_from_dict(old, "preset", channel_keys="field", living="optional") == (
         MotionParams()
     )
-    assert json.dumps(motion_to_dict(MotionParams(), channel_keys="field")) == OLD_PRESET
+    # the paper's part is written as before; the blade and the wind follow it
+    new = motion_to_dict(MotionParams(), channel_keys="field")
+    assert json.dumps({key: new[key] for key in old}) == OLD_PRESET
+    assert list(new)[len(old) :] == ["deform", "wind"]
+    with pytest.raises(MotionDictError, match=r"^preset\.deform: missing$"):
+        motion_from_dict(old, "preset", channel_keys="field")
 
 
 def _edited(path: str, value: Any, *, delete: bool = False) -> dict[str, Any]:

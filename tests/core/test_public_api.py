@@ -25,6 +25,9 @@ TOP_LEVEL = {
     "MotionParams": "leafstudio.motion.params",
     "NoiseChannel": "leafstudio.noise.channel",
     "leaf_pose": "leafstudio.motion.pose",
+    "DeformParams": "leafstudio.motion.deform_params",
+    "WindParams": "leafstudio.motion.wind",
+    "motion_pose": "leafstudio.motion.living",
     "render_still": "leafstudio.render.offscreen",
     "render_clip": "leafstudio.render.offscreen",
 }

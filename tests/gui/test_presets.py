@@ -42,7 +42,8 @@ def test_a_saved_preset_is_stored_as_before_and_loads_back() -> None:
     save_user_preset("storm copy", storm)
     stored = str(QSettings().value("presets/storm copy"))
     assert stored == json.dumps(storm.as_dict())  # the form every version has written
-    assert json.dumps(MotionParams().as_dict()) == OLD_PRESET
+    old = json.loads(OLD_PRESET)  # the paper's part as before; the blade and the wind follow
+    assert json.dumps({k: v for k, v in MotionParams().as_dict().items() if k in old}) == OLD_PRESET
     assert user_presets() == {"storm copy": storm}
     delete_user_preset("storm copy")
     assert user_presets() == {}

@@ -10,11 +10,19 @@
 //             and, as w'(0) = w'(1) = 0, the tube leaves the twig and meets the blade
 //             without a kink. u_rigid = true restores the paper's single matrix.
 // SHADOW      the shadow pass: position (and uv for the blade's cut-out) only.
+// DEFORM      the blade bends (geometry/deform.py, docs/motion-beyond.md): in_d0..in_d5 are
+//             the six mode fields D_k (leaf-frame cm per unit weight), in_n0..in_n5 their
+//             normal fields N_k, u_weights the six weights w_k(t). Before the pose, in the
+//             leaf frame: p = p0 + sum w_k D_k, n = normalize(n0 + sum w_k N_k). The petiole
+//             has the blade's fields on its taper (zero on the tube), so it blends the
+//             deformed point and the blade stays attached. Without DEFORM the program is
+//             the rigid one, unchanged (the renderer uses it whenever every weight is 0).
 //
 // Lighting is evaluated here, per vertex, for both sides of the surface: one directional
 // sun plus a sky/ground hemisphere, and (blade only) the sun's light transmitted through
-// the blade when it shines on the other side. The blade is flat and the sun directional,
-// so per-vertex diffuse light is exact; per-pixel work is then one texture lookup and a
+// the blade when it shines on the other side. The rigid blade is flat and the sun
+// directional, so per-vertex diffuse light is exact (a bent blade's varies smoothly over its
+// ~1000 vertices, and follows the bend through N_k); per-pixel work is then one texture lookup and a
 // multiply, which keeps a software rasteriser fast. The light factor is passed gamma-
 // encoded (^1/2.2), so the fragment shader multiplies it straight onto the sRGB texel:
 // encode(albedo * light) = encode(albedo) * encode(light) for a power-law encoding.
@@ -36,6 +44,23 @@ in vec3 in_normal;
 in vec2 in_uv;
 #ifdef PETIOLE
 in float in_arc;
+#endif
+#ifdef DEFORM
+uniform float u_weights[6];
+in vec3 in_d0;
+in vec3 in_d1;
+in vec3 in_d2;
+in vec3 in_d3;
+in vec3 in_d4;
+in vec3 in_d5;
+#ifndef SHADOW
+in vec3 in_n0;
+in vec3 in_n1;
+in vec3 in_n2;
+in vec3 in_n3;
+in vec3 in_n4;
+in vec3 in_n5;
+#endif
 #endif
 
 out vec2 v_uv;
@@ -62,7 +87,22 @@ vec3 side_light(vec3 n, vec3 view, out float spec) {
 #endif
 
 void main() {
-    vec4 rest = vec4(in_position, 1.0);
+#ifdef DEFORM
+    vec3 local = in_position + u_weights[0] * in_d0 + u_weights[1] * in_d1
+        + u_weights[2] * in_d2 + u_weights[3] * in_d3 + u_weights[4] * in_d4
+        + u_weights[5] * in_d5;
+#ifndef SHADOW
+    vec3 local_normal = in_normal + u_weights[0] * in_n0 + u_weights[1] * in_n1
+        + u_weights[2] * in_n2 + u_weights[3] * in_n3 + u_weights[4] * in_n4
+        + u_weights[5] * in_n5;
+#endif
+#else
+    vec3 local = in_position;
+#ifndef SHADOW
+    vec3 local_normal = in_normal;
+#endif
+#endif
+    vec4 rest = vec4(local, 1.0);
     vec4 posed = u_model * rest;
 #ifdef PETIOLE
     float w = u_rigid ? 1.0 : smoothstep(0.0, 1.0, in_arc);
@@ -72,9 +112,9 @@ void main() {
 #endif
     v_uv = in_uv;
 #ifndef SHADOW
-    vec3 normal = mat3(u_model) * in_normal;
+    vec3 normal = mat3(u_model) * local_normal;
 #ifdef PETIOLE
-    normal = mix(in_normal, normal, w);
+    normal = mix(local_normal, normal, w);
 #endif
     normal = normalize(normal);
     vec3 view = normalize(u_eye - world.xyz);

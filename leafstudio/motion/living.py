@@ -1,0 +1,134 @@
+"""The living leaf's motion: the paper's pose in the wind, with the blade's deformation.
+
+:func:`wind_pose` is eq. (9)-(13) in a :class:`~leafstudio.motion.wind.WindParams` wind
+(fluctuations scaled by the wind's strength, plus the leeward lean; ``docs/motion-beyond.md``),
+and :func:`motion_pose` is what one leaf does at some times: the pose in its own wind and its
+blade's deformation weights (:func:`~leafstudio.motion.deform_params.deform_weights`, scaled
+by the same wind), both looped together when a clip length is given. With the default wind
+(the reference speed, gusts off) and no loop, the pose is :func:`~leafstudio.motion.leaf_pose`'s
+exactly; with ``DeformParams.rigid()`` every deformation weight is 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from leafstudio.motion.deform_params import DeformWeights, deform_weights
+from leafstudio.motion.loop import sample_channel, wrap_times
+from leafstudio.motion.params import MotionParams
+from leafstudio.motion.pose import FloatArray, LeafPose, pose_transform
+from leafstudio.motion.wind import WindParams, wind_response
+
+__all__ = ["motion_pose", "wind_pose"]
+
+
+def motion_pose(
+    motion: MotionParams, t: ArrayLike, *, loop_s: float | None = None
+) -> tuple[LeafPose, DeformWeights]:
+    """One leaf's pose and blade deformation at times `t`, in the leaf's own wind.
+
+    Parameters
+    ----------
+    motion : MotionParams
+        The leaf's motion: W, D, a and the channels (eq. 9-13), ``motion.deform`` (the
+        blade's modes) and ``motion.wind`` (the wind it is in).
+    t : array_like of float
+        Times in seconds, >= 0, any shape.
+    loop_s : float, keyword-only, optional
+        Loop everything (the paper's channels, the deformation channels and the gusts) with
+        this period: the pose and weights at ``t = loop_s`` equal those at ``t = 0``.
+
+    Returns
+    -------
+    pose : LeafPose
+        ``wind_pose(motion, motion.wind, t, loop_s=loop_s)``: arrays of `t`'s shape.
+    weights : DeformWeights
+        ``deform_weights(motion.deform, t, wind=motion.wind, loop_s=loop_s)``: arrays of
+        `t`'s shape, all exactly 0 when ``motion.deform.enabled`` is False.
+
+    Raises
+    ------
+    ValueError
+        For times that are negative or not finite, or a `loop_s` out of range.
+    """
+    pose = wind_pose(motion, motion.wind, t, loop_s=loop_s)
+    weights = deform_weights(motion.deform, t, wind=motion.wind, loop_s=loop_s)
+    return pose, weights
+
+
+def _phased_times(
+    times: FloatArray, leaf_phase_s: ArrayLike | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The times each channel reads (x, y, roll), as :func:`leaf_pose` phases them."""
+    if leaf_phase_s is None:
+        return times, times, times
+    phases = np.asarray(leaf_phase_s, dtype=np.float64)
+    if phases.ndim == 1:
+        phases = np.repeat(phases[:, None], 3, axis=1)
+    if phases.ndim != 2 or phases.shape[1] != 3:
+        raise ValueError(
+            f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
+        )
+    if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
+        raise ValueError("leaf_phase_s: must be finite and >= 0")
+    expand = (slice(None),) + (None,) * times.ndim
+    tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
+    return tx, ty, tr
+
+
+def wind_pose(
+    motion: MotionParams,
+    wind: WindParams,
+    t: ArrayLike,
+    *,
+    leaf_phase_s: ArrayLike | None = None,
+    loop_s: float | None = None,
+) -> LeafPose:
+    """The leaf's pose in `wind` at times `t`: eq. (9)-(13) scaled, plus the leeward lean.
+
+    Parameters
+    ----------
+    motion : MotionParams
+        The leaf's motion in the reference wind (W, D, a and the channels).
+    wind : WindParams
+        The wind and the leaf's response.
+    t : array_like of float
+        Times in seconds, >= 0, any shape.
+    leaf_phase_s : array_like, keyword-only, optional
+        Per-leaf channel offsets, as for :func:`~leafstudio.motion.leaf_pose`. The gusts are
+        the wind's, so every leaf meets them at the same times.
+    loop_s : float, keyword-only, optional
+        Loop the channels and the gusts with this period (:mod:`leafstudio.motion.loop`).
+
+    Returns
+    -------
+    LeafPose
+        As :func:`~leafstudio.motion.leaf_pose` returns; equal to it when ``wind.gusts`` is
+        off, ``wind.speed_m_s == REFERENCE_SPEED_M_S`` and `loop_s` is None.
+    """
+    times = np.asarray(t, dtype=np.float64)
+    if loop_s is not None:
+        times = wrap_times(times, loop_s)  # t = T reads exactly as t = 0, phases included
+    tx, ty, tr = _phased_times(times, leaf_phase_s)
+    nx = sample_channel(motion.channel_x, tx, loop_s)
+    ny = sample_channel(motion.channel_y, ty, loop_s)
+    nr = sample_channel(motion.channel_roll, tr, loop_s)
+    response = wind_response(wind, times, loop_s=loop_s)
+    a = response.scale
+    x = motion.max_angle_x_rad * nx * a + response.lean_x_rad  # eq. (9), scaled and leaning
+    y = motion.max_angle_y_rad * ny * a + response.lean_y_rad  # eq. (10)
+    shift_x = motion.max_shift_x_cm * nx * a  # eq. (11)
+    shift_y = motion.max_shift_y_cm * ny * a  # eq. (12)
+    roll = motion.max_roll_rad * nr * a + motion.helix_coupling * x  # eq. (13)
+    return LeafPose(
+        angle_x_rad=x,
+        angle_y_rad=y,
+        roll_rad=roll,
+        shift_x_cm=shift_x,
+        shift_y_cm=shift_y,
+        noise_x=nx,
+        noise_y=ny,
+        noise_roll=nr,
+        transform=pose_transform(x, y, roll, shift_x, shift_y),
+    )
