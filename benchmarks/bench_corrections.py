@@ -7,11 +7,12 @@ The window (1280x800) opens the 3307x4677 ``leafareavision__raw_img1.jpg`` of
 ``../shared/scans`` (or ``--scan``) and waits for its leaf; then, ``--drags`` times, the
 Move markers tool drags the tip, the junction and the base marker in turn with real mouse
 events (``QTest`` press, moves, release on the scan panel's viewport), each a few pixels
-further than the last, and waits for the document's new leaf. For each drag it prints the
-time from the release to the document's ``leaf_changed`` and the longest gap between two
-frames of the 3D view from the press until 0.3 s after the new leaf. The first build of the
-scan (a whole digitization, from an opened file) is printed beside, as the baseline it
-replaces. Asserts nothing.
+further than the last, and waits for the document's new leaf. Before the drags, the longest
+frame gap of 2 s of the same window left alone is printed (the view's own frame time). For
+each drag it prints the time from the release to the document's ``leaf_changed`` and the
+longest gap between two frames of the 3D view from the press until 0.3 s after the new leaf.
+The first build of the scan (a whole digitization, from an opened file) is printed beside, as
+the baseline it replaces. Asserts nothing.
 
 Run under a display:
 ``xvfb-run -a -s "-screen 0 1280x800x24" python benchmarks/bench_corrections.py``.
@@ -93,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     def view_point(rc: tuple[float, float]) -> QPoint:
         return QPoint(panel.plot.mapFromScene(box.mapViewToScene(QPointF(rc[1], rc[0]))))
 
+    # The same window with nothing happening: its own longest frame gap, for comparison.
+    frames.clear()
+    _wait(2.0)
+    idle_gap = max((b - a for a, b in itertools.pairwise(frames)), default=float("nan"))
+    print(f"idle, Move markers on, 2 s: longest frame gap {idle_gap * 1000:.1f} ms")
     delays, gaps = [], []
     for i in range(args.drags):
         name = MARKERS[i % len(MARKERS)]

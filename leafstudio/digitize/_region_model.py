@@ -248,6 +248,10 @@ def _shaped(
         rgba = parts.rgba()
     else:
         parts, rgba = colour[0].result(), colour[1].result()
+    if rgba.base is not None:
+        rgba = rgba.copy()
+    # Read-only and its own: every model made from it (each rebuild) shares it, uncopied.
+    rgba.flags.writeable = False
     return _Shaped(split.blade_mask, split.petiole_mask, outer, parts, rgba)
 
 

@@ -198,6 +198,8 @@ def build_task(
 
 def _same_pixels(a: NDArray[np.uint8], b: NDArray[np.uint8]) -> bool:
     """Whether two textures are the same image (compared 8 bytes at a time)."""
+    if a is b:
+        return True
     if a.shape != b.shape:
         return False
     if a.size % 8 or not (a.flags.c_contiguous and b.flags.c_contiguous):

@@ -109,6 +109,8 @@ class LeafView3D(QOpenGLWidget):
         #: The document generation whose leaf the renderer holds (-1: none yet).
         self.drawn_generation = -1
         self._pending: tuple[int, LeafModel, Future[NDArray[np.uint8]]] | None = None
+        #: The texture of the leaf drawn, and its reduction for the view.
+        self._reduced: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None
         self._frames_before_swap = 0
         self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
@@ -203,11 +205,19 @@ class LeafView3D(QOpenGLWidget):
         # Reduce the new leaf's texture on a thread (PIL releases the GIL) and keep drawing
         # the previous leaf meanwhile: a big scan's leaf then arrives without a stalled frame.
         generation = self._document.generation
-        future = _texture_pool().submit(_view_texture, leaf.texture_rgba)
+        future: Future[NDArray[np.uint8]]
+        if self._reduced is not None and self._reduced[0] is leaf.texture_rgba:
+            # The texture drawn (a rebuild that moved a landmark): nothing to reduce or
+            # upload, the new leaf is drawn in the next frame.
+            future = Future()
+            future.set_result(self._reduced[1])
+            self._frames_before_swap = 0
+        else:
+            future = _texture_pool().submit(_view_texture, leaf.texture_rgba)
+            # ... and for one frame at least: the panels redraw for the new leaf now, so its
+            # upload goes in the frame after, not in the same stall.
+            self._frames_before_swap = 1
         self._pending = (generation, leaf, future)
-        # ... and for one frame at least: the panels redraw for the new leaf now, so its
-        # upload goes in the frame after, not in the same stall.
-        self._frames_before_swap = 1
         self.update()
 
     def _swap_in_pending(self) -> None:
@@ -231,7 +241,8 @@ class LeafView3D(QOpenGLWidget):
             self.update()  # look again next frame
             return
         self._pending = None
-        self.renderer.set_model(leaf, texture_rgba=texture.result())
+        self._reduced = (leaf.texture_rgba, texture.result())
+        self.renderer.set_model(leaf, texture_rgba=self._reduced[1])
         self.drawn_generation = generation
         self._frame()
 

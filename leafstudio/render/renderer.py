@@ -242,6 +242,8 @@ class LeafRenderer:
         self._blade: Mesh | None = None
         self._petiole: Mesh | None = None
         self._texture: moderngl.Texture | None = None
+        #: The array given as ``texture_rgba`` that the texture was made from, if any.
+        self._source: NDArray[np.uint8] | None = None
         self._shadow_key: tuple[Any, ...] | None = None
         self._region = (0.0, 0.0, 1.0, 1.0)
         self._released = False
@@ -299,14 +301,22 @@ class LeafRenderer:
         texture_rgba : ndarray, keyword-only, optional
             The blade texture to upload instead of ``model.texture_rgba``, already reduced
             by the caller (``capped_texture(model.texture_rgba, settings.max_texture_px)``,
-            e.g. on another thread while the previous leaf is still drawn).
+            e.g. on another thread while the previous leaf is still drawn). The very array
+            the model drawn was given keeps its GL texture (nothing is uploaded).
         deform : DeformParams, keyword-only, optional
             Upload the blade's and the petiole's mode fields (with this flutter wavelength),
             so that :meth:`render` can bend the blade. None: the rigid leaf only.
         """
         self._check_alive()
+        # The same texture array as the model drawn (a rebuild that moved a landmark): its
+        # GL texture stays, nothing is uploaded again.
+        kept = self._texture if texture_rgba is not None and texture_rgba is self._source else None
+        if kept is not None:
+            self._texture = None  # (not released with the old model)
         self._release_model()
+        self._texture = kept
         if model is None:
+            self._release_model()
             return
         ctx = self.ctx
         try:
@@ -323,9 +333,12 @@ class LeafRenderer:
                 fields=fields[0],
                 deform_programs=programs[0],
             )
-            if texture_rgba is None:
-                texture_rgba = capped_texture(model.texture_rgba, self.settings.max_texture_px)
-            self._texture = blade_texture(ctx, texture_rgba)
+            if kept is None:
+                source = texture_rgba
+                if texture_rgba is None:
+                    texture_rgba = capped_texture(model.texture_rgba, self.settings.max_texture_px)
+                self._texture = blade_texture(ctx, texture_rgba)
+                self._source = source
 
             pet = model.petiole
             if pet.present:
@@ -361,6 +374,7 @@ class LeafRenderer:
             self._texture.release()
         self._blade = self._petiole = None
         self._texture = None
+        self._source = None
         self._model = None
         self._scene = None
         self._shadow_key = None

@@ -30,6 +30,7 @@ from leafstudio.model import LeafModel
 from leafstudio.motion import leaf_pose
 from leafstudio.paths import samples_dir
 from leafstudio.render import LeafRenderer, OrbitCamera, RenderSettings
+from leafstudio.render.renderer import capped_texture
 
 MakeFbo = Callable[..., moderngl.Framebuffer]
 W, H = 480, 270
@@ -376,3 +377,28 @@ def test_capped_texture_box_reduces_by_an_integer_factor() -> None:
     np.testing.assert_allclose(reduced[0, 0, :3], colour, atol=1.0)  # 8-bit premultiplied
     assert capped_texture(rgba, 0).shape == rgba.shape
     assert capped_texture(rgba, 3000).shape == rgba.shape
+
+
+def test_a_rebuilt_leaf_with_the_same_texture_array_keeps_its_gl_texture(
+    renderer: LeafRenderer, model: LeafModel
+) -> None:
+    """A rebuild that moved a landmark gives a new model with the very texture array the
+    window holds: nothing is uploaded again; another array is uploaded."""
+    rgba = capped_texture(model.texture_rgba, 256)
+
+    held: list[Any] = []  # (holding them: an id is never reused for another texture)
+
+    def textures() -> set[int]:
+        found = [o for o in renderer.gpu_objects if isinstance(o, moderngl.Texture)]
+        held.extend(found)
+        return {id(o) for o in found}
+
+    renderer.set_model(model, texture_rgba=rgba)
+    first = textures()
+    moved = dataclasses.replace(model, measurements=model.measurements)
+    renderer.set_model(moved, texture_rgba=rgba)
+    assert renderer.model is moved
+    assert textures() == first  # not one texture made or released
+    renderer.set_model(moved, texture_rgba=rgba.copy())  # equal pixels, another array
+    third = textures()
+    assert len(third - first) == 1 and len(first - third) == 1  # the blade's, uploaded again
