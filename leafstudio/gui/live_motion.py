@@ -20,6 +20,7 @@ from leafstudio._pools import LazyPool
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import ALL_FIELDS, LeafDocument
 from leafstudio.motion import DeformWeights, LeafPose, MotionParams, motion_pose
+from leafstudio.motion.deform_params import FLUTTER_LAG_PERIODS
 from leafstudio.noise import NoiseChannel
 
 __all__ = [
@@ -28,8 +29,11 @@ __all__ = [
     "POLL_MS",
     "PREFETCH_MS",
     "LiveMotion",
+    "blade_channels",
+    "blade_ready",
     "channels",
     "noise_ready",
+    "prepare_blade",
     "prepare_noise",
 ]
 
@@ -44,6 +48,8 @@ PREFETCH_MS = 500
 
 #: The one background thread that prepares noise.
 _noise_pool = LazyPool(1, "leafstudio-noise")
+#: The thread that draws the blade's noise (apart: it never delays the paper's channels).
+_blade_pool = LazyPool(1, "leafstudio-blade-noise")
 
 
 def channels(params: MotionParams) -> tuple[NoiseChannel, NoiseChannel, NoiseChannel]:
@@ -51,14 +57,45 @@ def channels(params: MotionParams) -> tuple[NoiseChannel, NoiseChannel, NoiseCha
     return params.channel_x, params.channel_y, params.channel_roll
 
 
+def blade_channels(params: MotionParams) -> tuple[NoiseChannel, ...]:
+    """The blade's bend, fold and flutter channels, when it bends (none for a rigid one)."""
+    blade = params.deform
+    if not blade.enabled:
+        return ()
+    return blade.channel_bend, blade.channel_fold, blade.channel_flutter
+
+
+def _reach_s(params: MotionParams) -> float:
+    """How far past a time the blade's weights read its noise (the flutter's lagged half)."""
+    if not params.deform.enabled:
+        return 0.0
+    return FLUTTER_LAG_PERIODS * params.deform.channel_flutter.period_s
+
+
 def noise_ready(params: MotionParams, t0_s: float, t1_s: float) -> bool:
-    """True when sampling `params` anywhere in [`t0_s`, `t1_s`] draws no new noise."""
+    """True when sampling `params`' pose anywhere in [`t0_s`, `t1_s`] draws no new noise.
+
+    The blade's channels are not waited for: the views draw it flat until they are ready
+    (:func:`blade_ready`), so a new H or period never holds back the paper's motion.
+    """
     return all(channel.is_ready(t0_s, t1_s) for channel in channels(params))
 
 
+def blade_ready(params: MotionParams, t0_s: float, t1_s: float) -> bool:
+    """True when the blade's weights anywhere in [`t0_s`, `t1_s`] draw no new noise."""
+    t1_s += _reach_s(params)
+    return all(channel.is_ready(t0_s, t1_s) for channel in blade_channels(params))
+
+
 def prepare_noise(params: MotionParams, t0_s: float, t1_s: float) -> int:
-    """Draw every segment `params` needs in [`t0_s`, `t1_s`] (any thread); how many were new."""
+    """Draw every segment `params`' pose needs in [`t0_s`, `t1_s`] (any thread); how many."""
     return sum(channel.prepare(t0_s, t1_s) for channel in channels(params))
+
+
+def prepare_blade(params: MotionParams, t0_s: float, t1_s: float) -> int:
+    """Draw every segment the blade's weights need in [`t0_s`, `t1_s`]; how many were new."""
+    reach = t1_s + _reach_s(params)
+    return sum(channel.prepare(t0_s, reach) for channel in blade_channels(params))
 
 
 class LiveMotion(QObject):
@@ -90,6 +127,7 @@ class LiveMotion(QObject):
         self._params = document.params
         self._fields: set[str] = set()
         self._job: tuple[MotionParams, Future[int]] | None = None
+        self._blade_job: Future[int] | None = None
         self._poll = QTimer(self)
         self._poll.setInterval(POLL_MS)
         self._poll.timeout.connect(self._check)
@@ -178,5 +216,12 @@ class LiveMotion(QObject):
         if self._job is not None:
             return
         t = self._clock.time_s
-        if not noise_ready(self._params, t, t + LOOKAHEAD_S):
+        ahead = t + LOOKAHEAD_S
+        blade_idle = self._blade_job is None or self._blade_job.done()
+        if blade_idle and not blade_ready(self._params, t, ahead):
+            # On a thread of its own: the blade's noise never holds back the paper's motion.
+            self._blade_job = _blade_pool().submit(
+                prepare_blade, self._params, t, t + 2 * LOOKAHEAD_S
+            )
+        if not noise_ready(self._params, t, ahead):
             self._start(self._params, t, t + 2 * LOOKAHEAD_S)

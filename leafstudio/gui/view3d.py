@@ -24,9 +24,9 @@ from PySide6.QtWidgets import QLabel, QWidget
 from leafstudio._pools import LazyPool
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
-from leafstudio.gui.live_motion import LiveMotion
+from leafstudio.gui.live_motion import LiveMotion, blade_ready
 from leafstudio.model import LeafModel
-from leafstudio.motion import leaf_pose
+from leafstudio.motion import MotionParams, motion_pose, wind_pose
 from leafstudio.render import LeafRenderer
 from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.renderer import capped_texture
@@ -111,6 +111,8 @@ class LeafView3D(QOpenGLWidget):
         self._pending: tuple[int, LeafModel, Future[NDArray[np.uint8]]] | None = None
         #: The texture of the leaf drawn, and its reduction for the view.
         self._reduced: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None
+        #: The flutter wavelength the drawn leaf's mode fields were made for (None: rigid).
+        self._blade_key: float | None = None
         self._frames_before_swap = 0
         self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
@@ -242,9 +244,24 @@ class LeafView3D(QOpenGLWidget):
             return
         self._pending = None
         self._reduced = (leaf.texture_rgba, texture.result())
-        self.renderer.set_model(leaf, texture_rgba=self._reduced[1])
+        self._set_model(leaf, self._live.params)
         self.drawn_generation = generation
         self._frame()
+
+    def _set_model(self, leaf: LeafModel, params: MotionParams) -> None:
+        """Draw `leaf`, with the mode fields of `params`' blade (none for a rigid one)."""
+        assert self.renderer is not None and self._reduced is not None
+        blade = params.deform if params.deform.enabled else None
+        self.renderer.set_model(leaf, texture_rgba=self._reduced[1], deform=blade)
+        self._blade_key = None if blade is None else blade.flutter_wavelength_cm
+
+    def _match_blade(self, params: MotionParams) -> None:
+        """Make the drawn leaf's mode fields again when the blade's settings changed them."""
+        blade = params.deform
+        key = blade.flutter_wavelength_cm if blade.enabled else None
+        model = self.renderer.model if self.renderer is not None else None
+        if model is not None and self._reduced is not None and key != self._blade_key:
+            self._set_model(model, params)  # (the texture is kept: the same array)
 
     def settle(self) -> None:
         """Finish switching to the document's leaf now (tests, screenshots)."""
@@ -295,11 +312,19 @@ class LeafView3D(QOpenGLWidget):
                 ]
             else:
                 views = [((0, 0, width, height), params)]
+            self._match_blade(params)
             for index, (viewport, view_params) in enumerate(views):
                 fbo.viewport = viewport
-                pose = np.asarray(leaf_pose(view_params, time_s).transform, dtype=np.float64)
+                # The pose in the leaf's wind, with the blade's bend, fold and flutter once
+                # their noise is ready (drawn on the noise thread; flat until then).
+                bends = None
+                if view_params.deform.enabled and blade_ready(view_params, time_s, time_s):
+                    posed, bends = motion_pose(view_params, time_s)
+                else:
+                    posed = wind_pose(view_params, view_params.wind, time_s)
+                pose = np.asarray(posed.transform, dtype=np.float64)
                 # The renderer's clear covers the whole framebuffer: only the first view clears.
-                self.renderer.render(fbo, pose, self.camera, clear=index == 0)
+                self.renderer.render(fbo, pose, self.camera, clear=index == 0, deform_weights=bends)
             fbo.viewport = (0, 0, width, height)
         self.gl_errors.append(self.ctx.error)
         del self.gl_errors[:-10]

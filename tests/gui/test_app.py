@@ -586,3 +586,32 @@ def test_click_picks_the_leaf_under_the_cursor(
     assert not panel.button_pick.isChecked()  # one click, one pick
     ratio = picked.measurements.tissue_area / by_default.measurements.tissue_area
     assert ratio == pytest.approx(small_px / big_px, rel=0.05)
+
+
+def test_the_view_bends_the_blade_of_a_leaf_whose_motion_deforms_it(
+    qtbot: QtBot, window: MainWindow
+) -> None:
+    """The sample's motion bends its blade: once the blade's noise is drawn (on its own
+    thread), the 3D view draws the bent leaf; the same instant with the blade switched off
+    is the paper's rigid leaf, another picture."""
+    from leafstudio.gui.live_motion import blade_ready
+
+    params = window.document.params
+    assert params.deform.enabled
+    window.clock.pause()
+    window.clock.seek(7.0)
+    strong = params.deform.with_changes(bend_rad=0.7, fold_rad=0.5)
+    window.document.set_params(params.with_changes(deform=strong), "Bend")
+    qtbot.waitUntil(lambda: window.view3d._live.params.deform == strong, timeout=20_000)
+    qtbot.waitUntil(lambda: blade_ready(window.view3d._live.params, 7.0, 7.0), timeout=30_000)
+    qtbot.wait(100)
+    bent = frame(window)
+    window.document.set_params(
+        window.document.params.with_changes(deform=strong.with_changes(enabled=False)), "Flat"
+    )
+    qtbot.waitUntil(lambda: not window.view3d._live.params.deform.enabled, timeout=20_000)
+    qtbot.wait(100)
+    flat = frame(window)
+    changed = np.abs(bent.astype(int) - flat.astype(int)).sum(axis=2) > 30
+    assert changed.mean() > 0.005  # the blade's silhouette and shading moved
+    assert leaf_green(bent).sum() > 0 and leaf_green(flat).sum() > 0
