@@ -26,8 +26,9 @@ from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.live_motion import LiveMotion, blade_ready
 from leafstudio.model import LeafModel
-from leafstudio.motion import MotionParams, motion_pose, wind_pose
+from leafstudio.motion import DeformParams, MotionParams, motion_pose, wind_pose
 from leafstudio.render import LeafRenderer
+from leafstudio.render._deform_gl import packed_fields
 from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.renderer import capped_texture
 
@@ -45,6 +46,23 @@ BACKGROUND_RGB = (0.86, 0.90, 0.95)
 
 def _view_texture(rgba: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return capped_texture(rgba, VIEW_TEXTURE_PX)
+
+
+_Packed = tuple[NDArray[np.float32], NDArray[np.float32] | None]
+
+
+def _view_parts(
+    leaf: LeafModel,
+    reduced: NDArray[np.uint8] | None,
+    blade: DeformParams | None,
+) -> tuple[NDArray[np.uint8], _Packed | None]:
+    """What an arriving leaf needs before it is drawn, made off the GUI thread.
+
+    Its texture for the view (`reduced` when it is the drawn leaf's) and its blade's mode
+    fields (None for a rigid blade).
+    """
+    texture = _view_texture(leaf.texture_rgba) if reduced is None else reduced
+    return texture, None if blade is None else packed_fields(leaf, blade)
 
 
 #: One thread that prepares textures of arriving leaves.
@@ -108,7 +126,9 @@ class LeafView3D(QOpenGLWidget):
         self.camera = OrbitCamera()
         #: The document generation whose leaf the renderer holds (-1: none yet).
         self.drawn_generation = -1
-        self._pending: tuple[int, LeafModel, Future[NDArray[np.uint8]]] | None = None
+        self._pending: (
+            tuple[int, LeafModel, Future[tuple[NDArray[np.uint8], _Packed | None]], object] | None
+        ) = None
         #: The texture of the leaf drawn, and its reduction for the view.
         self._reduced: tuple[NDArray[np.uint8], NDArray[np.uint8]] | None = None
         #: The flutter wavelength the drawn leaf's mode fields were made for (None: rigid).
@@ -207,19 +227,18 @@ class LeafView3D(QOpenGLWidget):
         # Reduce the new leaf's texture on a thread (PIL releases the GIL) and keep drawing
         # the previous leaf meanwhile: a big scan's leaf then arrives without a stalled frame.
         generation = self._document.generation
-        future: Future[NDArray[np.uint8]]
+        bending = self._blade_of()  # (None: the blade is rigid)
         if self._reduced is not None and self._reduced[0] is leaf.texture_rgba:
             # The texture drawn (a rebuild that moved a landmark): nothing to reduce or
-            # upload, the new leaf is drawn in the next frame.
-            future = Future()
-            future.set_result(self._reduced[1])
+            # upload; only the blade's fields are made (on the thread too).
+            future = _texture_pool().submit(_view_parts, leaf, self._reduced[1], bending)
             self._frames_before_swap = 0
         else:
-            future = _texture_pool().submit(_view_texture, leaf.texture_rgba)
+            future = _texture_pool().submit(_view_parts, leaf, None, bending)
             # ... and for one frame at least: the panels redraw for the new leaf now, so its
             # upload goes in the frame after, not in the same stall.
             self._frames_before_swap = 1
-        self._pending = (generation, leaf, future)
+        self._pending = (generation, leaf, future, bending)
         self.update()
 
     def _swap_in_pending(self) -> None:
@@ -232,7 +251,7 @@ class LeafView3D(QOpenGLWidget):
                 self._on_leaf_changed()  # never left behind: catch up with the document
             if self._pending is None:
                 return
-        generation, leaf, texture = self._pending
+        generation, leaf, texture, blade = self._pending
         if generation != self._document.generation:
             self._pending = None  # superseded: the newer leaf is taken up next frame
             self.update()
@@ -243,16 +262,29 @@ class LeafView3D(QOpenGLWidget):
             self.update()  # look again next frame
             return
         self._pending = None
-        self._reduced = (leaf.texture_rgba, texture.result())
-        self._set_model(leaf, self._live.params)
+        reduced, packed = texture.result()
+        self._reduced = (leaf.texture_rgba, reduced)
+        self._set_model(leaf, self._live.params, packed if blade == self._blade_of() else None)
         self.drawn_generation = generation
         self._frame()
 
-    def _set_model(self, leaf: LeafModel, params: MotionParams) -> None:
-        """Draw `leaf`, with the mode fields of `params`' blade (none for a rigid one)."""
+    def _blade_of(self) -> DeformParams | None:
+        """The blade drawn now: its deformation settings, or None when it is rigid."""
+        blade = self._live.params.deform
+        return blade if blade.enabled else None
+
+    def _set_model(
+        self, leaf: LeafModel, params: MotionParams, packed: _Packed | None = None
+    ) -> None:
+        """Draw `leaf`, with the mode fields of `params`' blade (none for a rigid one).
+
+        `packed`: the fields made beforehand for that blade (made here when None).
+        """
         assert self.renderer is not None and self._reduced is not None
         blade = params.deform if params.deform.enabled else None
-        self.renderer.set_model(leaf, texture_rgba=self._reduced[1], deform=blade)
+        self.renderer.set_model(
+            leaf, texture_rgba=self._reduced[1], deform=blade, packed_fields=packed
+        )
         self._blade_key = None if blade is None else blade.flutter_wavelength_cm
 
     def _match_blade(self, params: MotionParams) -> None:

@@ -17,30 +17,50 @@ from leafstudio.model import LeafModel
 from leafstudio.motion.deform_params import DeformParams, DeformWeights
 from leafstudio.render._scene_gl import Mesh, ScenePrograms, deform_vertex_data, set_uniform
 
-__all__ = ["ProgramPair", "deform_fields", "leaf_draws", "weights_vector"]
+__all__ = [
+    "ProgramPair",
+    "deform_fields",
+    "leaf_draws",
+    "packed_fields",
+    "weights_vector",
+]
 
 F32 = NDArray[np.float32]
 #: A mesh's colour and shadow programs.
 ProgramPair = tuple[moderngl.Program, moderngl.Program]
 
 
+def packed_fields(model: LeafModel, deform: DeformParams) -> tuple[F32, F32 | None]:
+    """The blade's and the petiole's packed mode fields (V, 36); pure numpy, any thread.
+
+    The petiole's is None when the model has none.
+    """
+    frame, blade = blade_mode_fields(model, deform)
+    petiole: F32 | None = None
+    if model.petiole.present:
+        pet = petiole_mode_fields(model, frame, deform)
+        petiole = deform_vertex_data(pet.positions, pet.normals)
+    return deform_vertex_data(blade.positions, blade.normals), petiole
+
+
 def deform_fields(
-    programs: ScenePrograms, model: LeafModel, deform: DeformParams | None
+    programs: ScenePrograms,
+    model: LeafModel,
+    deform: DeformParams | None,
+    packed: tuple[F32, F32 | None] | None = None,
 ) -> tuple[tuple[F32 | None, F32 | None], tuple[ProgramPair | None, ProgramPair | None]]:
     """The blade's and the petiole's packed fields (V, 36) and their DEFORM program pairs.
 
     With `deform` None: ``((None, None), (None, None))``, the rigid leaf only. The petiole's
     entries are None when the model has none. The DEFORM programs are compiled on first use.
+    `packed` is :func:`packed_fields` of the model and `deform`, made beforehand (e.g. on
+    another thread); None makes it here.
     """
     if deform is None:
         return (None, None), (None, None)
-    frame, blade = blade_mode_fields(model, deform)
     progs = programs.deformed()
-    petiole: F32 | None = None
-    if model.petiole.present:
-        pet = petiole_mode_fields(model, frame, deform)
-        petiole = deform_vertex_data(pet.positions, pet.normals)
-    return (deform_vertex_data(blade.positions, blade.normals), petiole), (
+    blade_fields, petiole = packed_fields(model, deform) if packed is None else packed
+    return (blade_fields, petiole), (
         (progs.blade, progs.blade_shadow),
         (progs.petiole, progs.petiole_shadow),
     )

@@ -291,6 +291,7 @@ class LeafRenderer:
         *,
         texture_rgba: NDArray[np.uint8] | None = None,
         deform: DeformParams | None = None,
+        packed_fields: tuple[NDArray[np.float32], NDArray[np.float32] | None] | None = None,
     ) -> None:
         """Upload `model` (blade mesh, texture, petiole tube); release the previous one's.
 
@@ -306,6 +307,9 @@ class LeafRenderer:
         deform : DeformParams, keyword-only, optional
             Upload the blade's and the petiole's mode fields (with this flutter wavelength),
             so that :meth:`render` can bend the blade. None: the rigid leaf only.
+        packed_fields : tuple of ndarray, keyword-only, optional
+            Those fields made beforehand, off this thread
+            (:func:`~leafstudio.render._deform_gl.packed_fields` of `model` and `deform`).
         """
         self._check_alive()
         # The same texture array as the model drawn (a rebuild that moved a landmark): its
@@ -323,7 +327,7 @@ class LeafRenderer:
             # Blade: position, normal, uv (v = 0 at the texture's first row: uploading the
             # array unflipped puts that row at t = 0, so the scan is right side up).
             verts, normals, uv, tris = blade_as_drawn(model)  # skirted (geometry.drawn)
-            fields, programs = deform_fields(self._programs, model, deform)
+            fields, programs = deform_fields(self._programs, model, deform, packed_fields)
             self._blade = Mesh(
                 ctx,
                 (self._programs.blade, self._programs.blade_shadow),
