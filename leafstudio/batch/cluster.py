@@ -42,6 +42,9 @@ __all__ = [
     "SchedulerUnreachableError",
 ]
 
+#: distributed's loggers of the client's connection to the scheduler (its batched stream,
+#: comms and RPC), which log a lost scheduler with tracebacks.
+_CONNECTION_LOGGERS = ("distributed.batched", "distributed.comm", "distributed.core")
 #: How long to try to reach the scheduler before giving up, seconds.
 CONNECT_TIMEOUT_S = 10.0
 #: Tasks out at a time per worker thread of the cluster (so no thread waits for the next).
@@ -110,6 +113,10 @@ class DaskBatch:
             raise SchedulerUnreachableError(
                 f"--scheduler {address}: can't reach the Dask scheduler ({_one_line(error)})"
             ) from None
+        # A lost connection is the batch's to report, in one line (SchedulerLostError): the
+        # connection's own loggers would print tracebacks of it, as the scheduler goes.
+        for name in _CONNECTION_LOGGERS:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
 
     def _window(self) -> int:
         """How many tasks may be out now (:data:`IN_FLIGHT_PER_THREAD` per worker thread)."""
