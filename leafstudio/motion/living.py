@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from leafstudio.motion.deform_params import DeformWeights, deform_weights
 from leafstudio.motion.loop import sample_channel, wrap_times
 from leafstudio.motion.params import MotionParams
-from leafstudio.motion.pose import FloatArray, LeafPose, pose_transform
+from leafstudio.motion.pose import LeafPose, phased_times, pose_transform
 from leafstudio.motion.wind import WindParams, wind_response
 
 __all__ = ["motion_pose", "wind_pose"]
@@ -57,26 +57,6 @@ def motion_pose(
     return pose, weights
 
 
-def _phased_times(
-    times: FloatArray, leaf_phase_s: ArrayLike | None
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The times each channel reads (x, y, roll), as :func:`leaf_pose` phases them."""
-    if leaf_phase_s is None:
-        return times, times, times
-    phases = np.asarray(leaf_phase_s, dtype=np.float64)
-    if phases.ndim == 1:
-        phases = np.repeat(phases[:, None], 3, axis=1)
-    if phases.ndim != 2 or phases.shape[1] != 3:
-        raise ValueError(
-            f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
-        )
-    if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
-        raise ValueError("leaf_phase_s: must be finite and >= 0")
-    expand = (slice(None),) + (None,) * times.ndim
-    tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
-    return tx, ty, tr
-
-
 def wind_pose(
     motion: MotionParams,
     wind: WindParams,
@@ -110,7 +90,7 @@ def wind_pose(
     times = np.asarray(t, dtype=np.float64)
     if loop_s is not None:
         times = wrap_times(times, loop_s)  # t = T reads exactly as t = 0, phases included
-    tx, ty, tr = _phased_times(times, leaf_phase_s)
+    tx, ty, tr = phased_times(times, leaf_phase_s)
     nx = sample_channel(motion.channel_x, tx, loop_s)
     ny = sample_channel(motion.channel_y, ty, loop_s)
     nr = sample_channel(motion.channel_roll, tr, loop_s)

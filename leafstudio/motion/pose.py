@@ -27,6 +27,7 @@ __all__ = [
     "FloatArray",
     "LeafPose",
     "leaf_pose",
+    "phased_times",
     "pose_transform",
     "scatter_leaf_phases",
 ]
@@ -93,20 +94,7 @@ def leaf_pose(
     ((3,), (3, 4, 4))
     """
     times = np.asarray(t, dtype=np.float64)
-    if leaf_phase_s is None:
-        tx = ty = tr = times
-    else:
-        phases = np.asarray(leaf_phase_s, dtype=np.float64)
-        if phases.ndim == 1:
-            phases = np.repeat(phases[:, None], 3, axis=1)
-        if phases.ndim != 2 or phases.shape[1] != 3:
-            raise ValueError(
-                f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
-            )
-        if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
-            raise ValueError("leaf_phase_s: must be finite and >= 0")
-        expand = (slice(None),) + (None,) * times.ndim
-        tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
+    tx, ty, tr = phased_times(times, leaf_phase_s)
 
     nx = params.channel_x.sample(tx)
     ny = params.channel_y.sample(ty)
@@ -127,6 +115,35 @@ def leaf_pose(
         noise_roll=nr,
         transform=pose_transform(x, y, roll, shift_x, shift_y),
     )
+
+
+def phased_times(
+    times: FloatArray, leaf_phase_s: ArrayLike | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The times the channels x, y, roll read: `times`, or per leaf `times` + its phases.
+
+    `leaf_phase_s` has shape ``(n_leaves,)`` (one phase for all three channels) or
+    ``(n_leaves, 3)``; the results then have shape ``(n_leaves, *times.shape)``.
+
+    Raises
+    ------
+    ValueError
+        For another shape, or a phase that is not finite or is negative.
+    """
+    if leaf_phase_s is None:
+        return times, times, times
+    phases = np.asarray(leaf_phase_s, dtype=np.float64)
+    if phases.ndim == 1:
+        phases = np.repeat(phases[:, None], 3, axis=1)
+    if phases.ndim != 2 or phases.shape[1] != 3:
+        raise ValueError(
+            f"leaf_phase_s: must have shape (n_leaves,) or (n_leaves, 3), got {phases.shape}"
+        )
+    if not np.all(np.isfinite(phases)) or (phases.size and phases.min() < 0):
+        raise ValueError("leaf_phase_s: must be finite and >= 0")
+    expand = (slice(None),) + (None,) * times.ndim
+    tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
+    return tx, ty, tr
 
 
 def pose_transform(
