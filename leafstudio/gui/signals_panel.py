@@ -179,10 +179,11 @@ class SignalsPanel(QWidget):
         self.noise_plot = self.graphics.addPlot(row=0, col=0, title="Noise N(t)")
         self.pose_plot = self.graphics.addPlot(row=1, col=0, title="Pose x, y, R (°)")
         self.spectrum_plot = self.graphics.addPlot(
-            row=0, col=1, rowspan=2, title="Spectrum (Welch, last 60 s)"
+            row=0, col=1, title="Spectrum (Welch, last 60 s)"
         )
+        # (Beside the pose, under the spectrum: a third row would squeeze every plot.)
         self.wind_plot = self.graphics.addPlot(
-            row=2, col=0, title="Wind strength v / v_ref (v_ref = 3 m/s)"
+            row=1, col=1, title="Wind strength v / v_ref (v_ref = 3 m/s)"
         )
         for plot in (self.noise_plot, self.pose_plot, self.wind_plot):
             plot.setXRange(-WINDOW_S, 0.0, padding=0)
