@@ -9,6 +9,8 @@
   folder is absent, unless ``LEAFSTUDIO_REQUIRE_SCANS=1`` (CI sets it, as it sets
   ``LEAFSTUDIO_REQUIRE_GL``): then a missing folder fails every test that needs it, so a run
   cannot pass with the real-data tests silently skipped.
+* ``dabasler_hand_mask`` is the hand-made reference mask of ``dabasler__167_12453_A.jpeg``,
+  for the segmenter's tests and the correction tools' GUI tests alike.
 """
 
 from __future__ import annotations
@@ -67,3 +69,37 @@ def scans_dir() -> Path:
             f"the checkout (looked in {SCANS_DIR})"
         )
     return SCANS_DIR
+
+
+DABASLER_167 = "dabasler__167_12453_A.jpeg"
+
+
+@pytest.fixture(scope="session")
+def dabasler_hand_mask(scans_dir: Path):  # type: ignore[no-untyped-def]
+    """The leaf of dabasler 167, drawn by hand: a lightness cut and two cuts decided by eye.
+
+    The leaf is dark green (L about 24), the bed white (L about 87), the tape strips cream
+    (L about 77): L < 55, half-way between leaf and bed, takes the leaf and its lobe tip where
+    it lies over the tape, and leaves the tape out. The cuts, read off crops of the scan:
+    columns below 400 hold the green paint-chip strip (it ends at column ~300) and columns
+    from 2515 the black scanner edge (it starts at column 2510-2532 down the page); rows
+    380..3200 hold the whole leaf (rows 423..3120). The leaf is the largest piece left.
+    Returns a bool array of the scan's (upright) shape.
+    """
+    import cv2
+    import numpy as np
+
+    from leafstudio.digitize.read import read_scan
+
+    rgb = read_scan(scans_dir / DABASLER_167).rgb
+    lightness = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB)[..., 0].astype(np.float64) * (100 / 255)
+    dark = lightness < 55.0
+    cut = np.zeros_like(dark)
+    cut[380:3200, 400:2515] = True
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(
+        (dark & cut).view(np.uint8), connectivity=8
+    )
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    mask = np.asarray(labels == largest)
+    mask.setflags(write=False)
+    return mask

@@ -95,15 +95,23 @@ def _outer_contour(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
 
 def _neighbourhood(
     region: LeafRegion, pad: int = 8
-) -> tuple[tuple[int, int, int, int], NDArray[np.bool_]]:
-    """The box ``(r0, c0, r1, c1)`` of a region grown by ``pad`` (in its image), its tissue."""
+) -> tuple[tuple[int, int, int, int], NDArray[np.bool_], NDArray[np.bool_]]:
+    """A region's box grown by ``pad``, ``(r0, c0, r1, c1)``; its tissue and shape there.
+
+    The shape is the tissue and its rim (:attr:`LeafRegion.crop_structure`).
+    """
     rows, cols = region.image_shape
     r0, c0, r1, c1 = region.bbox
     r0, c0, r1, c1 = max(0, r0 - pad), max(0, c0 - pad), min(rows, r1 + pad), min(cols, c1 + pad)
-    tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
     rr, cc = region.slices
-    tissue[rr.start - r0 : rr.stop - r0, cc.start - c0 : cc.stop - c0] = region.crop_mask
-    return (r0, c0, r1, c1), tissue
+    inner = (slice(rr.start - r0, rr.stop - r0), slice(cc.start - c0, cc.stop - c0))
+    tissue = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+    tissue[inner] = region.crop_mask
+    structure = tissue
+    if region.crop_rim is not None:
+        structure = np.zeros_like(tissue)
+        structure[inner] = region.crop_structure
+    return (r0, c0, r1, c1), tissue, structure
 
 
 def _reach_px(region: LeafRegion, outline_scan: NDArray[np.float64] | None, factor: int) -> int:
@@ -164,7 +172,8 @@ def model_from_region(
     """
     memo = StageMemo() if memo is None else memo
     # Work on the leaf's neighbourhood, not the whole page.
-    (r0, c0, r1, c1), tissue = _neighbourhood(region, _reach_px(region, outline_scan, factor))
+    reach = _reach_px(region, outline_scan, factor)
+    (r0, c0, r1, c1), tissue, structure = _neighbourhood(region, reach)
     # The texture is cut from the scan itself (at the working copy's box).
     rgb = scan.rgb[factor * r0 : factor * r1, factor * c0 : factor * c1]
 
@@ -175,7 +184,9 @@ def model_from_region(
     scale_queued = scale_job()
     kept: tuple[PetioleSplit, _Shaped] | None = memo.look("found", found_key)
     if kept is None:
-        found, colour = _split_found(region, tissue, (r0, c0), pool, parts_of, outline_scan)
+        found, colour = _split_found(
+            region, (tissue, structure), (r0, c0), pool, parts_of, outline_scan
+        )
     else:
         found, colour = kept[0], None
     split = _user_split(found, kept, landmarks_scan, outline_scan, factor, (r0, c0))
@@ -284,7 +295,7 @@ def _outline_stage(
 
 def _split_found(
     region: LeafRegion,
-    tissue: NDArray[np.bool_],
+    masks: tuple[NDArray[np.bool_], NDArray[np.bool_]],
     origin: tuple[int, int],
     pool: ThreadPoolExecutor,
     parts_of: Callable[[NDArray[np.bool_]], TextureParts],
@@ -292,22 +303,33 @@ def _split_found(
 ) -> tuple[PetioleSplit, tuple[Future[TextureParts], Stealable[NDArray[np.uint8]]] | None]:
     """The petiole split as found, the texture of a one-piece region queued in `pool` first.
 
-    The other thread decides the scale (while this one thins the petiole's skeleton, which
-    leaves it the interpreter), then makes the texture: it needs only the leaf's tissue (the
-    split's blade and petiole together, i.e. the region's largest component), and when the
-    region is one piece that is all of it. Its alpha comes last, unless this thread is free
-    first and takes that on. (An edited outline changes the tissue after the split: its
-    texture is made after.)
+    ``masks`` are the region's tissue and its shape (tissue and rim) in the neighbourhood at
+    `origin`. The split reads the shape, as the leaf rule found it; its blade and petiole
+    are then the tissue's (the rim is not leaf). The other thread decides the scale (while
+    this one thins the petiole's skeleton, which leaves it the interpreter), then makes the
+    texture: it needs only the leaf's tissue (the split's blade and petiole together, i.e.
+    the region's largest component), and when the region is one piece that is all of it. Its
+    alpha comes last, unless this thread is free first and takes that on. (An edited outline
+    changes the tissue after the split: its texture is made after.)
     """
+    tissue, structure = masks
     r0, c0 = origin
-    one_piece = region.is_one_piece
+    one_piece = region.is_one_piece and region.structure_is_one_piece
     colour: tuple[Future[TextureParts], Stealable[NDArray[np.uint8]]] | None = None
     if one_piece and outline_scan is None:
         parts = pool.submit(parts_of, tissue)
         colour = (parts, Stealable(pool, lambda: parts.result().rgba()))
     # (The split's _cm properties are not used here.)
-    if one_piece:  # the region is the leaf: no need to label it again or fill its holes
+    if region.structure_is_one_piece:  # no need to label it again or fill its holes
         rr, cc = region.slices
         at = (rr.start - r0, cc.start - c0)
-        return split_component(region.crop_mask, region.crop_filled, at, tissue.shape), colour
-    return split_petiole(tissue), colour
+        split = split_component(
+            region.crop_structure, region.crop_structure_filled, at, structure.shape
+        )
+    else:
+        split = split_petiole(structure)
+    if structure is not tissue:
+        split = dataclasses.replace(
+            split, blade_mask=split.blade_mask & tissue, petiole_mask=split.petiole_mask & tissue
+        )
+    return split, colour

@@ -116,29 +116,38 @@ def corrected_region(region: LeafRegion, corrections: Corrections, factor: int =
     if not corrections.changes_mask:
         return region
     mask = corrected_mask(region.mask, corrections, factor)
+    shape = mask
+    if region.crop_rim is not None:  # the leaf's shape (tissue and rim), corrected alike
+        structure = np.zeros(region.image_shape, dtype=bool)
+        structure[region.slices] = region.crop_structure
+        shape = corrected_mask(structure, corrections, factor) | mask
     added = np.zeros_like(mask)
     for stroke in corrections.strokes:
         if stroke.kind == "leaf":
             added |= polygon_mask(stroke.polygon_px, mask.shape, factor)
-    count, found, stats, _ = cv2.connectedComponentsWithStats(mask.view(np.uint8), connectivity=8)
+    count, found, stats, _ = cv2.connectedComponentsWithStats(shape.view(np.uint8), connectivity=8)
     labels = np.asarray(found, dtype=np.int32)
-    if count < 2:
+    if count < 2 or not mask.any():
         raise NoLeafFoundError("the corrections leave no leaf pixel")
     keep = np.zeros(count, bool)
     keep[1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))] = True
-    keep[np.unique(labels[added & mask])] = True
+    keep[np.unique(labels[added & shape])] = True
     keep[0] = False
-    tissue = keep[labels]
-    rows, cols = np.nonzero(tissue)
+    kept = keep[labels]
+    tissue = kept & mask
+    rows, cols = np.nonzero(kept)
     bbox = (int(rows.min()), int(cols.min()), int(rows.max()) + 1, int(cols.max()) + 1)
-    crop = tissue[bbox[0] : bbox[2], bbox[1] : bbox[3]]
+    box = (slice(bbox[0], bbox[2]), slice(bbox[1], bbox[3]))
+    crop = np.ascontiguousarray(tissue[box])
+    rim = np.ascontiguousarray(kept[box] & ~crop)
     return LeafRegion(
-        crop_mask=np.ascontiguousarray(crop),
+        crop_mask=crop,
         crop_filled=fill_holes(crop),
         bbox=bbox,
         image_shape=region.image_shape,
         area_px=int(np.count_nonzero(crop)),
         label=region.label,
+        crop_rim=rim if rim.any() else None,
     )
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
@@ -73,40 +72,22 @@ def test_a_straight_stalk_of_leaf_colour_stays() -> None:
 # -- the real scan: a palmate leaf whose lobe tip crosses tape at the right border --------------
 
 
-def hand_mask(rgb: np.ndarray) -> np.ndarray:
-    """The leaf of dabasler 167, drawn by hand: a lightness cut and two cuts decided by eye.
-
-    The leaf is dark green (L about 24), the bed white (L about 87), the tape strips cream
-    (L about 77): L < 55, half-way between leaf and bed, takes the leaf and its lobe tip where
-    it lies over the tape, and leaves the tape out. The cuts, read off crops of the scan:
-    columns below 400 hold the green paint-chip strip (it ends at column ~300) and columns
-    from 2515 the black scanner edge (it starts at column 2510-2532 down the page); rows
-    380..3200 hold the whole leaf (rows 423..3120). The leaf is the largest piece left.
-    """
-    lightness = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB)[..., 0].astype(np.float64) * (100 / 255)
-    dark = lightness < 55.0
-    cut = np.zeros_like(dark)
-    cut[380:3200, 400:2515] = True
-    _, labels, stats, _ = cv2.connectedComponentsWithStats(
-        (dark & cut).view(np.uint8), connectivity=8
-    )
-    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return np.asarray(labels == largest)
-
-
 @cache
 def dabasler_rgb(scans_dir: Path) -> np.ndarray:
     return read_scan(scans_dir / DABASLER).rgb
 
 
 @pytest.mark.slow
-def test_dabasler_leaf_area_matches_the_hand_mask_without_the_tape(scans_dir: Path) -> None:
+def test_dabasler_leaf_area_matches_the_hand_mask_without_the_tape(
+    scans_dir: Path, dabasler_hand_mask: np.ndarray
+) -> None:
     rgb = dabasler_rgb(scans_dir)
-    truth = hand_mask(rgb)
+    truth = dabasler_hand_mask
     regions = segment_leaves(rgb)
     assert len(regions) == 1
     found = regions[0].mask
-    assert np.count_nonzero(found) == pytest.approx(np.count_nonzero(truth), rel=0.02)
+    # Within 1 %: the rim of bed-light, leaf-tinted pixels round the edge is not leaf (rim.py).
+    assert np.count_nonzero(found) == pytest.approx(np.count_nonzero(truth), rel=0.01)
     # The tape strip by the right border (columns 2445..2515, rows 1290..2350 away from
     # the lobe tip at rows 1600..1660) is not in the leaf.
     tape = np.zeros_like(found)
@@ -116,10 +97,10 @@ def test_dabasler_leaf_area_matches_the_hand_mask_without_the_tape(scans_dir: Pa
 
 
 @pytest.mark.slow
-def test_dabasler_leaf_has_no_tape_petiole(scans_dir: Path) -> None:
+def test_dabasler_leaf_has_no_tape_petiole(scans_dir: Path, dabasler_hand_mask: np.ndarray) -> None:
     from leafstudio.digitize.build import build_leaves
 
     (model,) = build_leaves(scans_dir / DABASLER)
     assert model.measurements.petiole_length <= 0.3
-    area_cm2 = np.count_nonzero(hand_mask(dabasler_rgb(scans_dir))) / (300 / 2.54) ** 2
-    assert model.measurements.tissue_area == pytest.approx(area_cm2, rel=0.02)
+    area_cm2 = np.count_nonzero(dabasler_hand_mask) / (300 / 2.54) ** 2
+    assert model.measurements.tissue_area == pytest.approx(area_cm2, rel=0.01)

@@ -402,6 +402,62 @@ def test_dragging_the_tip_marker_moves_the_tip(
     _same_leaf(restored, before)
 
 
+#: The hand's tip of dabasler 167's middle lobe, where its midrib ends ((row, col) scan px;
+#: read on a zoomed crop, as in tests/core/test_axis_petiole.py). It lies over the tape.
+DABASLER_TIP_RC = (1630.0, 2505.0)
+
+
+@pytest.mark.slow
+def test_dabasler_a_stroke_across_the_tape_and_a_tip_drag_give_the_hand_masks_leaf(
+    qtbot: QtBot, window: MainWindow, scans_dir: Path, dabasler_hand_mask: np.ndarray
+) -> None:
+    # The issue's example: one "not leaf" stroke across the tape strip by the right border,
+    # and the tip dragged to where the midrib ends; the area is then within 1 % of the hand
+    # mask and there is no (tape) petiole.
+    before = _open(qtbot, window, scans_dir / REAL_SCAN)
+    panel = window.scan_panel
+    tools = panel.correct_tools
+    hand_cm2 = np.count_nonzero(dabasler_hand_mask) / before.scale.px_per_cm**2
+    tools.actions["not_leaf"].trigger()
+    tools.spin_radius.setValue(20)
+    across = _segment((2000.0, 2420.0), (2000.0, 2548.0), 10)  # rows 1290..2350: tape only
+    _zoom(panel, (2000.0, 2480.0), 300.0)
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+        _drag(qtbot, panel, across)
+    stroked = window.document.leaf
+    assert stroked is not None and window.document.undo_stack.undoText() == "Erase (not leaf)"
+    # The tape is not leaf already: the stroke takes at most its own thin overlap off.
+    assert stroked.measurements.tissue_area == pytest.approx(
+        before.measurements.tissue_area, rel=1e-3
+    )
+
+    tools.actions["move"].trigger()
+    tip_rc = (float(stroked.landmarks.tip_px[0]), float(stroked.landmarks.tip_px[1]))
+    _zoom(panel, tip_rc, 200.0)
+    viewport = panel.plot.viewport()
+    grab, target = _viewport(panel, tip_rc), _viewport(panel, DABASLER_TIP_RC)
+    dropped = _scan_px(panel, target)
+    with qtbot.waitSignal(window.document.leaf_changed, timeout=BUILD_TIMEOUT_MS):
+        qtbot.mousePress(viewport, Qt.MouseButton.LeftButton, pos=grab)
+        qtbot.mouseMove(viewport, (grab + target) / 2)
+        qtbot.mouseMove(viewport, target)
+        qtbot.mouseRelease(viewport, Qt.MouseButton.LeftButton, pos=target)
+    assert window.document.undo_stack.undoText() == "Move tip"
+    after = window.document.leaf
+    assert after is not None
+    assert math.dist(after.landmarks.tip_px, dropped) <= 2.0
+    assert math.dist(dropped, DABASLER_TIP_RC) <= 2.0
+    assert after.measurements.tissue_area == pytest.approx(hand_cm2, rel=0.01)
+    assert after.measurements.petiole_length < 0.3
+    assert ("Tissue area", f"{after.measurements.tissue_area:.3f} cm²") in panel.measurement_rows()
+    # Both steps undo, back to the leaf as it was digitized.
+    _undo(qtbot, window)
+    _undo(qtbot, window)
+    restored = window.document.leaf
+    assert restored is not None and window.document.settings.corrections is None
+    _same_leaf(restored, before)
+
+
 def test_esc_leaves_the_tool_and_a_new_scan_starts_without_corrections(
     qtbot: QtBot, window: MainWindow
 ) -> None:

@@ -56,6 +56,13 @@ The model, in the order the code applies it:
    component nearer the bed's colour (or grey) than the body's, on its outline, shaped as a
    straight strip or lying against the image border — tape or a page edge touching a leaf —
    is cut off it.
+   **The rim** (:mod:`.rim`). Round a leaf darker than the bed, the pixels that are leaf by
+   chroma alone within a few px of the outline are unmixed along the line from the bed's
+   colour to the leaf's colour just inside; those under half leaf (colour bleed: JPEG's
+   half-resolution colour, the scanner's colour fringes, light through a thin margin) are
+   the region's ``crop_rim``, not tissue. The leaf's shape — its petiole, junction and axis —
+   is still read from the leaf rule's pixels (``crop_structure``); its area, outline and
+   texture are the tissue's.
 6. **Distractors** (``drop_distractors``). Components that look manufactured rather than
    grown are dropped: near-perfect rectangles and straight strips (rulers, tape, paint-chip
    strips, colour-card patches, reference squares, labels), neutral stuff hugging the image

@@ -150,6 +150,12 @@ class _Field:
     runs: NDArray[np.intp]  # (n, 5): y0, y1, x0, x1 of each classified run, and where
     run_planes: _Planes | None  # ... in these planes (one strip, the runs side by side) its
     run_row: int  # first pixel is: column runs[:, 4], row run_row
+    bed: BackgroundModel  # the bed colour the planes are measured from
+
+    @property
+    def sigma(self) -> float:
+        """Sigma (px) of the blur the planes saw the scan through."""
+        return _blur_sigma(self.fg.shape)
 
     def window(self, rows: slice, cols: slice) -> _Planes:
         """The planes (exact or coarse, see the class notes) of ``image[rows, cols]``."""
@@ -210,7 +216,7 @@ def _classify(
         reach = _edge_reach(image.shape)
         planes = _Planes.of(image, bg)
         rule = _leaf_rule(planes, cuts, reach)
-        return _Field(rule, 1, planes, None, np.zeros((0, 5), np.intp), None, 0)
+        return _Field(rule, 1, planes, None, np.zeros((0, 5), np.intp), None, 0, bg)
     return _refine(image, bg, cuts, _coarse_field(image.shape[:2], bg, cuts, coarse_copy))
 
 
@@ -283,7 +289,7 @@ def _refine(
         first.sure_leaf.view(np.uint8), None, fx=f, fy=f, interpolation=cv2.INTER_NEAREST
     ).view(bool)
     run_planes = _classify_runs(image, bg, cuts, runs, reach, halo, fg)
-    return _Field(fg, first.factor, None, first.coarse, runs, run_planes, halo)
+    return _Field(fg, first.factor, None, first.coarse, runs, run_planes, halo, bg)
 
 
 def _doubt_runs(

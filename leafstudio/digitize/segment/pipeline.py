@@ -30,6 +30,7 @@ from leafstudio.digitize.segment.foreground import _bed_and_cuts, _Planes, _Thre
 from leafstudio.digitize.segment.foreign import _drop_foreign_parts
 from leafstudio.digitize.segment.images import _as_rgb_uint8, _coarse, _reduced, coarse_factor
 from leafstudio.digitize.segment.regions import LeafRegion, NoLeafFoundError, pick_region
+from leafstudio.digitize.segment.rim import _bleed_reach, _drop_colour_bleed
 from leafstudio.digitize.segment.shadows import _drop_shadow_fringe
 from leafstudio.digitize.segment.silhouette import _two_levels
 
@@ -125,6 +126,7 @@ class _Piece:
     filled: NDArray[np.bool_]  # the same with every enclosed hole filled
     box: tuple[int, int, int, int]  # (min_row, min_col, max_row, max_col), max exclusive
     one_piece: bool  # known to be one 8-connected component (see LeafRegion.is_one_piece)
+    rim: NDArray[np.bool_] | None  # its colour bleed (rim.py), not tissue; None: none
 
 
 def _segment(
@@ -242,7 +244,29 @@ def _clean_component(
             filled = _fill_holes(crop)
             one_piece = False
     box = (y, x, y + crop.shape[0], x + crop.shape[1])
-    return _Piece(crop, filled, box, one_piece), None if planes is None else planes.lab
+    rim = None
+    if planes is not None and cuts is not None and field is not None:
+        rim = _rim_of(crop, planes, field, cuts, box, shape)
+    return _Piece(crop, filled, box, one_piece, rim), None if planes is None else planes.lab
+
+
+def _rim_of(
+    crop: NDArray[np.bool_],
+    planes: _Planes,
+    field: _Field,
+    cuts: _Thresholds,
+    box: tuple[int, int, int, int],
+    shape: tuple[int, int],
+) -> NDArray[np.bool_] | None:
+    """The colour bleed round a cleaned component (:mod:`.rim`), or None if there is none."""
+    y0, x0, y1, x1 = box
+    on_border = (y0 == 0, y1 == shape[0], x0 == 0, x1 == shape[1])
+    reach = _bleed_reach(field.sigma)
+    tissue = _drop_colour_bleed(crop, planes, field.bed, cuts, reach, on_border)
+    if tissue is crop or not tissue.any():
+        return None
+    rim: NDArray[np.bool_] = crop & ~tissue
+    return rim
 
 
 def _cut_off(
@@ -285,22 +309,41 @@ def _trimmed(
 
 
 def _regions(found: list[_Piece], shape: tuple[int, int]) -> list[LeafRegion]:
-    """The kept pieces as regions of an image of ``shape``, largest first, labelled 1, 2..."""
-    areas = [int(np.count_nonzero(piece.crop)) for piece in found]
+    """The kept pieces as regions of an image of ``shape``, largest first, labelled 1, 2...
+
+    A piece's tissue is its pixels less its rim; its shape (the piece as the leaf rule found
+    it) stays with the region, for the petiole and the axis.
+    """
+    parts = [_tissue_of(piece) for piece in found]
+    areas = [int(np.count_nonzero(tissue)) for tissue, _, _ in parts]
     order = sorted(range(len(found)), key=lambda i: -areas[i])
     return [
         LeafRegion(
-            crop_mask=found[i].crop,
-            crop_filled=found[i].filled,
+            crop_mask=parts[i][0],
+            crop_filled=parts[i][1],
             bbox=found[i].box,
             image_shape=shape,
             area_px=areas[i],
             label=number,
-            # Known to be one 8-connected component (see LeafRegion.is_one_piece).
-            _cache={"one_piece": True} if found[i].one_piece else {},
+            crop_rim=found[i].rim,
+            _cache=parts[i][2],
         )
         for number, i in enumerate(order, start=1)
     ]
+
+
+def _tissue_of(
+    piece: _Piece,
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    """A piece's tissue, its outline's interior, and what its region knows already."""
+    if piece.rim is None:
+        # Known to be one 8-connected component (see LeafRegion.is_one_piece).
+        return piece.crop, piece.filled, {"one_piece": True} if piece.one_piece else {}
+    known: dict[str, Any] = {"structure": piece.crop, "structure_filled": piece.filled}
+    if piece.one_piece:
+        known["structure_one_piece"] = True
+    tissue = piece.crop & ~piece.rim
+    return tissue, _fill_holes(tissue), known
 
 
 def pick_leaf(

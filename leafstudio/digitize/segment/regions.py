@@ -14,6 +14,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from leafstudio.digitize.imaging import fill_holes
+
 __all__ = [
     "LeafRegion",
     "NoLeafFoundError",
@@ -47,6 +49,11 @@ class LeafRegion:
         Tissue pixels (holes excluded).
     label : int
         1 for the largest region of an image, 2 for the next, ...
+    crop_rim : ndarray of bool, optional
+        The colour bleed round the outline (:mod:`~leafstudio.digitize.segment.rim`) inside
+        :attr:`bbox`: pixels the leaf rule takes that unmix as mostly bed. They are not
+        tissue, but the leaf's shape (petiole, junction, axis) is read with them
+        (:attr:`crop_structure`), as the leaf rule found it. None: no rim.
     """
 
     crop_mask: NDArray[np.bool_]
@@ -55,6 +62,7 @@ class LeafRegion:
     image_shape: tuple[int, int]
     area_px: int
     label: int
+    crop_rim: NDArray[np.bool_] | None = None
     _cache: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property
@@ -97,6 +105,37 @@ class LeafRegion:
             count = cv2.connectedComponents(self.crop_mask.view(np.uint8), connectivity=8)[0]
             self._cache["one_piece"] = count == 2
         one: bool = self._cache["one_piece"]
+        return one
+
+    @property
+    def crop_structure(self) -> NDArray[np.bool_]:
+        """The leaf rule's pixels in :attr:`bbox`: the tissue and its rim (the leaf's shape)."""
+        if self.crop_rim is None:
+            return self.crop_mask
+        if "structure" not in self._cache:
+            self._cache["structure"] = self.crop_mask | self.crop_rim
+        structure: NDArray[np.bool_] = self._cache["structure"]
+        return structure
+
+    @property
+    def crop_structure_filled(self) -> NDArray[np.bool_]:
+        """:attr:`crop_structure` with every enclosed hole filled."""
+        if self.crop_rim is None:
+            return self.crop_filled
+        if "structure_filled" not in self._cache:
+            self._cache["structure_filled"] = fill_holes(self.crop_structure)
+        filled: NDArray[np.bool_] = self._cache["structure_filled"]
+        return filled
+
+    @property
+    def structure_is_one_piece(self) -> bool:
+        """Whether :attr:`crop_structure` is one 8-connected component."""
+        if self.crop_rim is None:
+            return self.is_one_piece
+        if "structure_one_piece" not in self._cache:
+            count = cv2.connectedComponents(self.crop_structure.view(np.uint8), connectivity=8)[0]
+            self._cache["structure_one_piece"] = count == 2
+        one: bool = self._cache["structure_one_piece"]
         return one
 
     def distance_to(self, row: float, col: float) -> float:
