@@ -1,9 +1,10 @@
 """One binding helper: Designer object names <-> document fields (after glue-qt).
 
-A control named ``spin_<suffix>``, ``slider_<suffix>`` or ``combo_<suffix>`` (the suffix is a
-field path with ``.`` spelled ``__``, see :mod:`leafstudio.gui.fields`) edits that field of the
-:class:`~leafstudio.gui.document.LeafDocument` and follows it when it changes, with no
-hand-written slot per control.
+A control named ``spin_<suffix>``, ``slider_<suffix>``, ``combo_<suffix>`` or ``check_<suffix>``
+(the suffix is a field path with ``.`` spelled ``__``, see :mod:`leafstudio.gui.fields`) edits
+that field of the :class:`~leafstudio.gui.document.LeafDocument` and follows it when it changes
+(edits, undo, redo), with no hand-written slot per control. Each click of a check box is one
+undo step.
 
 No value a user can type, paste or drag makes a slot raise: a value the control cannot hold is
 clamped into its range, one the model refuses (NaN, an out-of-range angle) leaves the model at
@@ -17,7 +18,14 @@ from typing import Any
 
 from PySide6.QtCore import QEvent, QObject, QSignalBlocker, Signal
 from PySide6.QtGui import QKeyEvent, QKeySequence
-from PySide6.QtWidgets import QAbstractSpinBox, QComboBox, QDoubleSpinBox, QSlider, QWidget
+from PySide6.QtWidgets import (
+    QAbstractSpinBox,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QSlider,
+    QWidget,
+)
 
 from leafstudio.gui.document import ALL_FIELDS, LeafDocument, get_field
 from leafstudio.gui.fields import FIELDS, METHOD_CHOICES, SLIDER_STEPS, FieldSpec
@@ -25,7 +33,9 @@ from leafstudio.gui.spinboxes import SeedSpinBox
 
 __all__ = [
     "FieldBinding",
+    "ToggleBinding",
     "bind_fields",
+    "bind_toggles",
 ]
 
 
@@ -170,7 +180,7 @@ class FieldBinding(QObject):
             return
         number = min(self.spin.maximum(), max(self.spin.minimum(), number))
         self._commit(number / self.spec.scale)
-        self._sync_slider(number)
+        self._sync_slider(self.spin.value())  # what the box shows: the model's, if refused
 
     def _on_combo(self, text: str) -> None:
         if text in METHOD_CHOICES:
@@ -200,14 +210,85 @@ class FieldBinding(QObject):
         return str(value)
 
 
+class ToggleBinding(QObject):
+    """Keeps one boolean field's check box ``check_<suffix>`` and the document in step.
+
+    Parameters
+    ----------
+    spec : FieldSpec
+        The field (of kind ``"toggle"``).
+    document : LeafDocument
+        Where edits go and changes come from.
+    root : QWidget
+        The widget tree holding the check box, found by object name.
+
+    Signals
+    -------
+    rejected(str)
+        An edit the model refused, with the reason (the model kept its value).
+    """
+
+    rejected = Signal(str)
+
+    def __init__(self, spec: FieldSpec, document: LeafDocument, root: QWidget) -> None:
+        super().__init__(root)
+        self.spec = spec
+        self._document = document
+        check = root.findChild(QCheckBox, f"check_{spec.object_suffix}")
+        if check is None:
+            raise LookupError(f"no QCheckBox named check_{spec.object_suffix} in the .ui")
+        self.check: QCheckBox = check
+        check.toggled.connect(self._on_toggled)
+        document.params_changed.connect(self._on_params_changed)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Show the document's value (without echoing it back as an edit)."""
+        with QSignalBlocker(self.check):
+            self.check.setChecked(bool(get_field(self._document.params, self.spec.path)))
+
+    def _on_params_changed(self, field: str) -> None:
+        if field in (ALL_FIELDS, self.spec.path):
+            self.refresh()
+
+    def _on_toggled(self, checked: bool) -> None:
+        try:
+            self._document.set_param(self.spec.path, bool(checked))
+        except (ValueError, TypeError, OverflowError) as error:
+            self.check.setToolTip(f"{self.spec.tooltip}\n\nRejected: {error}")
+            self.refresh()
+            self.rejected.emit(f"{self.spec.name}: {error}; kept {self.check.isChecked()}")
+        else:
+            self.check.setToolTip(self.spec.tooltip)
+
+
 def bind_fields(
     root: QWidget, document: LeafDocument, specs: tuple[FieldSpec, ...] = FIELDS
 ) -> dict[str, FieldBinding]:
-    """Bind every field in `specs` to its controls under `root`, found by object name.
+    """Bind every field in `specs` but the toggles to its controls under `root`, by object name.
+
+    The toggles (kind ``"toggle"``) are bound by :func:`bind_toggles`.
 
     Returns
     -------
     dict of str to FieldBinding
         The bindings by field path (they live as children of `root`).
     """
-    return {spec.path: FieldBinding(spec, document, root) for spec in specs}
+    return {
+        spec.path: FieldBinding(spec, document, root) for spec in specs if spec.kind != "toggle"
+    }
+
+
+def bind_toggles(
+    root: QWidget, document: LeafDocument, specs: tuple[FieldSpec, ...] = FIELDS
+) -> dict[str, ToggleBinding]:
+    """Bind every toggle in `specs` to its check box under `root`, by object name.
+
+    Returns
+    -------
+    dict of str to ToggleBinding
+        The bindings by field path (they live as children of `root`).
+    """
+    return {
+        spec.path: ToggleBinding(spec, document, root) for spec in specs if spec.kind == "toggle"
+    }

@@ -33,7 +33,6 @@ from leafstudio.gui.tasks import DigitizeSettings
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionParams
 from leafstudio.motion.params import MAX_ANGLE_RAD, MAX_SHIFT_CM
-from leafstudio.noise import NoiseChannel
 
 __all__ = [
     "ALL_FIELDS",
@@ -56,7 +55,7 @@ WIND_FIELDS = (
     ("max_shift_y_cm", MAX_SHIFT_CM),
 )
 
-#: Separator between a channel and its setting in a field path, e.g. ``channel_x.hurst``.
+#: Separator between the levels of a field path, e.g. ``channel_x.hurst``, ``wind.gusts``.
 PATH_SEPARATOR = "."
 
 #: The field name :attr:`LeafDocument.params_changed` carries when many fields changed.
@@ -70,42 +69,77 @@ FIELD_NAMES: dict[str, str] = {spec.path: spec.name for spec in FIELDS}
 UNDO_LIMIT = 1000
 
 
+def _settings_of(node: Any) -> tuple[str, ...]:
+    """The fields a path can name in `node`: a dataclass instance's init fields, else none."""
+    if not dataclasses.is_dataclass(node) or isinstance(node, type):
+        return ()
+    return tuple(f.name for f in dataclasses.fields(node) if f.init)
+
+
+def _no_such_field(path: str, parts: list[str], depth: int, node: Any) -> ValueError:
+    where = PATH_SEPARATOR.join(parts[:depth]) or "MotionParams"
+    names = _settings_of(node)
+    has = f"{where} has {', '.join(names)}" if names else f"{where} has no fields"
+    return ValueError(f"{path}: no field {parts[depth]!r} ({has})")
+
+
 def get_field(params: MotionParams, path: str) -> Any:
-    """The value at a field path such as ``"helix_coupling"`` or ``"channel_x.hurst"``.
+    """The value at a field path such as ``"helix_coupling"`` or ``"deform.channel_bend.hurst"``.
 
     Parameters
     ----------
     params : MotionParams
         The parameters to read.
     path : str
-        A MotionParams field, or ``channel.setting`` for a NoiseChannel setting.
+        Field names joined by :data:`PATH_SEPARATOR`, one per level of the nested frozen
+        dataclasses (MotionParams, its NoiseChannels, DeformParams, WindParams).
 
     Returns
     -------
     Any
         The stored value (radians and centimetres, as MotionParams keeps them).
+
+    Raises
+    ------
+    ValueError
+        Naming the path, when a part of it is not a field of the level it names.
     """
+    parts = path.split(PATH_SEPARATOR)
     value: Any = params
-    for part in path.split(PATH_SEPARATOR):
+    for depth, part in enumerate(parts):
+        if part not in _settings_of(value):
+            raise _no_such_field(path, parts, depth, value)
         value = getattr(value, part)
     return value
 
 
 def set_field(params: MotionParams, path: str, value: Any) -> MotionParams:
-    """A copy of `params` with the field at `path` replaced (validated again).
+    """A copy of `params` with the field at `path` replaced, every level validated again.
+
+    Each level from the field up to `params` is rebuilt with :func:`dataclasses.replace`, so
+    each dataclass's own checks run (``deform.channel_bend.hurst``: the NoiseChannel's, then
+    DeformParams', then MotionParams').
 
     Raises
     ------
     ValueError
-        Naming the field, when the value is out of range.
+        Naming the path, when a part of it is not a field; naming the field, when the value
+        is out of range or of the wrong type (nothing changes).
     """
-    head, _, setting = path.partition(PATH_SEPARATOR)
-    if not setting:
-        return params.with_changes(**{head: value})
-    channel = getattr(params, head)
-    if not isinstance(channel, NoiseChannel):
-        raise ValueError(f"{head}: not a noise channel")
-    return params.with_changes(**{head: dataclasses.replace(channel, **{setting: value})})
+    parts = path.split(PATH_SEPARATOR)
+    result = _replaced(params, path, parts, 0, value)
+    assert isinstance(result, MotionParams)
+    return result
+
+
+def _replaced(node: Any, path: str, parts: list[str], depth: int, value: Any) -> Any:
+    """`node` with ``parts[depth:]`` set to `value` (a new dataclass at each level)."""
+    part = parts[depth]
+    if part not in _settings_of(node):
+        raise _no_such_field(path, parts, depth, node)
+    if depth + 1 < len(parts):
+        value = _replaced(getattr(node, part), path, parts, depth + 1, value)
+    return dataclasses.replace(node, **{part: value})
 
 
 def scale_wind(params: MotionParams, factor: float) -> MotionParams:

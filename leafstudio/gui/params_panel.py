@@ -1,15 +1,20 @@
 """The motion-parameter panel: every MotionParams field, presets and an overall wind strength.
 
-The layout is ``ui/params_panel.ui`` (loaded at runtime with QUiLoader); each field's label,
-range, step, decimals, unit and tooltip come from its :class:`~leafstudio.gui.fields.FieldSpec`
-(:func:`show_field_specs`), and its controls are bound to the document by object name
-(:func:`leafstudio.gui.binding.bind_fields`).
+The layout is ``ui/params_panel.ui`` (loaded at runtime with QUiLoader): the paper's amplitudes
+and channels, then the living blade (``deform.*``) and the wind (``wind.*``). Each field's
+label, range, step, decimals, unit and tooltip come from its
+:class:`~leafstudio.gui.fields.FieldSpec` (:func:`show_field_specs`), and its controls are
+bound to the document by object name (:func:`leafstudio.gui.binding.bind_fields`,
+:func:`~leafstudio.gui.binding.bind_toggles`). A field whose toggle is off
+(:attr:`~leafstudio.gui.fields.FieldSpec.enabled_by`: the blade's settings while the blade is
+off, the gusts' while gusts are off) has its controls greyed out.
 """
 
 from __future__ import annotations
 
 from PySide6.QtCore import QSignalBlocker, Signal
 from PySide6.QtWidgets import (
+    QCheckBox,
     QComboBox,
     QDoubleSpinBox,
     QGroupBox,
@@ -18,14 +23,15 @@ from PySide6.QtWidgets import (
     QScrollArea,
     QSlider,
     QSpinBox,
+    QTabWidget,
     QToolButton,
     QVBoxLayout,
     QWidget,
 )
 
-from leafstudio.gui.binding import FieldBinding, bind_fields
-from leafstudio.gui.document import LeafDocument
-from leafstudio.gui.fields import CHANNELS, FIELDS, FieldSpec
+from leafstudio.gui.binding import FieldBinding, ToggleBinding, bind_fields, bind_toggles
+from leafstudio.gui.document import ALL_FIELDS, LeafDocument, get_field
+from leafstudio.gui.fields import CHANNELS, FIELDS, LIVING_CHANNELS, FieldSpec
 from leafstudio.gui.presets import (
     BUILTIN_PRESETS,
     delete_user_preset,
@@ -35,9 +41,19 @@ from leafstudio.gui.presets import (
 from leafstudio.gui.uifile import child as _child
 from leafstudio.gui.uifile import load_ui
 
-__all__ = ["ParamsPanel", "show_field_specs"]
+__all__ = ["ParamsPanel", "field_widgets", "show_field_specs"]
 
 _CUSTOM = "(custom)"
+
+#: The object-name prefixes of a field's widgets.
+_PREFIXES = ("label", "slider", "spin", "combo", "check")
+
+
+def field_widgets(root: QWidget, spec: FieldSpec) -> list[QWidget]:
+    """The widgets of `spec` under `root` (its label, slider, spin, combo or check box)."""
+    suffix = spec.object_suffix
+    found = (root.findChild(QWidget, f"{prefix}_{suffix}") for prefix in _PREFIXES)
+    return [widget for widget in found if widget is not None]
 
 
 def show_field_specs(root: QWidget, specs: tuple[FieldSpec, ...] = FIELDS) -> None:
@@ -46,33 +62,58 @@ def show_field_specs(root: QWidget, specs: tuple[FieldSpec, ...] = FIELDS) -> No
     For every spec, ``label_<suffix>`` gets the label and tooltip; ``slider_<suffix>``,
     ``spin_<suffix>`` and ``combo_<suffix>`` (those present) get the tooltip; a
     ``QDoubleSpinBox`` also gets the decimals, the range (:attr:`FieldSpec.spin_range`), the
-    single step and the unit as its suffix. The seed boxes keep their own 64-bit range. Each
-    ``group_<channel>`` box gets its title from :data:`~leafstudio.gui.fields.CHANNELS`.
-    Call it before binding (:func:`~leafstudio.gui.binding.bind_fields`), so that the first
-    value shown is clamped to the right range.
+    single step and the unit as its suffix. The seed boxes keep their own 64-bit range. A
+    toggle's check box ``check_<suffix>`` gets the label as its text and the tooltip. The
+    ``group_<channel>`` box of each channel with a setting in `specs` gets its title from
+    :data:`~leafstudio.gui.fields.CHANNELS`, and the ``tab_<suffix>`` page of each such blade
+    channel its tab's title from :data:`~leafstudio.gui.fields.LIVING_CHANNELS`. Call it
+    before binding (:func:`~leafstudio.gui.binding.bind_fields`), so that the first value
+    shown is clamped to the right range.
 
     Raises
     ------
     LookupError
-        When a field has no label, or a channel no group box, under `root`.
+        When a field has no label (a toggle no check box), a channel no group box or tab,
+        under `root`.
     """
     for spec in specs:
-        suffix = spec.object_suffix
-        label = _child(root, QLabel, f"label_{suffix}")
-        label.setText(spec.label)
-        label.setToolTip(spec.tooltip)
-        for prefix in ("slider", "spin", "combo"):
-            widget = root.findChild(QWidget, f"{prefix}_{suffix}")
-            if widget is not None:
-                widget.setToolTip(spec.tooltip)
-        spin = root.findChild(QDoubleSpinBox, f"spin_{suffix}")
-        if spin is not None:
-            spin.setDecimals(spec.decimals)  # first: the range is rounded to the decimals
-            spin.setRange(*spec.spin_range)
-            spin.setSingleStep(spec.step)
-            spin.setSuffix(spec.unit)
+        if spec.kind == "toggle":
+            check = _child(root, QCheckBox, f"check_{spec.object_suffix}")
+            check.setText(spec.label)
+            check.setToolTip(spec.tooltip)
+            continue
+        _show_spec(root, spec)
+    shown = {spec.path.rpartition(".")[0] for spec in specs}
     for channel, title in CHANNELS:
-        _child(root, QGroupBox, f"group_{channel}").setTitle(title)
+        if channel in shown:
+            _child(root, QGroupBox, f"group_{channel}").setTitle(title)
+    for channel, title in LIVING_CHANNELS:
+        if channel not in shown:
+            continue
+        page = _child(root, QWidget, f"tab_{channel.replace('.', '__')}")
+        tabs = page.parentWidget()
+        while tabs is not None and not isinstance(tabs, QTabWidget):
+            tabs = tabs.parentWidget()
+        if tabs is None:
+            raise LookupError(f"tab_{channel}: not a page of a QTabWidget")
+        tabs.setTabText(tabs.indexOf(page), title)
+
+
+def _show_spec(root: QWidget, spec: FieldSpec) -> None:
+    suffix = spec.object_suffix
+    label = _child(root, QLabel, f"label_{suffix}")
+    label.setText(spec.label)
+    label.setToolTip(spec.tooltip)
+    for prefix in ("slider", "spin", "combo"):
+        widget = root.findChild(QWidget, f"{prefix}_{suffix}")
+        if widget is not None:
+            widget.setToolTip(spec.tooltip)
+    spin = root.findChild(QDoubleSpinBox, f"spin_{suffix}")
+    if spin is not None:
+        spin.setDecimals(spec.decimals)  # first: the range is rounded to the decimals
+        spin.setRange(*spec.spin_range)
+        spin.setSingleStep(spec.step)
+        spin.setSuffix(spec.unit)
 
 
 class ParamsPanel(QWidget):
@@ -107,8 +148,17 @@ class ParamsPanel(QWidget):
 
         show_field_specs(self.form)
         self.bindings: dict[str, FieldBinding] = bind_fields(self.form, document)
+        self.toggles: dict[str, ToggleBinding] = bind_toggles(self.form, document)
         for binding in self.bindings.values():
             binding.rejected.connect(self.rejected)
+        for toggle in self.toggles.values():
+            toggle.rejected.connect(self.rejected)
+        #: Each toggle's dependent widgets, greyed out while it is off.
+        self._dependents: dict[str, list[QWidget]] = {path: [] for path in self.toggles}
+        for spec in FIELDS:
+            if spec.enabled_by:
+                self._dependents[spec.enabled_by].extend(field_widgets(self.form, spec))
+        self._show_enabled()
         self.combo_preset = _child(self.form, QComboBox, "combo_preset")
         self.slider_wind_strength = _child(self.form, QSlider, "slider_wind_strength")
         self.spin_wind_strength = _child(self.form, QSpinBox, "spin_wind_strength")
@@ -184,9 +234,19 @@ class ParamsPanel(QWidget):
             finally:
                 self._scaling = False
 
-    def _on_params_changed(self, _field: str) -> None:
+    def _on_params_changed(self, field: str) -> None:
+        if field in self._dependents or field == ALL_FIELDS:
+            self._show_enabled()
         if not self._scaling and self._wind_percent != 100:
             self._reset_wind_strength()
+
+    # -- greyed-out fields -------------------------------------------------------------------
+    def _show_enabled(self) -> None:
+        """Enable each toggle's dependent widgets exactly while the toggle is on."""
+        for path, widgets in self._dependents.items():
+            on = bool(get_field(self._document.params, path))
+            for widget in widgets:
+                widget.setEnabled(on)
 
     def _reset_wind_strength(self) -> None:
         self._wind_percent = 100

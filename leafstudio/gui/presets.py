@@ -1,4 +1,11 @@
-"""Wind presets: built-in (calm, breeze, gusty, storm) and the user's own, kept in QSettings.
+"""Wind presets: built-in (calm, breeze, gusty, windy, storm) and the user's own, in QSettings.
+
+A built-in preset is a weather of :data:`~leafstudio.motion.weather.WEATHER_PRESETS` (its
+wind, gusts and the blade's bend, fold and flutter amplitudes) on the default leaf, with the
+paper's channels made rougher (smaller H) and faster the stronger the wind. The paper's
+amplitudes W and D stay the default's: the wind's speed already scales the fluctuations
+(``a(q) = q^p``), so scaling W and D as well would count the wind twice. ``"breeze"``, the
+reference wind, is ``MotionParams()`` exactly.
 
 A user preset is stored as the JSON text of ``motion_to_dict(params, channel_keys="field")``
 (:mod:`leafstudio.motion.codec`): the form :meth:`MotionParams.as_dict` has always given, so
@@ -9,16 +16,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from typing import Any
 
 from PySide6.QtCore import QSettings
 
 from leafstudio.motion import MotionParams, motion_from_dict, motion_to_dict
+from leafstudio.motion.weather import WEATHER_PRESETS, WeatherPreset, apply_preset
 from leafstudio.noise import NoiseChannel
 
 __all__ = [
     "BUILTIN_PRESETS",
+    "PRESET_CHANNEL_CHANGES",
     "delete_user_preset",
     "params_from_dict",
     "params_to_dict",
@@ -29,15 +37,25 @@ __all__ = [
 _SETTINGS_GROUP = "presets"
 
 
-def _preset(strength: float, hurst_shift: float, tempo: float) -> MotionParams:
-    """The default breeze with amplitudes x `strength`, H + `hurst_shift`, periods / `tempo`."""
+#: Each built-in preset's change to the paper's channels: (H shift, tempo).
+PRESET_CHANNEL_CHANGES: dict[str, tuple[float, float]] = {
+    "calm": (0.1, 0.7),
+    "breeze": (0.0, 1.0),
+    "gusty": (-0.2, 1.5),
+    "windy": (-0.3, 2.0),
+    "storm": (-0.35, 2.5),
+}
+
+
+def _preset(weather: WeatherPreset, hurst_shift: float, tempo: float) -> MotionParams:
+    """The default leaf in `weather`: its wind and blade amplitudes, H + shift, periods / tempo.
+
+    The paper's amplitudes W and D and the blade's channels stay the default's.
+    """
     base = MotionParams()
     changes: dict[str, Any] = {
-        "max_angle_x_rad": min(math.pi / 2, base.max_angle_x_rad * strength),
-        "max_angle_y_rad": min(math.pi / 2, base.max_angle_y_rad * strength),
-        "max_roll_rad": min(math.pi / 2, base.max_roll_rad * strength),
-        "max_shift_x_cm": base.max_shift_x_cm * strength,
-        "max_shift_y_cm": base.max_shift_y_cm * strength,
+        "wind": weather.wind,
+        "deform": apply_preset(weather, base.deform),
     }
     for name in ("channel_x", "channel_y", "channel_roll"):
         channel: NoiseChannel = getattr(base, name)
@@ -49,12 +67,10 @@ def _preset(strength: float, hurst_shift: float, tempo: float) -> MotionParams:
     return base.with_changes(**changes)
 
 
-#: The built-in presets, by name: larger amplitudes, rougher (smaller H) and faster winds.
+#: The built-in presets, calmest first: stronger, gustier winds, rougher and faster channels.
 BUILTIN_PRESETS: dict[str, MotionParams] = {
-    "calm": _preset(0.35, 0.1, 0.7),
-    "breeze": MotionParams(),
-    "gusty": _preset(2.0, -0.2, 1.5),
-    "storm": _preset(4.0, -0.35, 2.5),
+    name: _preset(WEATHER_PRESETS[name], *changes)
+    for name, changes in PRESET_CHANNEL_CHANGES.items()
 }
 
 

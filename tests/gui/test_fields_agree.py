@@ -3,7 +3,9 @@
 ``ui/params_panel.ui`` holds the layout and the object names; the panel gives each field's
 widgets its FieldSpec's label, range, step, decimals, unit and tooltip. These tests check the
 widgets of a real window show exactly the FieldSpec values, and that the .ui repeats none of
-them (except the seed boxes' tooltips, which must then be equal).
+them (except the seed boxes' tooltips, which must then be equal). The living blade's and the
+wind's fields (``deform.*``, ``wind.*``) are checked like the paper's; a toggle is a check box
+showing the label itself.
 """
 
 from __future__ import annotations
@@ -13,9 +15,25 @@ import xml.etree.ElementTree as ET
 from typing import Any
 
 import pytest
-from PySide6.QtWidgets import QComboBox, QDoubleSpinBox, QGroupBox, QLabel, QSlider, QWidget
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QGroupBox,
+    QLabel,
+    QSlider,
+    QTabWidget,
+    QWidget,
+)
 
-from leafstudio.gui.fields import CHANNELS, FIELDS, METHOD_CHOICES, SLIDER_STEPS, FieldSpec
+from leafstudio.gui.fields import (
+    CHANNELS,
+    FIELDS,
+    LIVING_CHANNELS,
+    METHOD_CHOICES,
+    SLIDER_STEPS,
+    FieldSpec,
+)
 from leafstudio.gui.spinboxes import SEED_MAXIMUM, SeedSpinBox
 from leafstudio.motion.params import MAX_ANGLE_RAD, MAX_HELIX_COUPLING, MAX_SHIFT_CM
 from leafstudio.noise.channel import MAX_PERIOD_S, MAX_PHASE_S, MIN_PERIOD_S
@@ -42,6 +60,11 @@ def _problems(form: QWidget, spec: FieldSpec) -> list[str]:
         if shown != wanted:
             out.append(f"{what}: shows {shown!r}, FieldSpec says {wanted!r}")
 
+    if spec.kind == "toggle":
+        box = _widget(form, QCheckBox, f"check_{suffix}")
+        check(f"check_{suffix} text", box.text(), spec.label)
+        check(f"check_{suffix} toolTip", box.toolTip(), spec.tooltip)
+        return out
     label = _widget(form, QLabel, f"label_{suffix}")
     check(f"label_{suffix} text", label.text(), spec.label)
     check(f"label_{suffix} toolTip", label.toolTip(), spec.tooltip)
@@ -75,6 +98,10 @@ def test_every_widget_shows_its_field_spec(window: Any) -> None:
     assert not problems, "\n".join(problems)
     for channel, title in CHANNELS:
         assert _widget(form, QGroupBox, f"group_{channel}").title() == title
+    tabs = _widget(form, QTabWidget, "tabs_deform_channels")
+    for channel, title in LIVING_CHANNELS:
+        page = _widget(form, QWidget, f"tab_{channel.replace('.', '__')}")
+        assert tabs.tabText(tabs.indexOf(page)) == title
 
 
 def test_the_spin_boxes_hold_every_value_the_model_can() -> None:
@@ -100,8 +127,8 @@ def test_the_ui_file_repeats_no_field_spec_value() -> None:
     repeated: list[str] = []
     for spec in FIELDS:
         suffix = spec.object_suffix
-        assert f"label_{suffix}" in widgets, suffix
-        for prefix in ("label", "slider", "spin", "combo"):
+        assert f"{'check' if spec.kind == 'toggle' else 'label'}_{suffix}" in widgets, suffix
+        for prefix in ("label", "slider", "spin", "combo", "check"):
             widget = widgets.get(f"{prefix}_{suffix}")
             if widget is None:
                 continue
@@ -117,4 +144,8 @@ def test_the_ui_file_repeats_no_field_spec_value() -> None:
     for channel, _ in CHANNELS:
         if widgets[f"group_{channel}"].find("property[@name='title']") is not None:
             repeated.append(f"group_{channel}.title")
+    for channel, _ in LIVING_CHANNELS:
+        page = widgets[f"tab_{channel.replace('.', '__')}"]
+        if page.find("attribute[@name='title']") is not None:
+            repeated.append(f"tab_{channel}.title")
     assert not repeated, f"set from fields.py, not the .ui: {repeated}"
