@@ -9,10 +9,12 @@ is given) and reported through :attr:`Exports.runner`'s signals.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from PySide6.QtCore import QObject
 from PySide6.QtWidgets import (
+    QCheckBox,
     QDialog,
     QDialogButtonBox,
     QDoubleSpinBox,
@@ -30,11 +32,14 @@ from leafstudio.gui.uifile import child, load_ui
 from leafstudio.gui.view3d import LeafView3D
 from leafstudio.gui.worker import TaskRunner
 from leafstudio.io import export_gltf
+from leafstudio.motion import loop_frame_times
+from leafstudio.render_cli import living_options
 
 __all__ = [
     "CLIP_SIZE",
     "EXPORT_MESSAGE_MS",
     "STILL_SIZE",
+    "ExportOptions",
     "Exports",
 ]
 
@@ -46,6 +51,25 @@ CLIP_SIZE = (1280, 720)
 EXPORT_MESSAGE_MS = 5000
 #: Supersampling factor of rendered exports.
 _SUPERSAMPLE = 4
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """What the export dialog asked for: pixels ``(width, height)``, length, rate, loop."""
+
+    size: tuple[int, int]
+    seconds: float
+    fps: float
+    loop: bool
+
+
+def _whole_frames(seconds: float, fps: float) -> bool:
+    """Whether ``seconds * fps`` is a whole number of frames (as a loop needs)."""
+    try:
+        loop_frame_times(seconds, fps)
+    except ValueError:
+        return False
+    return True
 
 
 class Exports(QObject):
@@ -84,9 +108,14 @@ class Exports(QObject):
         self.runner.failed.connect(self._on_failed)
 
     # -- exports -----------------------------------------------------------------------------
-    def export_to(self, path: Path, seconds: float = 10.0, fps: float = 30.0) -> bool:
+    def export_to(
+        self, path: Path, seconds: float = 10.0, fps: float = 30.0, loop: bool = False
+    ) -> bool:
         """Export the leaf with its motion baked as keyframes (binary glTF), here and now.
 
+        The file holds what the view shows: the blade's bending as morph targets and the
+        leaf's wind (:func:`~leafstudio.render_cli.living_options`, as ``leafstudio export``
+        does); with `loop`, a seamless loop of `seconds` (``seconds * fps`` whole frames).
         Returns False (after telling the user why, for a failed write) when nothing was
         written.
         """
@@ -94,7 +123,7 @@ class Exports(QObject):
         if model is None:
             return False
         try:
-            export_gltf(model, path, seconds=seconds, fps=fps)
+            export_gltf(model, path, **living_options(model, seconds=seconds, fps=fps, loop=loop))
         except (OSError, ValueError) as error:
             QMessageBox.warning(self._window, "LeafStudio", f"Could not export {path}:\n\n{error}")
             return False
@@ -122,38 +151,54 @@ class Exports(QObject):
         seconds: float = 10.0,
         fps: float = 30.0,
         size: tuple[int, int] = CLIP_SIZE,
+        loop: bool = False,
     ) -> bool:
         """Render `seconds` of the motion from t = 0 to an MP4 or GIF, in the worker.
 
-        Returns False when there is no leaf; the result arrives through :attr:`runner`.
+        As the view shows it (the blade bending, the leaf's wind); with `loop`, a seamless
+        loop of `seconds` (``seconds * fps`` whole frames). Returns False when there is no
+        leaf, or (with a message) when `loop` is asked of a length that is not whole frames;
+        the result arrives through :attr:`runner`.
         """
         model = self._document.compose()
         if model is None:
             return False
+        if loop and not _whole_frames(seconds, fps):
+            QMessageBox.warning(
+                self._window,
+                "LeafStudio",
+                f"Could not export {path}:\n\na loop of {seconds:g} s at {fps:g} fps is not a "
+                "whole number of frames",
+            )
+            return False
         camera = self._view3d.export_camera(size)
         self.runner.run(
-            str(path), clip_task, model, Path(path), seconds, fps, size, camera, _SUPERSAMPLE
+            str(path), clip_task, model, Path(path), seconds, fps, size, camera, _SUPERSAMPLE, loop
         )
         return True
 
     # -- dialogs -----------------------------------------------------------------------------
     def gltf_dialog(self) -> None:
-        """Ask for a ``.glb`` file and export to it."""
+        """Ask for a ``.glb`` file, the animation's length, frame rate and loop; export."""
         name, _ = QFileDialog.getSaveFileName(
             self._window, "Export glTF", "", "glTF binary (*.glb)"
         )
-        if name:
-            self.export_to(Path(name))
+        if not name:
+            return
+        options = self._options("Export glTF", kind="gltf")
+        if options is not None:
+            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".glb")
+            self.export_to(path, options.seconds, options.fps, options.loop)
 
     def still_dialog(self) -> None:
         """Ask for a PNG file and the image size, and render a still to it."""
         name, _ = QFileDialog.getSaveFileName(self._window, "Export still", "", "PNG image (*.png)")
         if not name:
             return
-        options = self._options("Export still", clip=False)
+        options = self._options("Export still", kind="still")
         if options is not None:
             path = Path(name) if Path(name).suffix else Path(name).with_suffix(".png")
-            self.export_still_to(path, options[:2])
+            self.export_still_to(path, options.size)
 
     def clip_dialog(self) -> None:
         """Ask for an MP4 or GIF file, the size, length and frame rate, and render a clip."""
@@ -162,37 +207,48 @@ class Exports(QObject):
         )
         if not name:
             return
-        options = self._options("Export video clip", clip=True)
+        options = self._options("Export video clip", kind="clip")
         if options is not None:
             path = Path(name)
             if path.suffix.lower() not in (".mp4", ".gif"):
                 path = path.with_suffix(".gif" if "gif" in chosen.lower() else ".mp4")
-            self.export_clip_to(path, options[2], options[3], options[:2])
+            self.export_clip_to(path, options.seconds, options.fps, options.size, options.loop)
 
-    def _options(self, title: str, clip: bool) -> tuple[int, int, float, float] | None:
-        """(width px, height px, seconds, fps) from ``ui/export_dialog.ui``; None if cancelled."""
+    def _options(self, title: str, kind: str) -> ExportOptions | None:
+        """What ``ui/export_dialog.ui`` says for a ``"still"``, ``"clip"`` or ``"gltf"``.
+
+        None if cancelled. A loop's length is rounded to whole frames (at least two).
+        """
         dialog = load_ui("export_dialog.ui", self._window)
         if not isinstance(dialog, QDialog):
             raise OSError("export_dialog.ui: the top-level widget must be a QDialog")
         dialog.setWindowTitle(title)
         spins = {n: child(dialog, QSpinBox, n) for n in ("spin_width", "spin_height")}
         floats = {n: child(dialog, QDoubleSpinBox, n) for n in ("spin_seconds", "spin_fps")}
-        if clip:
+        check_loop = child(dialog, QCheckBox, "check_loop")
+        hidden = {
+            "still": ("spin_seconds", "spin_fps", "label_seconds", "label_fps"),
+            "clip": (),
+            "gltf": ("spin_width", "spin_height", "label_width", "label_height"),
+        }[kind]
+        if kind == "still":
+            hidden += ("check_loop", "label_loop")
+        if kind == "clip":
             spins["spin_width"].setValue(CLIP_SIZE[0])
             spins["spin_height"].setValue(CLIP_SIZE[1])
-        else:
-            for name in ("spin_seconds", "spin_fps", "label_seconds", "label_fps"):
-                child(dialog, QWidget, name).hide()
+        for name in hidden:
+            child(dialog, QWidget, name).hide()
         buttons = child(dialog, QDialogButtonBox, "buttons")
         buttons.accepted.connect(dialog.accept)
         buttons.rejected.connect(dialog.reject)
         if dialog.exec() != QDialog.DialogCode.Accepted:
             return None
-        return (
-            spins["spin_width"].value(),
-            spins["spin_height"].value(),
-            floats["spin_seconds"].value(),
-            floats["spin_fps"].value(),
+        seconds, fps = floats["spin_seconds"].value(), floats["spin_fps"].value()
+        loop = kind != "still" and check_loop.isChecked()
+        if loop:
+            seconds = max(2, round(seconds * fps)) / fps
+        return ExportOptions(
+            (spins["spin_width"].value(), spins["spin_height"].value()), seconds, fps, loop
         )
 
     # -- worker -> window --------------------------------------------------------------------

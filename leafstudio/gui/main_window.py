@@ -479,9 +479,11 @@ class MainWindow(QMainWindow):
         return True
 
     # -- exports (see leafstudio.gui.exports) -------------------------------------------------
-    def export_to(self, path: Path, seconds: float = 10.0, fps: float = 30.0) -> bool:
-        """Export the leaf with its motion baked as keyframes (binary glTF)."""
-        return self.exports.export_to(path, seconds, fps)
+    def export_to(
+        self, path: Path, seconds: float = 10.0, fps: float = 30.0, loop: bool = False
+    ) -> bool:
+        """Export the leaf as the view shows it, its motion baked as keyframes (binary glTF)."""
+        return self.exports.export_to(path, seconds, fps, loop)
 
     def export_still_to(self, path: Path, size: tuple[int, int] = STILL_SIZE) -> bool:
         """Render the view as it is now to a PNG, in the worker (see :attr:`exporter`)."""
@@ -493,9 +495,10 @@ class MainWindow(QMainWindow):
         seconds: float = 10.0,
         fps: float = 30.0,
         size: tuple[int, int] = CLIP_SIZE,
+        loop: bool = False,
     ) -> bool:
         """Render `seconds` of the motion to an MP4 or GIF, in the worker (see :attr:`exporter`)."""
-        return self.exports.export_clip_to(path, seconds, fps, size)
+        return self.exports.export_clip_to(path, seconds, fps, size, loop)
 
     def maybe_discard(self) -> bool:
         """Ask before unsaved changes are lost; True when it is fine to go on."""

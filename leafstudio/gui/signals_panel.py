@@ -33,6 +33,7 @@ __all__ = [
     "SAMPLE_HZ",
     "SERIES",
     "SPECTRUM_MS",
+    "SPECTRUM_TITLE",
     "WINDOW_S",
     "WIND_SERIES",
     "SignalHistory",
@@ -44,6 +45,8 @@ __all__ = [
 SAMPLE_HZ = 50.0
 #: Seconds shown by the scrolling plots.
 WINDOW_S = 10.0
+#: The spectrum plot's title, followed by each channel's fitted slope and 2H + 1.
+SPECTRUM_TITLE = "Spectrum (Welch, last 60 s), fitted β (2H+1): "
 #: Milliseconds between spectrum updates.
 SPECTRUM_MS = 500
 #: Shortest time between two refills of the history while parameters change, milliseconds.
@@ -178,9 +181,7 @@ class SignalsPanel(QWidget):
 
         self.noise_plot = self.graphics.addPlot(row=0, col=0, title="Noise N(t)")
         self.pose_plot = self.graphics.addPlot(row=1, col=0, title="Pose x, y, R (°)")
-        self.spectrum_plot = self.graphics.addPlot(
-            row=0, col=1, title="Spectrum (Welch, last 60 s)"
-        )
+        self.spectrum_plot = self.graphics.addPlot(row=0, col=1, title=SPECTRUM_TITLE)
         # (Beside the pose, under the spectrum: a third row would squeeze every plot.)
         self.wind_plot = self.graphics.addPlot(
             row=1, col=1, title="Wind strength v / v_ref (v_ref = 3 m/s)"
@@ -194,14 +195,19 @@ class SignalsPanel(QWidget):
         self.noise_plot.setYRange(-1.0, 1.0, padding=0.05)
         # Short plots: a few labelled ticks only, so the labels never run into each other.
         self.noise_plot.getAxis("left").setTicks([[(-1.0, "-1"), (0.0, "0"), (1.0, "1")], []])
+        strengths = [(v, f"{v:g}") for v in (0.0, 1.0, 2.0, 4.0, 8.0, 16.0)]
+        self.wind_plot.getAxis("left").setTicks([strengths, []])
         self.pose_plot.setLabel("bottom", "time before now", units="s")
         self.spectrum_plot.setLogMode(x=True, y=True)
-        self.spectrum_plot.setLabel("bottom", "f", units="Hz")
-        # Decades only on the log frequency axis (pyqtgraph labels every minor tick at width).
-        decades = [(math.log10(f), f"{f:g}") for f in (0.001, 0.01, 0.1, 1.0, 10.0, 100.0)]
+        # Decades only on the log frequency axis (pyqtgraph labels every minor tick at width),
+        # with the unit in the labels: no axis title to take the short plot's height.
+        decades = [(math.log10(f), f"{f:g} Hz") for f in (0.001, 0.01, 0.1, 1.0, 10.0, 100.0)]
         self.spectrum_plot.getAxis("bottom").setTicks([decades, []])
-        # Bottom left: the spectra fall from the top left, so the corner is free.
-        self.spectrum_legend = self.spectrum_plot.addLegend(offset=(5, -5), brush=(0, 0, 0, 170))
+        # Every fourth decade on the log power axis: a short plot has room for two or three.
+        powers = [(float(k), f"1e{k}") for k in range(-16, 5, 4)]
+        self.spectrum_plot.getAxis("left").setTicks([powers, []])
+        # No legend on the spectra (three rows of it hid the curves on a short plot): the
+        # colours are the noise plot's, and the fitted slopes are in the title.
         self.legends = {
             "noise": self.noise_plot.addLegend(offset=(-5, 1), brush=(0, 0, 0, 150), colCount=3),
             "pose": self.pose_plot.addLegend(offset=(-5, 1), brush=(0, 0, 0, 150), colCount=3),
@@ -216,8 +222,8 @@ class SignalsPanel(QWidget):
         self.curves[WIND_SERIES] = self.wind_plot.plot(pen=pg.mkPen("#756bb1", width=1))
         self.spectrum_curves: list[pg.PlotDataItem] = []
         self.fitted_slopes: list[float] = [math.nan] * 3
-        for i, name in enumerate(SERIES[:3]):
-            curve = self.spectrum_plot.plot(pen=pg.mkPen(_COLOURS[i], width=1.5), name=name)
+        for i in range(3):
+            curve = self.spectrum_plot.plot(pen=pg.mkPen(_COLOURS[i], width=1.5))
             self.spectrum_curves.append(curve)
 
         self._spectrum_timer = QTimer(self)
@@ -265,9 +271,10 @@ class SignalsPanel(QWidget):
         self.wind_plot.setYRange(0.0, top, padding=0.05)
 
     def update_spectra(self) -> None:
-        """Welch spectra of Nx, Ny, NR over the history, with the fitted slope in the legend."""
+        """Welch spectra of Nx, Ny, NR over the history, with the fitted slopes in the title."""
         _times, data = self.history.ordered()
         params = self.history.params
+        fits: list[str] = []
         for i, channel_name in enumerate(_CHANNELS):
             hurst = getattr(params, channel_name).hurst
             signal = data[i]
@@ -283,6 +290,5 @@ class SignalsPanel(QWidget):
             else:
                 self.spectrum_curves[i].setData([], [])
             self.fitted_slopes[i] = slope
-            label = self.spectrum_legend.getLabel(self.spectrum_curves[i])
-            if label is not None:
-                label.setText(f"{SERIES[i]}: fit β = {slope:.2f}, 2H+1 = {2 * hurst + 1:.2f}")
+            fits.append(f"{SERIES[i]} {slope:.2f} ({2 * hurst + 1:.2f})")
+        self.spectrum_plot.setTitle(SPECTRUM_TITLE + ", ".join(fits), size="9pt")

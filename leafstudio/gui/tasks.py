@@ -216,11 +216,25 @@ def still_task(
     camera: Any,
     samples: int,
 ) -> Path:
-    """Render the leaf at `t_s` seen by `camera` to a PNG file (own EGL context)."""
+    """Render the leaf at `t_s` seen by `camera` to a PNG file (own EGL context).
+
+    The blade bends and the leaf moves in its wind as the view shows it (the model's own
+    ``deform`` and ``wind``, :func:`~leafstudio.render_cli.living_options`).
+    """
     from leafstudio.render.offscreen import render_still, write_png
+    from leafstudio.render_cli import living_options
 
     report(0.1, "Rendering still…")
-    image = render_still(model, t_s, size, samples=samples, camera=camera)
+    living = living_options(model, seconds=1.0, fps=1.0, loop=False)
+    image = render_still(
+        model,
+        t_s,
+        size,
+        samples=samples,
+        camera=camera,
+        deform=living["deform"],
+        wind=living["wind"],
+    )
     report(0.9, "Writing PNG…")
     return write_png(image, path)
 
@@ -234,12 +248,31 @@ def clip_task(
     size: tuple[int, int],
     camera: Any,
     samples: int,
+    loop: bool = False,
 ) -> Path:
-    """Render `seconds` of the motion to an MP4 or GIF file, reporting each frame."""
+    """Render `seconds` of the motion to an MP4 or GIF file, reporting each frame.
+
+    As the view shows it (the model's own ``deform`` and ``wind``); with `loop`, a seamless
+    loop of `seconds` (``seconds * fps`` whole frames).
+    """
     from leafstudio.render.offscreen import render_clip
+    from leafstudio.render_cli import living_options
 
     def frames(done: int, total: int) -> None:
         report(done / total, f"Rendering frame {done} of {total}")
 
-    render_clip(model, seconds, fps, size, path, samples=samples, camera=camera, progress=frames)
+    living = living_options(model, seconds=seconds, fps=fps, loop=loop)
+    render_clip(
+        model,
+        seconds,
+        fps,
+        size,
+        path,
+        samples=samples,
+        camera=camera,
+        progress=frames,
+        deform=living["deform"],
+        wind=living["wind"],
+        loop_s=living["loop_s"],
+    )
     return Path(path)
