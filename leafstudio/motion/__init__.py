@@ -5,7 +5,9 @@
 eq. (9)-(13) and the leaf's rigid transform at any times, for one leaf or many;
 :func:`wind_pose` does so in a wind with gusts, and :func:`motion_pose` gives one leaf's pose
 and deformation weights (:func:`deform_weights`) in its own wind, looped if asked
-(:func:`loop_frame_times`). :func:`motion_to_dict` and :func:`motion_from_dict`
+(:func:`loop_frame_times`). :func:`plant_poses` poses a plant's many leaves in one
+:class:`CoherentWind` (shared gusts that travel across it, plus each leaf's own noise).
+:func:`motion_to_dict` and :func:`motion_from_dict`
 (:mod:`leafstudio.motion.codec`) are the one plain-data form of the parameters, for files
 and presets; :data:`WEATHER_PRESETS` are the winds from calm to storm.
 
@@ -13,6 +15,7 @@ Pure numpy: no Qt, GL or OpenCV import (checked by import-linter).
 """
 
 from leafstudio.motion.codec import MotionDictError, motion_from_dict, motion_to_dict
+from leafstudio.motion.coherent import CoherentWind, plant_poses
 from leafstudio.motion.deform_params import DeformParams, DeformWeights, deform_weights
 from leafstudio.motion.living import motion_pose, wind_pose
 from leafstudio.motion.loop import loop_frame_times
@@ -24,6 +27,7 @@ from leafstudio.motion.wind import REFERENCE_SPEED_M_S, WindParams, WindResponse
 __all__ = [
     "REFERENCE_SPEED_M_S",
     "WEATHER_PRESETS",
+    "CoherentWind",
     "DeformParams",
     "DeformWeights",
     "LeafPose",
@@ -39,6 +43,7 @@ __all__ = [
     "motion_from_dict",
     "motion_pose",
     "motion_to_dict",
+    "plant_poses",
     "pose_transform",
     "scatter_leaf_phases",
     "wind_pose",

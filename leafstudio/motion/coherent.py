@@ -1,0 +1,343 @@
+"""One coherent wind for every leaf of a plant: shared gusts that travel, plus each leaf's own.
+
+A plant's leaves (issue 17) do not move independently: a gust crosses the plant, reaching the
+leeward leaves later, and on top of it each leaf flutters on its own. :func:`plant_poses`
+evaluates the paper's eq. (9)-(13) for M leaves at T times, in plant coordinates
+(centimetres, +Z up; :mod:`leafstudio.geometry.phyllotaxis`), with this model:
+
+- **Direction.** The wind blows horizontally along ``w = (cos psi, sin psi, 0)``, psi the
+  ``MotionParams.wind.azimuth_rad``.
+- **Travel.** A wind feature crosses the plant at :attr:`CoherentWind.front_speed_m_s` v.
+  Leaf i, attached at ``p_i``, lies ``d_i = 0.01 p_i . w`` metres downwind of the plant's
+  origin and meets the shared wind ``d_i / v`` seconds after the origin does: it reads
+  every shared signal (the three channels and the gusts of
+  :func:`~leafstudio.motion.wind.wind_response`) at its wind time
+  ``tau_i(t) = t + lead_s - d_i / v``. Cross-wind and vertical offsets change nothing.
+  `lead_s` (:attr:`CoherentWind.lead_s`) is how long the wind has blown past the origin
+  at t = 0, so leaves up to ``v lead_s`` metres downwind have a wind time >= 0 from the start.
+- **Own noise.** Each channel's value is mixed, in the channel's Gaussian core G (unit
+  variance, :meth:`~leafstudio.noise.NoiseChannel.gaussian`), from the shared G and the
+  leaf's own, then squashed as the channel squashes (``N = G / sqrt(K**2 + G**2)``)::
+
+      G_i(t) = sqrt(1 - s**2) G_shared(tau_i(t)) + s G_own(t + o_i)
+
+  with s = :attr:`CoherentWind.own_share`. Shared and own G are independent unit-variance
+  Gaussian signals, so ``G_i`` is again a unit-variance Gaussian and ``N_i`` has exactly one
+  channel's distribution (bounded in (-1, 1), W and D of eq. 9-13 still true maxima) for
+  every s; mixing the bounded N instead would keep the variance but neither the
+  distribution nor the bound. The correlation of two leaves' G is
+  ``(1 - s**2) rho_G(d_ij / v)`` plus the own signals' (small) part.
+- **Own signals, cheaply.** Giving 10,000 leaves their own NoiseChannel each would draw and
+  keep 10,000 x 3 sets of segments. Instead each shared channel has one *own* twin
+  (:func:`own_channel`: its H, period and generator, a seed derived from its own), and leaf
+  i's own G is ``(G_twin(t + o_i1) + G_twin(t + o_i2)) / sqrt(2)``, two reads at offsets
+  hashed from ``seeds[i]`` and the channel (:func:`own_offsets_s`), in windows
+  :data:`OWN_WINDOW_PERIODS` periods wide and two periods apart: samples two periods apart
+  read disjoint segments, so the two reads are independent and the sum has unit variance
+  (the way :func:`~leafstudio.motion.scatter_leaf_phases` spreads a tree over one channel).
+  Two leaves' own signals correlate by the mean of the twin's autocorrelation at their two
+  offset differences: near 0 for most pairs, up to about 0.5 for the few pairs whose
+  offsets nearly meet once. A frame reads :data:`OWN_SPREAD_PERIODS` periods of each twin
+  (about 3.5 MB of segments per channel at a 5 s period), however many leaves.
+
+So ``x_i = Wx a(q_i) Nx_i + lean``, ``y_i = Wy a(q_i) Ny_i - lean``, ``Sx_i = Dx a Nx_i``,
+``Sy_i = Dy a Ny_i``, ``R_i = WR a NR_i + a_helix x_i`` (eq. 9-13 in the wind, as
+:func:`~leafstudio.motion.wind_pose`), with the wind's strength q_i read at ``tau_i(t)``. A leaf
+at the origin with ``own_share = 0`` is exactly ``wind_pose(params, params.wind, t + lead_s)``
+(``leaf_pose(params, t)`` with ``lead_s = 0`` and the default wind).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from leafstudio._checks import check_finite
+from leafstudio.motion.params import MotionParams
+from leafstudio.motion.pose import FloatArray, LeafPose, pose_transform
+from leafstudio.motion.wind import MAX_SPEED_M_S, WindParams, wind_response
+from leafstudio.noise import NoiseChannel
+from leafstudio.noise.channel import SQUASH
+
+__all__ = [
+    "MAX_LEAD_S",
+    "OWN_SPREAD_PERIODS",
+    "OWN_WINDOW_PERIODS",
+    "CoherentWind",
+    "front_delays_s",
+    "own_channel",
+    "own_offsets_s",
+    "plant_poses",
+]
+
+#: Each of a leaf's two reads of an own twin lies in a window this many periods wide.
+OWN_WINDOW_PERIODS = 7.0
+#: Periods between the two windows: samples two periods apart read disjoint segments.
+_OWN_GAP_PERIODS = 2.0
+#: Reads of the own twin per leaf and channel, averaged (sqrt-weighted) into its own noise.
+_OWN_READS = 2
+#: The own twin's signal a frame reads spans this many periods past the frame's time.
+OWN_SPREAD_PERIODS = _OWN_READS * OWN_WINDOW_PERIODS + (_OWN_READS - 1) * _OWN_GAP_PERIODS
+#: Largest lead accepted, in seconds (an hour, as a channel's phase).
+MAX_LEAD_S = 3600.0
+_MASK64 = (1 << 64) - 1
+#: Salts that make the three channels' own offsets (and the own twins' seeds) differ.
+_SALTS = (0x243F6A8885A308D3, 0x13198A2E03707344, 0xA4093822299F31D0)
+_OWN_SEED_SALT = 0x082EFA98EC4E6C89
+
+
+@dataclass(frozen=True)
+class CoherentWind:
+    """How one wind moves a whole plant (the module docstring has the model).
+
+    Parameters
+    ----------
+    front_speed_m_s : float
+        v: how fast a wind feature travels across the plant, in m/s (0 < v <= 60). A leaf
+        d metres downwind meets it d / v seconds later.
+    own_share : float
+        s in [0, 1]: the weight of each leaf's own noise, ``G = sqrt(1 - s**2) shared + s own``;
+        0 moves every leaf with the shared wind only, 1 with its own noise only.
+    lead_s : float
+        How long the shared wind has blown past the plant's origin at t = 0, in [0, 3600] s:
+        leaves up to ``front_speed_m_s * lead_s`` metres downwind can be posed from t = 0.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, for a value that is not a finite number in its range.
+    """
+
+    front_speed_m_s: float = 3.0
+    own_share: float = 0.35
+    lead_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        ranges = {
+            "front_speed_m_s": (0.0, MAX_SPEED_M_S),
+            "own_share": (0.0, 1.0),
+            "lead_s": (0.0, MAX_LEAD_S),
+        }
+        for name, (low, high) in ranges.items():
+            value = check_finite(getattr(self, name), name)
+            if not low <= value <= high:
+                raise ValueError(f"{name}: must be in [{low:g}, {high:g}], got {value!r}")
+            object.__setattr__(self, name, value)
+        if self.front_speed_m_s <= 0.0:
+            raise ValueError(f"front_speed_m_s: must be > 0, got {self.front_speed_m_s!r}")
+
+
+def _splitmix64(values: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """SplitMix64's finaliser on an array (wrapping uint64 arithmetic): a strong 64-bit hash."""
+    z = values + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    result: NDArray[np.uint64] = z ^ (z >> np.uint64(31))
+    return result
+
+
+def own_channel(channel: NoiseChannel, index: int) -> NoiseChannel:
+    """The own-noise twin of `channel` (index 0, 1, 2 for x, y, roll): a derived seed.
+
+    Same H, period, phase and generator, so its statistics are the channel's; its seed is a
+    hash of the channel's seed and `index`, so it is independent of every shared channel.
+    """
+    key = np.array([channel.seed ^ _SALTS[index] ^ _OWN_SEED_SALT], dtype=np.uint64)
+    return replace(channel, seed=int(_splitmix64(key)[0]) >> 1)
+
+
+def own_offsets_s(seeds: ArrayLike, index: int, period_s: float) -> FloatArray:
+    """Each leaf's two offsets into the own twin of channel `index`, seconds, shape (M, 2).
+
+    Read j lies in ``[j (W + 2), j (W + 2) + W)`` periods, W = :data:`OWN_WINDOW_PERIODS`:
+    the two reads are always at least two periods apart, so they read disjoint segments and
+    are independent. A hash of the leaf's seed, the channel and the read, so the same seed
+    reads the same own noise in every process, and the three channels of one leaf read
+    unrelated stretches.
+    """
+    base = _splitmix64(np.asarray(seeds, dtype=np.uint64).reshape(-1) ^ np.uint64(_SALTS[index]))
+    keys = _splitmix64(base[:, None] + np.arange(_OWN_READS, dtype=np.uint64)[None, :])
+    unit = (keys >> np.uint64(11)).astype(np.float64) * 2.0**-53
+    window = np.arange(_OWN_READS, dtype=np.float64) * (OWN_WINDOW_PERIODS + _OWN_GAP_PERIODS)
+    offsets: FloatArray = (window[None, :] + unit * OWN_WINDOW_PERIODS) * period_s
+    return offsets
+
+
+def front_delays_s(wind: WindParams, attach_cm: ArrayLike, coherent: CoherentWind) -> FloatArray:
+    """``d_i / v``: how many seconds after the origin each leaf meets the shared wind.
+
+    ``d_i = 0.01 attach_i . (cos psi, sin psi, 0)`` metres (psi = ``wind.azimuth_rad``);
+    negative upwind of the origin.
+    """
+    attach = np.asarray(attach_cm, dtype=np.float64)
+    direction = np.array([math.cos(wind.azimuth_rad), math.sin(wind.azimuth_rad), 0.0])
+    distance_m = 0.01 * (attach @ direction)
+    delays: FloatArray = distance_m / coherent.front_speed_m_s
+    return delays
+
+
+def _checked_seeds(seeds: ArrayLike, m: int) -> NDArray[np.int64]:
+    """`seeds` as M int64 in [0, 2**63), or ValueError naming ``seeds``."""
+    seed_array = np.asarray(seeds)
+    if seed_array.shape != (m,) or (m and seed_array.dtype.kind not in "iu"):
+        raise ValueError(
+            f"seeds: must be {m} integers (one per leaf), got {seed_array.dtype} "
+            f"of shape {seed_array.shape}"
+        )
+    if m and (int(seed_array.min()) < 0 or int(seed_array.max()) >= 2**63):
+        raise ValueError("seeds: must be in [0, 2**63)")
+    return seed_array.astype(np.int64)
+
+
+def _checked_times(t_s: ArrayLike) -> FloatArray:
+    """`t_s` as a (T,) array of finite times >= 0 (a scalar is one time), or ValueError."""
+    times = np.asarray(t_s, dtype=np.float64)
+    times = times.reshape(1) if times.ndim == 0 else times
+    if times.ndim != 1 or not np.all(np.isfinite(times)) or (times.size and times.min() < 0):
+        raise ValueError(f"t_s: must be finite times >= 0 of shape (T,), got shape {times.shape}")
+    return times
+
+
+def _checked_array(values: ArrayLike, name: str, shape: tuple[int, ...]) -> FloatArray:
+    """`values` as a finite float array of `shape` (-1: any length), or ValueError naming it."""
+    array = np.asarray(values, dtype=np.float64)
+    fits = array.ndim == len(shape) and all(
+        w in (-1, n) for w, n in zip(shape, array.shape, strict=True)
+    )
+    if not fits or not np.all(np.isfinite(array)):
+        wanted = ", ".join("M" if w == -1 else str(w) for w in shape)
+        raise ValueError(f"{name}: must be a finite ({wanted}) array, got shape {array.shape}")
+    return array
+
+
+def _wind_times(times: FloatArray, delays: FloatArray, coherent: CoherentWind) -> FloatArray:
+    """``tau_i(t) = t + lead_s - d_i / v``, shape (T, M); ValueError where one is negative."""
+    tau: FloatArray = (times[:, None] + coherent.lead_s) - delays[None, :]
+    if tau.size and tau.min() < 0.0:
+        worst = int(np.argmax(delays))
+        need = float(delays[worst]) - coherent.lead_s
+        raise ValueError(
+            f"t_s: leaf {worst} meets the wind {float(delays[worst]):g} s after the origin, "
+            f"more than lead_s ({coherent.lead_s:g} s): ask for times >= {need:g} s or "
+            f"raise CoherentWind.lead_s"
+        )
+    return tau
+
+
+def _mixed_noise(
+    channel: NoiseChannel,
+    index: int,
+    tau: FloatArray,
+    times: FloatArray,
+    seeds: NDArray[np.int64],
+    own_share: float,
+) -> FloatArray:
+    """One channel's N for every leaf: shared at its wind time, own at its offset (T, M)."""
+    if own_share == 0.0:
+        g = channel.gaussian(tau)  # exactly the shared channel: no own noise drawn
+    else:
+        offsets = own_offsets_s(seeds, index, channel.period_s)
+        reads = own_channel(channel, index).gaussian(times[:, None, None] + offsets[None, :, :])
+        g = reads.sum(axis=2) / math.sqrt(_OWN_READS)  # independent reads: unit variance
+        if own_share < 1.0:
+            shared = channel.gaussian(tau)
+            g = math.sqrt(1.0 - own_share * own_share) * shared + own_share * g
+    noise: FloatArray = g / np.sqrt(SQUASH * SQUASH + g * g)
+    return noise
+
+
+def plant_poses(
+    params: MotionParams,
+    attach_cm: ArrayLike,
+    seeds: ArrayLike,
+    t_s: ArrayLike,
+    coherent: CoherentWind | None = None,
+    *,
+    frames: ArrayLike | None = None,
+) -> LeafPose:
+    """Every leaf's eq. (9)-(13) pose in one coherent wind, at every time (module docstring).
+
+    Parameters
+    ----------
+    params : MotionParams
+        W, D, a and the three channels (the shared wind's), and ``params.wind``: its
+        direction (``azimuth_rad``, horizontal in plant coordinates), mean speed and gusts.
+    attach_cm : array_like, shape (M, 3)
+        Each leaf's petiole base in plant centimetres (``LeafPlacements.attach_cm``).
+    seeds : array_like of int, shape (M,)
+        Each leaf's seed (0 <= seed < 2**63), which picks its own noise.
+    t_s : array_like, shape (T,)
+        Times in seconds, >= 0.
+    coherent : CoherentWind, optional
+        The front speed, the own share and the lead (``CoherentWind()`` if omitted).
+    frames : array_like, shape (M, 3, 3), keyword-only, optional
+        The leaves' frames in the plant (``LeafPlacements.frames``). With them, each leaf
+        leans along the wind's direction as seen in its own frame: swing ``delta w_x`` and
+        flap ``-delta w_y``, ``(w_x, w_y, w_z) = frames_i^T w``, so wind along a petiole
+        leans it nowhere. Without them every leaf leans as a lone leaf does in
+        :func:`~leafstudio.motion.wind_pose` (psi read in the leaf's own X-Y plane); identity
+        frames give the same.
+
+    Returns
+    -------
+    LeafPose
+        Arrays of shape (T, M) (transforms (T, M, 4, 4)), time first: the angles and shifts
+        of eq. (9)-(13) and the channel values N that made them.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: a wrong shape, a non-finite value, a negative time or seed, or a
+        leaf so far downwind that its wind time ``t + lead_s - d / v`` is negative.
+
+    Examples
+    --------
+    >>> attach = np.array([[0.0, 0.0, 10.0], [50.0, 0.0, 10.0]])
+    >>> pose = plant_poses(MotionParams(), attach, np.array([1, 2]), np.arange(3) / 30)
+    >>> pose.angle_x_rad.shape, pose.transform.shape
+    ((3, 2), (3, 2, 4, 4))
+    """
+    coherent = CoherentWind() if coherent is None else coherent
+    if not isinstance(params, MotionParams):
+        raise ValueError(f"params: must be a MotionParams, got {params!r}")
+    if not isinstance(coherent, CoherentWind):
+        raise ValueError(f"coherent: must be a CoherentWind, got {coherent!r}")
+    attach = _checked_array(attach_cm, "attach_cm", (-1, 3))
+    m = attach.shape[0]
+    seed_array = _checked_seeds(seeds, m)
+    times = _checked_times(t_s)
+    frame_array = None if frames is None else _checked_array(frames, "frames", (m, 3, 3))
+    tau = _wind_times(times, front_delays_s(params.wind, attach, coherent), coherent)
+    s = coherent.own_share
+    channels = (params.channel_x, params.channel_y, params.channel_roll)
+    nx, ny, nr = (
+        _mixed_noise(channel, i, tau, times, seed_array, s) for i, channel in enumerate(channels)
+    )
+    response = wind_response(params.wind, tau)
+    a = response.scale
+    if frame_array is None:
+        lean_x, lean_y = response.lean_x_rad, response.lean_y_rad
+    else:
+        psi = params.wind.azimuth_rad
+        seen = np.einsum("mji,j->mi", frame_array, [math.cos(psi), math.sin(psi), 0.0])
+        lean_x = response.lean_rad * seen[None, :, 0]
+        lean_y = -response.lean_rad * seen[None, :, 1]
+    x = params.max_angle_x_rad * nx * a + lean_x  # eq. (9), scaled and leaning
+    y = params.max_angle_y_rad * ny * a + lean_y  # eq. (10)
+    shift_x = params.max_shift_x_cm * nx * a  # eq. (11)
+    shift_y = params.max_shift_y_cm * ny * a  # eq. (12)
+    roll = params.max_roll_rad * nr * a + params.helix_coupling * x  # eq. (13)
+    return LeafPose(
+        angle_x_rad=x,
+        angle_y_rad=y,
+        roll_rad=roll,
+        shift_x_cm=shift_x,
+        shift_y_cm=shift_y,
+        noise_x=nx,
+        noise_y=ny,
+        noise_roll=nr,
+        transform=pose_transform(x, y, roll, shift_x, shift_y),
+    )
