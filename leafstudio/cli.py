@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
@@ -176,11 +177,13 @@ def _add_digitize_parser(commands: argparse._SubParsersAction[argparse.ArgumentP
 def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     export = commands.add_parser(
         "export",
-        help="export a leaf model as binary glTF 2.0 with its wind motion baked in",
+        help="export a leaf model or a plant as binary glTF 2.0 with its wind motion baked in",
         description="Write LEAF.json as a .glb: the textured blade, the petiole, and the "
-        "motion of eq. (9)-(13) as a keyframed animation, for Blender, three.js or a game engine.",
+        "motion of eq. (9)-(13) as a keyframed animation, for Blender, three.js or a game engine. "
+        "A plant file (docs/plant.md) gives its stem and every leaf in its coherent wind, each "
+        "leaf rigid (no blade bending) and without --loop.",
     )
-    export.add_argument("model", metavar="LEAF.json", help="a leaf model file")
+    export.add_argument("model", metavar="LEAF.json", help="a leaf model file or a plant file")
     export.add_argument("-o", "--out", required=True, metavar="LEAF.glb", help="the .glb to write")
     export.add_argument(
         "--seconds", type=float, default=10.0, help="animation length, at most 3600 (default 10)"
@@ -290,12 +293,35 @@ def _run_digitize(args: argparse.Namespace) -> int:
 def _run_export(args: argparse.Namespace) -> int:
     from leafstudio.io import export_gltf, load_leaf
     from leafstudio.io.gltf import MAX_KEYFRAMES
+    from leafstudio.io.gltf_plant import is_plant_file
     from leafstudio.render_cli import check_seconds_fps, living_options
 
     check_seconds_fps(args.seconds, args.fps, MAX_KEYFRAMES, endpoint=True)
+    if is_plant_file(args.model):
+        return _run_export_plant(args)
     model = load_leaf(args.model)
     options = living_options(model, seconds=args.seconds, fps=args.fps, loop=args.loop)
     export_gltf(model, args.out, **options)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _run_export_plant(args: argparse.Namespace) -> int:
+    """``export PLANT.json``: the plant's leaves, stem and coherent wind as one ``.glb``."""
+    from leafstudio.io import LeafModelError, export_plant_gltf, load_plant
+
+    if args.loop:
+        raise ValueError(
+            f"--loop: {args.model} is a plant, and a plant's coherent wind cannot loop yet; "
+            "export it without --loop"
+        )
+    plant = load_plant(args.model)
+    try:
+        export_plant_gltf(plant, args.model, args.out, seconds=args.seconds, fps=args.fps)
+    except LeafModelError:
+        raise  # names the plant file and the leaf file already
+    except ValueError as error:  # the wind or the keyframes: say which plant
+        raise ValueError(f"{Path(args.model).name}: {error}") from error
     print(f"wrote {args.out}")
     return 0
 

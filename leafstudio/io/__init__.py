@@ -4,6 +4,7 @@ Imports no Qt, GL or OpenCV (checked by import-linter).
 """
 
 from leafstudio.io.gltf import export_gltf
+from leafstudio.io.gltf_plant import export_plant_gltf
 from leafstudio.io.leaf_json import FORMAT, VERSION, LeafModelError, load_leaf, save_leaf
 from leafstudio.io.plant_json import load_plant, load_plant_leaves, save_plant
 
@@ -12,6 +13,7 @@ __all__ = [
     "VERSION",
     "LeafModelError",
     "export_gltf",
+    "export_plant_gltf",
     "load_leaf",
     "load_plant",
     "load_plant_leaves",
