@@ -6,6 +6,10 @@
 * :mod:`~leafstudio.render.camera`: :class:`OrbitCamera`, pure numpy, shared with the GUI.
 * the geometry as drawn (blade skirt, capped and tapered petiole tube) is pure numpy in
   :mod:`leafstudio.geometry.drawn`, shared with the glTF export.
+* :mod:`~leafstudio.render.plant_renderer`: :class:`PlantRenderer`, a whole plant's leaves
+  (:class:`PlantLeaves`) drawn with one instanced call per leaf model, the same shading,
+  ground and shadow (rigid poses); the coarse meshes and per-leaf matrices are pure numpy in
+  :mod:`~leafstudio.render.plant_instances`.
 * :mod:`~leafstudio.render.offscreen`: stills (PNG) and clips (MP4, GIF) through a headless
   EGL context: :func:`render_still`, :func:`render_clip`.
 
@@ -17,16 +21,20 @@ loaded by name
 
 from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
 from leafstudio.render.offscreen import OffscreenRenderer, render_clip, render_still
+from leafstudio.render.plant_renderer import PlantLeaves, PlantRenderer, plant_camera
 from leafstudio.render.renderer import LeafRenderer, RenderSettings, Scene
 
 __all__ = [
     "LeafRenderer",
     "OffscreenRenderer",
     "OrbitCamera",
+    "PlantLeaves",
+    "PlantRenderer",
     "RenderSettings",
     "Scene",
     "bounding_sphere",
     "motion_envelope_cm",
+    "plant_camera",
     "render_clip",
     "render_still",
 ]
