@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,6 +150,12 @@ def own_channel(channel: NoiseChannel, index: int) -> NoiseChannel:
     return replace(channel, seed=int(_splitmix64(key)[0]) >> 1)
 
 
+@lru_cache(maxsize=64)
+def _own_twin(channel: NoiseChannel, index: int) -> NoiseChannel:
+    """:func:`own_channel`, kept (a channel hashes by its settings): no hash per frame."""
+    return own_channel(channel, index)
+
+
 def own_offsets_s(seeds: ArrayLike, index: int, period_s: float) -> FloatArray:
     """Each leaf's two offsets into the own twin of channel `index`, seconds, shape (M, 2).
 
@@ -227,6 +234,62 @@ def _wind_times(times: FloatArray, delays: FloatArray, coherent: CoherentWind) -
     return tau
 
 
+@dataclass(frozen=True)
+class _OwnPlan:
+    """How one channel's own twin is read for a plant's leaves, kept between frames.
+
+    `offsets_s` holds every leaf's two offsets (:func:`own_offsets_s`) sorted, so that a
+    frame reads the twin's segments in memory order (the reads are the same, only their
+    order differs: each value is bitwise what an unsorted read gives); `first` and `second`
+    say where a leaf's two reads landed in that order.
+    """
+
+    offsets_s: FloatArray
+    first: NDArray[np.intp]
+    second: NDArray[np.intp]
+
+
+#: Own-read plans of the plants posed lately: (seeds, {(index, period): plan}), newest last.
+_OWN_PLANS: list[tuple[NDArray[np.int64], dict[tuple[int, float], _OwnPlan]]] = []
+#: Plants (seed arrays) whose plans are kept.
+_OWN_PLAN_PLANTS = 4
+
+
+def _own_plan(seeds: NDArray[np.int64], index: int, period_s: float) -> _OwnPlan:
+    """The (cached) :class:`_OwnPlan` of `seeds` for channel `index` of period `period_s`."""
+    plans = None
+    for held_seeds, held in _OWN_PLANS:
+        if held_seeds.shape == seeds.shape and np.array_equal(held_seeds, seeds):
+            plans = held
+            break
+    if plans is None:
+        plans = {}
+        _OWN_PLANS.append((seeds.copy(), plans))
+        del _OWN_PLANS[:-_OWN_PLAN_PLANTS]
+    plan = plans.get((index, period_s))
+    if plan is None:
+        flat = own_offsets_s(seeds, index, period_s).reshape(-1)
+        order = np.argsort(flat, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        pairs = rank.reshape(-1, _OWN_READS)
+        plan = _OwnPlan(flat[order], pairs[:, 0].copy(), pairs[:, 1].copy())
+        plans[(index, period_s)] = plan
+    return plan
+
+
+def _own_gaussian(
+    channel: NoiseChannel, index: int, times: FloatArray, seeds: NDArray[np.int64]
+) -> FloatArray:
+    """Every leaf's own G: its two reads of the own twin, summed and scaled (T, M)."""
+    plan = _own_plan(seeds, index, channel.period_s)
+    reads = _own_twin(channel, index).gaussian(times[:, None] + plan.offsets_s[None, :])
+    g: FloatArray = reads[:, plan.first]
+    g += reads[:, plan.second]
+    g /= math.sqrt(_OWN_READS)  # independent reads: unit variance
+    return g
+
+
 def _mixed_noise(
     channel: NoiseChannel,
     index: int,
@@ -239,13 +302,16 @@ def _mixed_noise(
     if own_share == 0.0:
         g = channel.gaussian(tau)  # exactly the shared channel: no own noise drawn
     else:
-        offsets = own_offsets_s(seeds, index, channel.period_s)
-        reads = own_channel(channel, index).gaussian(times[:, None, None] + offsets[None, :, :])
-        g = reads.sum(axis=2) / math.sqrt(_OWN_READS)  # independent reads: unit variance
+        g = _own_gaussian(channel, index, times, seeds)
         if own_share < 1.0:
+            g *= own_share
             shared = channel.gaussian(tau)
-            g = math.sqrt(1.0 - own_share * own_share) * shared + own_share * g
-    noise: FloatArray = g / np.sqrt(SQUASH * SQUASH + g * g)
+            shared *= math.sqrt(1.0 - own_share * own_share)
+            g += shared
+    denominator = g * g
+    denominator += SQUASH * SQUASH
+    np.sqrt(denominator, out=denominator)
+    noise: FloatArray = np.divide(g, denominator, out=denominator)
     return noise
 
 
@@ -316,7 +382,8 @@ def plant_poses(
     nx, ny, nr = (
         _mixed_noise(channel, i, tau, times, seed_array, s) for i, channel in enumerate(channels)
     )
-    response = wind_response(params.wind, tau)
+    # Without gusts the response is the same at every wind time: compute it once, broadcast.
+    response = wind_response(params.wind, tau if params.wind.gusts else tau[:1, :1])
     a = response.scale
     if frame_array is None:
         lean_x, lean_y = response.lean_x_rad, response.lean_y_rad

@@ -260,19 +260,41 @@ def _boxcar_half_width(levels: int) -> int:
     return (1 << levels) // (2 * SEGMENT_PERIODS)
 
 
+def _segments_read(offset_k: NDArray[np.int64], k_first: int) -> NDArray[np.float64]:
+    """The sorted distinct segments that hop indices ``k = k_first + offset_k`` read.
+
+    Each k reads k and k - 1: this is ``np.unique(np.concatenate([k, k - 1]))`` without the
+    sort (`offset_k` is >= 1 and spans few segments, so a mask of them is marked instead).
+    """
+    marks = np.zeros(int(offset_k.max()) + 1, dtype=bool)
+    marks[offset_k] = True  # each k
+    marks[:-1] |= marks[1:]  # and each k - 1
+    needed = np.flatnonzero(marks).astype(np.float64)
+    needed += k_first
+    return needed
+
+
 # Taylor coefficients of sin(x) / x in powers of x**2, through x**14: on [0, pi/2] the error of
 # sin is below 7e-12, so sin**2 + cos**2 = 1 to 1e-11.
 _SIN_COEFFICIENTS = tuple((-1.0) ** j / math.factorial(2 * j + 1) for j in range(7, -1, -1))
 
 
-def _quarter_sine(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``sin(pi r / 2)`` for r in [0, 1] with only + and * (bitwise reproducible anywhere)."""
+def _quarter_sine(
+    r: NDArray[np.float64], out: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
+    """``sin(pi r / 2)`` for r in [0, 1] with only + and * (bitwise reproducible anywhere).
+
+    With `out` (an array of r's shape), the result is written there; `r` is kept either way.
+    """
     x = r * (math.pi / 2.0)
     x2 = x * x
-    acc = np.full_like(x, _SIN_COEFFICIENTS[0])
-    for c in _SIN_COEFFICIENTS[1:]:
-        acc = acc * x2 + c
-    return acc * x
+    acc = np.multiply(x2, _SIN_COEFFICIENTS[0], out=out)
+    acc += _SIN_COEFFICIENTS[1]
+    for c in _SIN_COEFFICIENTS[2:]:
+        acc *= x2
+        acc += c
+    acc *= x
+    return acc
 
 
 def _quarter_sine_scalar(r: float) -> float:
@@ -435,51 +457,80 @@ class NoiseChannel:
         if isinstance(t, float | int) and not isinstance(t, bool):
             return np.float64(self._gaussian_scalar(float(t)))
         times = np.asarray(t, dtype=np.float64)
-        if not np.all(np.isfinite(times)):
-            raise ValueError("t: must be finite")
-        if times.size and times.min() < 0.0:
-            raise ValueError(f"t: must be >= 0, got {times.min()!r}")
         flat = times.reshape(-1)
-        v = (flat + self.phase_s) / self.period_s
+        if not flat.size:
+            return np.empty_like(times)
+        low, high = float(flat.min()), float(flat.max())  # NaN and inf reach one of them
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise ValueError("t: must be finite")
+        if low < 0.0:
+            raise ValueError(f"t: must be >= 0, got {times.min()!r}")
+        v = flat + self.phase_s
+        v /= self.period_s
         k = np.floor(v)
-        if flat.size and k.max() - k.min() < _RUN_SEGMENTS:
-            return self._gaussian_run(v, k).reshape(times.shape)
+        # floor((t + phase) / period) rises with t: the extreme k are those of the extreme t.
+        k_low = math.floor((low + self.phase_s) / self.period_s)
+        k_high = math.floor((high + self.phase_s) / self.period_s)
+        if k_high - k_low < _RUN_SEGMENTS:
+            return self._gaussian_run(v, k, (k_low, k_high)).reshape(times.shape)
         out = np.empty_like(flat)
-        if flat.size:
-            # Work through the times in runs that touch a bounded set of segments, so the
-            # table of segments gathered from stays small whatever span of t is asked for.
-            order = np.argsort(k, kind="stable")
-            bounds = np.flatnonzero(np.diff(k[order] // _RUN_SEGMENTS)) + 1
-            for chunk in np.split(order, bounds):
-                out[chunk] = self._gaussian_run(v[chunk], k[chunk])
+        # Work through the times in runs that touch a bounded set of segments, so the table
+        # of segments gathered from stays small whatever span of t is asked for.
+        order = np.argsort(k, kind="stable")
+        bounds = np.flatnonzero(np.diff(k[order] // _RUN_SEGMENTS)) + 1
+        for chunk in np.split(order, bounds):
+            out[chunk] = self._gaussian_run(v[chunk], k[chunk])
         return out.reshape(times.shape)
 
-    def _gaussian_run(self, v: NDArray[np.float64], k: NDArray[np.float64]) -> NDArray[np.float64]:
-        """G at hop coordinates `v` (integer parts `k`) that span few segments."""
-        k_first = int(k.min()) - 1
-        k_last = int(k.max())
-        points_per_period = 2.0 * _boxcar_half_width(self.levels)
-        r = v - k  # position within the period, in [0, 1)
-        needed = np.unique(np.concatenate([k, k - 1]))
-        if needed.size * _SPARSE_RATIO < k_last - k_first + 1:
+    def _gaussian_run(
+        self,
+        v: NDArray[np.float64],
+        k: NDArray[np.float64],
+        k_range: tuple[int, int] | None = None,
+    ) -> NDArray[np.float64]:
+        """G at hop coordinates `v` (integer parts `k`) that span few segments.
+
+        `k_range` is (min, max) of `k` where the caller knows it. The rising and the falling
+        segment are read in one pass over twice the points, in place where it can be: the
+        same operations per point as :meth:`_gaussian_scalar`, so bitwise the same result.
+        """
+        k_low, k_high = (int(k.min()), int(k.max())) if k_range is None else k_range
+        k_first, k_last = k_low - 1, k_high
+        n = v.size
+        # Rows (rising, falling): the falling segment, k - 1, is the entry before k.
+        rows = np.empty(2 * n, dtype=np.int64)
+        offset_k = (k - k_first).astype(np.int64)  # exact: small integers
+        # Every k reads k and k - 1: at least two segments, so a span of up to twice the
+        # sparse ratio is never sparse.
+        span = k_last - k_first + 1
+        needed = _segments_read(offset_k, k_first) if span > 2 * _SPARSE_RATIO else None
+        if needed is not None and needed.size * _SPARSE_RATIO < span:
             # Sparse times (a sample a minute of a 5 s period): draw only the segments they
             # read, not every one between them.
             segments = [self.segment(int(j)) for j in needed]
             flat_table = np.concatenate([values for values, _ in segments])
             width = segments[0][0].shape[0]
             starts = np.array([start for _, start in segments])
-            row = np.searchsorted(needed, k)
-            before = row - 1  # k - 1 is the entry before k in `needed`
+            rows[:n] = np.searchsorted(needed, k)
         else:
             table_first, flat_table, starts, width = self._table(k_first, k_last)
-            row = (k - table_first).astype(np.int64)
-            before = row - 1
-        loss = self.interpolation_loss
-        rising = _interpolate(flat_table, row * width, starts[row] + r * points_per_period, loss)
-        falling = _interpolate(
-            flat_table, before * width, starts[before] + (r + 1.0) * points_per_period, loss
-        )
-        return _quarter_sine(r) * rising + _quarter_sine(1.0 - r) * falling
+            np.add(offset_k, k_first - table_first, out=rows[:n])
+        np.subtract(rows[:n], 1, out=rows[n:])
+        # Positions within the period, in [0, 1): r, and r + 1 for the falling segment.
+        r2 = np.empty(2 * n, dtype=np.float64)
+        np.subtract(v, k, out=r2[:n])
+        np.add(r2[:n], 1.0, out=r2[n:])
+        position = starts.take(rows)
+        scaled = np.multiply(r2, 2.0 * _boxcar_half_width(self.levels))  # grid points
+        position += scaled
+        rows *= width
+        both = _interpolate(flat_table, rows, position, self.interpolation_loss)
+        # Weights sin(pi r / 2) and sin(pi (1 - r) / 2).
+        np.subtract(1.0, r2[:n], out=r2[n:])
+        both *= _quarter_sine(r2, scaled)
+        result: NDArray[np.float64] = both[:n]
+        result += both[n:]
+        return result
 
     def _gaussian_scalar(self, t: float) -> float:
         """G at one time, in plain float arithmetic (a frame's cost: a few microseconds).
@@ -553,12 +604,24 @@ def _interpolate(
 
     The straight line between neighbouring grid values, divided by its standard deviation
     ``sqrt(1 - 2 f (1 - f) loss)`` (``loss`` from :func:`interpolation_loss`), so a sample
-    between grid points has the variance of one on them.
+    between grid points has the variance of one on them. Works in place: `offset` and
+    `position` are overwritten.
     """
     index = position.astype(np.int64)  # positions are >= 0: truncation is floor
-    fraction = position - index
-    left = flat_table[offset + index]
-    right = flat_table[offset + index + 1]
-    line = left + fraction * (right - left)
-    result: NDArray[np.float64] = line / np.sqrt(1.0 - 2.0 * fraction * (1.0 - fraction) * loss)
-    return result
+    fraction = position
+    fraction -= index
+    offset += index
+    left = flat_table.take(offset)
+    offset += 1
+    line = flat_table.take(offset)
+    line -= left
+    line *= fraction
+    line += left
+    spread = np.subtract(1.0, fraction, out=left)
+    fraction *= 2.0
+    fraction *= spread
+    fraction *= loss
+    np.subtract(1.0, fraction, out=fraction)
+    np.sqrt(fraction, out=fraction)
+    line /= fraction
+    return line

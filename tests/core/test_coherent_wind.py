@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import leafstudio.motion.coherent as coherent_module
 from leafstudio.motion import (
     CoherentWind,
     MotionParams,
@@ -15,7 +16,8 @@ from leafstudio.motion import (
     plant_poses,
     wind_pose,
 )
-from leafstudio.motion.coherent import front_delays_s, own_offsets_s
+from leafstudio.motion.coherent import front_delays_s, own_channel, own_offsets_s
+from leafstudio.motion.wind import wind_response
 from leafstudio.noise import NoiseChannel
 from leafstudio.noise.channel import SQUASH
 
@@ -239,3 +241,64 @@ def test_bad_inputs_name_the_argument(
     coherent = CoherentWind(lead_s=1.0)  # 50 m downwind needs 16.7 s of lead at 3 m/s
     with pytest.raises(ValueError, match=f"^{field}:"):
         plant_poses(MotionParams(), attach, seeds, t_s, coherent)
+
+
+def _unsorted_own_gaussian(
+    channel: NoiseChannel, index: int, t_s: np.ndarray, seeds: np.ndarray
+) -> np.ndarray:
+    """The own G as the module docstring writes it: both reads per leaf, in leaf order."""
+    offsets = own_offsets_s(seeds, index, channel.period_s)
+    reads = own_channel(channel, index).gaussian(t_s[:, None, None] + offsets[None, :, :])
+    return reads.sum(axis=2) / math.sqrt(2.0)
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_sorted_cached_own_reads_are_bitwise_the_plain_ones(index: int) -> None:
+    """The kept, memory-ordered own-read plan changes no bit of any leaf's own G."""
+    params = MotionParams()
+    channel = (params.channel_x, params.channel_y, params.channel_roll)[index]
+    seeds = np.random.default_rng(index).integers(0, 2**63, 2_000)
+    t_s = np.array([0.0, 1.7, 33.3])
+    coherent_module._OWN_PLANS.clear()
+    fresh = coherent_module._own_gaussian(channel, index, t_s, seeds)  # plan made now
+    kept = coherent_module._own_gaussian(channel, index, t_s, seeds)  # plan from the cache
+    expected = _unsorted_own_gaussian(channel, index, t_s, seeds)
+    assert fresh.view(np.uint64).tolist() == expected.view(np.uint64).tolist()
+    assert kept.view(np.uint64).tolist() == expected.view(np.uint64).tolist()
+
+
+def test_plant_poses_with_and_without_kept_plans_are_identical() -> None:
+    """A pose from a kept plan equals one from a fresh plan, bit for bit; the cache is keyed by
+    the seeds' values (a caller changing its array afterwards gets its new leaves)."""
+    attach = np.random.default_rng(3).uniform(-40.0, 40.0, (500, 3))
+    seeds = np.arange(500, dtype=np.int64) * 7919
+    t_s = np.array([0.5, 2.0])
+    coherent_module._OWN_PLANS.clear()
+    first = plant_poses(MotionParams(wind=GUSTY), attach, seeds, t_s)
+    again = plant_poses(MotionParams(wind=GUSTY), attach, seeds, t_s)
+    coherent_module._OWN_PLANS.clear()
+    fresh = plant_poses(MotionParams(wind=GUSTY), attach, seeds, t_s)
+    for name in FIELDS:
+        assert np.array_equal(getattr(first, name), getattr(again, name))
+        assert np.array_equal(getattr(first, name), getattr(fresh, name))
+    seeds[:250] += 1  # the caller reuses its array for other leaves
+    changed = plant_poses(MotionParams(wind=GUSTY), attach, seeds, t_s)
+    coherent_module._OWN_PLANS.clear()
+    changed_fresh = plant_poses(MotionParams(wind=GUSTY), attach, seeds, t_s)
+    assert np.array_equal(changed.noise_x, changed_fresh.noise_x)
+    assert not np.array_equal(changed.noise_x[:, :250], first.noise_x[:, :250])
+    assert len(coherent_module._OWN_PLANS) <= coherent_module._OWN_PLAN_PLANTS
+
+
+def test_calm_wind_response_is_computed_once_and_broadcast() -> None:
+    """Without gusts the pose is the one with every leaf's own wind response, exactly."""
+    params = MotionParams(wind=WindParams(speed_m_s=5.5, fluctuation_power=1.7, lean_rad=0.4))
+    attach = np.random.default_rng(4).uniform(-40.0, 40.0, (300, 3))
+    t_s = np.array([0.0, 0.25])
+    pose = plant_poses(params, attach, np.arange(300), t_s)
+    tau = (t_s[:, None] + CoherentWind().lead_s) - front_delays_s(
+        params.wind, attach, CoherentWind()
+    )[None, :]
+    a = wind_response(params.wind, tau).scale
+    lean = wind_response(params.wind, tau).lean_x_rad
+    assert np.array_equal(pose.angle_x_rad, params.max_angle_x_rad * pose.noise_x * a + lean)
