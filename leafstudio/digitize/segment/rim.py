@@ -104,7 +104,10 @@ def _drop_colour_bleed(
     deep = np.asarray(cv2.erode(tissue, disc), dtype=np.uint8)[pad:-pad, pad:-pad]
     # The band: tissue within R px of the outside (sparse), and of it the pixels leaf by
     # chroma alone (darkening at or under the weak cut, compared as the leaf rule does).
-    rows, cols = np.nonzero(cv2.subtract(crop.view(np.uint8), deep))
+    found = cv2.findNonZero(cv2.subtract(crop.view(np.uint8), deep))  # SIMD, unlike nonzero
+    if found is None:
+        return crop
+    cols, rows = (np.asarray(found, dtype=np.intp).reshape(-1, 2)).T
     chroma_only = planes.dark[rows, cols] <= np.uint8(np.clip(np.floor(cuts.dark_weak), 0, 255))
     # Tissue on the image border stays: where the border cuts a leaf is what says it is cut.
     for side, on_side in zip(
