@@ -23,6 +23,7 @@ uploads.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,16 +32,23 @@ from shapely.geometry import Polygon
 
 from leafstudio.geometry.drawn import SKIRT_TEXELS, petiole_geometry, petiole_uv
 from leafstudio.geometry.mesh import triangulate_lamina
+from leafstudio.geometry.phyllotaxis import Stem
 from leafstudio.model import LeafModel
 
 __all__ = [
     "PETIOLE_SLICES",
     "PETIOLE_STACKS",
     "PLANT_TO_RENDER",
+    "TRANSMIT_TINT",
     "InstanceBuilder",
+    "blade_light",
     "instance_matrices",
+    "leaf_sphere_cm",
+    "near_to_far",
     "plant_blade_mesh",
+    "plant_bounds",
     "plant_petiole_mesh",
+    "shadow_bounds",
 ]
 
 F32 = NDArray[np.float32]
@@ -56,6 +64,10 @@ PETIOLE_SLICES = 4
 PETIOLE_STACKS = 1
 #: Default outline tolerance as a fraction of the blade's longest extent.
 TOLERANCE_FRACTION = 0.01
+#: The tint of sunlight transmitted through a blade (``scene.vert``'s ``TRANSMIT_TINT``).
+TRANSMIT_TINT: F64 = np.array([1.05, 1.25, 0.45])
+#: The light factor's encoding exponent (``scene.vert``: ``pow(light, 1 / 2.2)``).
+_ENCODE = 1.0 / 2.2
 
 
 def _checked_placement(
@@ -202,6 +214,146 @@ def instance_matrices(
     out[:, :3, :] = builder.affine(poses)
     out[:, 3, 3] = 1.0
     return out
+
+
+def blade_light(
+    columns: F32,
+    sun_dir: ArrayLike,
+    sun_rgb: ArrayLike,
+    sky_rgb: ArrayLike,
+    bounce_rgb: ArrayLike,
+    translucency: float,
+    out: F32 | None = None,
+) -> F32:
+    """Each flat blade's encoded diffuse light, both sides, as ``scene.vert`` computes it.
+
+    The plant view's blade is flat (normal: the leaf frame's +Y) and rigid and the sun is
+    directional, so ``side_light()``'s terms (sun, sky/ground hemisphere, transmitted sun)
+    are one value per leaf: computed here once per instance instead of once per vertex.
+
+    Parameters
+    ----------
+    columns : ndarray, float32 (M, 4, 4)
+        The instance matrices (:meth:`InstanceBuilder.columns`, render frame); column 1 is
+        the posed blade normal (up to scale).
+    sun_dir : array_like (3,)
+        Unit vector towards the sun, render frame.
+    sun_rgb, sky_rgb, bounce_rgb : array_like (3,)
+        Linear radiances of the sun and the hemisphere's sky and ground halves.
+    translucency : float
+        Fraction of the sun transmitted through the blade.
+    out : ndarray, float32 (M, 6), optional
+        Written in place and returned.
+
+    Returns
+    -------
+    ndarray, float32 (M, 6)
+        ``[front rgb, back rgb]``, gamma-encoded (``light ** (1 / 2.2)``); front is the side
+        the normal points to.
+    """
+    m = int(columns.shape[0])
+    if out is None or out.shape != (m, 6) or out.dtype != np.float32:
+        out = np.empty((m, 6), dtype=np.float32)
+    normal = np.asarray(columns[:, 1, :3], dtype=np.float64)
+    normal = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+    sun = np.asarray(sun_dir, dtype=np.float64)
+    sun_c, sky, bounce = (np.asarray(c, dtype=np.float64) for c in (sun_rgb, sky_rgb, bounce_rgb))
+    ndl = (normal @ sun)[:, None]
+    up = 0.5 + 0.5 * normal[:, 1:2]
+    transmit = float(translucency) * TRANSMIT_TINT * sun_c
+    for side, sign in ((slice(0, 3), 1.0), (slice(3, 6), -1.0)):
+        hemi = bounce + (sky - bounce) * (0.5 + sign * (up - 0.5))
+        lit = np.maximum(sign * ndl, 0.0) * sun_c + np.maximum(-sign * ndl, 0.0) * transmit
+        out[:, side] = np.power(hemi + lit, _ENCODE)
+    return out
+
+
+def near_to_far(columns: F32, eye: ArrayLike) -> NDArray[np.intp]:
+    """The instances' order, nearest to `eye` first (by their origins, render frame).
+
+    Drawn in this order, the depth test rejects most hidden fragments before they are
+    shaded (``columns`` as :meth:`InstanceBuilder.columns` returns them).
+    """
+    d = np.asarray(columns[:, 3, :3], dtype=np.float32) - np.asarray(eye, dtype=np.float32)
+    return np.argsort(np.einsum("ij,ij->i", d, d), kind="stable")
+
+
+def shadow_bounds(
+    columns: F32, centre_cm: ArrayLike, radius_cm: float, sun_dir: ArrayLike, ground_y_cm: float
+) -> tuple[float, float, float, float]:
+    """``(x0, z0, x1, z1)``: the ground that the leaves' shadows along the sun can reach.
+
+    Each leaf is bounded by a sphere (`centre_cm`, `radius_cm`, leaf frame, scaled with the
+    instance); its shadow on the plane ``y = ground_y_cm`` (cast as
+    :meth:`~leafstudio.render.renderer.Scene.shadow_projection` casts it, ``sun_y`` at least
+    0.2) lies within ``radius / sun_y`` of the shadow of its centre.
+
+    Parameters
+    ----------
+    columns : ndarray, float32 (M, 4, 4)
+        The instance matrices (:meth:`InstanceBuilder.columns`, render frame), M >= 1.
+    """
+    cols = np.asarray(columns, dtype=np.float64)
+    c = np.asarray(centre_cm, dtype=np.float64)
+    points = np.einsum("mjk,j->mk", cols[:, :3, :3], c) + cols[:, 3, :3]
+    reach = float(radius_cm) * np.linalg.norm(cols[:, 0, :3], axis=1)
+    sun = np.asarray(sun_dir, dtype=np.float64)
+    sy = max(float(sun[1]), 0.2)
+    q = points - np.outer((points[:, 1] - float(ground_y_cm)) / sy, sun)
+    grow = reach / sy
+    lo_x, lo_z = float((q[:, 0] - grow).min()), float((q[:, 2] - grow).min())
+    return lo_x, lo_z, float((q[:, 0] + grow).max()), float((q[:, 2] + grow).max())
+
+
+def leaf_sphere_cm(model: LeafModel) -> tuple[F64, float]:
+    """A sphere ``(centre_cm, radius_cm)`` (leaf frame) around the outline and petiole."""
+    pts = np.asarray(model.outline_cm, dtype=np.float64)
+    if model.petiole.present:
+        pts = np.vstack([pts, model.petiole.centreline_cm])
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    return centre, float(np.linalg.norm(pts - centre, axis=1).max())
+
+
+def plant_bounds(
+    leaves: Sequence[tuple[LeafModel, ArrayLike, ArrayLike, ArrayLike]],
+    stem: Stem | None,
+    ground_y_cm: float | None,
+    gap: float,
+    motion_margin: float,
+) -> tuple[F64, float, float]:
+    """``(centre_cm, radius_cm, ground_y_cm)`` (render frame) of a plant's reach.
+
+    Parameters
+    ----------
+    leaves : sequence of (model, attach_cm, frames, scale)
+        Each model's placements (:class:`~leafstudio.render.plant_renderer.PlantLeaves`).
+    stem : Stem, optional
+    ground_y_cm : float, optional
+        Returned as given; None: just below the lowest reach (``0.02 gap`` radii).
+    gap : float
+        As ``RenderSettings.ground_gap``.
+    motion_margin : float
+        How far a leaf may move from rest, as a fraction of its size.
+    """
+    centres: list[F64] = []
+    radii: list[F64] = []
+    for model, attach_cm, frames, scale in leaves:
+        c, r = leaf_sphere_cm(model)
+        builder = InstanceBuilder.of(attach_cm, frames, scale, basis=PLANT_TO_RENDER)
+        centres.append(builder.linear @ c + builder.offset)
+        radii.append((1.0 + motion_margin) * r * np.abs(np.asarray(scale, np.float64)))
+    if stem is not None:
+        pts = stem.points_cm @ PLANT_TO_RENDER[:3, :3].T
+        centres.append(pts)
+        radii.append(np.full(len(pts), stem.radius_cm))
+    if not centres:
+        return np.zeros(3), 1.0, 0.0
+    c_all, r_all = np.vstack(centres), np.concatenate(radii)
+    lo, hi = (c_all - r_all[:, None]).min(axis=0), (c_all + r_all[:, None]).max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(float((np.linalg.norm(c_all - centre, axis=1) + r_all).max()), 1e-3)
+    ground = float(lo[1]) - 0.02 * gap * radius if ground_y_cm is None else float(ground_y_cm)
+    return centre, radius, ground
 
 
 def _upward(vertices: F64, triangles: I32) -> I32:

@@ -8,14 +8,19 @@ instance buffer of 4 x 4 matrices (``PLANT_TO_RENDER . T(attach) . scale F . pos
 built by :class:`~leafstudio.render.plant_instances.InstanceBuilder`, vectorised) and draws
 the blade and the petiole each with **one** instanced call.
 
-The shading is the leaf renderer's own: the programs are ``shaders/scene.vert`` with its
-``uniform mat4 u_model`` turned into a per-instance attribute (:func:`instanced_source`;
-nothing else of the shader changes) and ``shaders/leaf.frag`` / ``shaders/shadow.frag`` as
-they are: the textured, double-sided blade cut out of the scan's alpha (``discard`` below
-0.5, alpha-to-coverage with MSAA), sun plus sky hemisphere, the petiole tube. The ground and
-its soft shadow are the leaf renderer's too (``ScenePrograms.ground``, ``ShadowTextures``):
-all instances are drawn once more, instanced, into the ground-aligned silhouette texture,
-which is blurred on the CPU.
+The shading is the leaf renderer's: the petiole (and stem) use ``shaders/scene.vert`` with
+``u_model`` a per-instance attribute (:func:`instanced_source`) and ``leaf.frag``; the blade,
+flat and rigid here, uses ``shaders/plant.vert``, which takes ``scene.vert``'s diffuse terms
+per instance from the CPU (:func:`~leafstudio.render.plant_instances.blade_light`, the same
+values, computed once per leaf instead of once per vertex) and evaluates the highlight per
+vertex as ``scene.vert`` does, with ``leaf.frag`` (light inputs ``flat``). Instances are
+drawn nearest first, so the depth test rejects hidden fragments early. The ground is the
+leaf renderer's (``ScenePrograms.ground``): drawn once into a backdrop image (colour and
+depth) copied into the frame instead of a clear while camera, sun and settings stay, and
+only the shadow's receiver, over where the leaves' shadows can fall, is drawn each frame.
+The soft shadow: the blades (petioles are too thin to matter) drawn instanced into the
+ground-aligned silhouette texture, blurred on the GPU (``plant_blur.frag``: the CPU blur's
+exact result, without the read-back stall).
 
 Limits of this first version: the pose is rigid (eq. 9-13; no blade deformation), and the
 petiole moves with the blade's matrix (``u_rigid``: the paper's motion; the leaf view's bend
@@ -27,7 +32,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import moderngl
@@ -35,10 +39,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio.geometry.mesh import petiole_tube
-from leafstudio.geometry.phyllotaxis import LeafPlacements, Stem
+from leafstudio.geometry.phyllotaxis import Stem
 from leafstudio.model import LeafModel
 from leafstudio.render._scene_gl import (
-    GAMMA,
     GL_SAMPLE_ALPHA_TO_COVERAGE,
     GL_SAMPLE_ALPHA_TO_ONE,
     GROUND_SHADOW_TEXELS,
@@ -52,11 +55,26 @@ from leafstudio.render._scene_gl import (
     srgb_to_linear,
 )
 from leafstudio.render.camera import OrbitCamera
+from leafstudio.render.plant_gl import (
+    TRUNCATE_SIGMAS,
+    GpuBlur,
+    can_copy_into,
+    clear_frame,
+    rewrite_buffer,
+    set_light_uniforms,
+)
+from leafstudio.render.plant_groups import (
+    PLANT_TEXTURE_PX,
+    ModelGroup,
+    PlantLeaves,
+    flat_light_source,
+    instanced_source,
+    instanced_vao,
+)
 from leafstudio.render.plant_instances import (
     PLANT_TO_RENDER,
-    InstanceBuilder,
-    plant_blade_mesh,
-    plant_petiole_mesh,
+    plant_bounds,
+    shadow_bounds,
 )
 from leafstudio.render.renderer import RenderSettings, Scene
 from leafstudio.render.shaders import DefineValue, shader_source
@@ -66,135 +84,9 @@ __all__ = ["PLANT_TEXTURE_PX", "PlantLeaves", "PlantRenderer", "instanced_source
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
 
-#: Longest texture side uploaded for the plant view when ``settings.max_texture_px`` is 0.
-PLANT_TEXTURE_PX = 512
-#: The declaration :func:`instanced_source` turns into a per-instance attribute.
-_MODEL_UNIFORM = "uniform mat4 u_model;"
 #: How far a leaf may move from rest, as a fraction of its size, for the scene's bounds.
 _MOTION_MARGIN = 0.3
 _STEM_SLICES = 8
-
-
-def instanced_source(name: str, defines: dict[str, DefineValue] | None = None) -> str:
-    """`name`'s source (:func:`shader_source`) with ``u_model`` a per-instance ``mat4`` input.
-
-    Raises
-    ------
-    ValueError
-        If the shader does not declare ``uniform mat4 u_model;`` exactly once.
-    """
-    src = shader_source(name, defines)
-    if src.count(_MODEL_UNIFORM) != 1:
-        raise ValueError(f"shader {name!r}: expected one {_MODEL_UNIFORM!r} to instance")
-    return src.replace(_MODEL_UNIFORM, "in mat4 u_model;")
-
-
-@dataclass(frozen=True)
-class PlantLeaves:
-    """One leaf model and where its M instances sit (plant coordinates, +Z up, cm).
-
-    Attributes
-    ----------
-    model : LeafModel
-    attach_cm : ndarray, shape (M, 3)
-    frames : ndarray, shape (M, 3, 3)
-    scale : ndarray, shape (M,)
-        As :class:`~leafstudio.geometry.phyllotaxis.LeafPlacements`: model point p sits at
-        ``attach_cm + scale * frames @ p`` (before its pose).
-    """
-
-    model: LeafModel
-    attach_cm: F64
-    frames: F64
-    scale: F64
-
-    @classmethod
-    def of(cls, model: LeafModel, placements: LeafPlacements) -> PlantLeaves:
-        """Every leaf of `placements` wearing `model`."""
-        return cls(model, placements.attach_cm, placements.frames, placements.scale)
-
-    def __len__(self) -> int:
-        return int(np.shape(self.attach_cm)[0])
-
-
-class _Group:
-    """The GPU side of one model: meshes, texture, instance buffer and their VAOs."""
-
-    def __init__(self, renderer: PlantRenderer, leaves: PlantLeaves) -> None:
-        ctx, progs = renderer.ctx, renderer._programs
-        self.builder = InstanceBuilder.of(
-            leaves.attach_cm, leaves.frames, leaves.scale, basis=PLANT_TO_RENDER
-        )
-        self.count = len(self.builder)
-        self.objects: list[Any] = []
-        self.data = self.builder.columns()
-        self.instances = self._own(ctx.buffer(self.data.tobytes()))
-        model = leaves.model
-        cap = renderer.settings.max_texture_px or PLANT_TEXTURE_PX
-        self.texture = self._own(blade_texture(ctx, capped_texture(model.texture_rgba, cap)))
-        # One mip level per lookup (a leaf is small on screen): a software rasteriser pays
-        # for every texel fetched, and trilinear filtering fetches twice as many.
-        self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
-        v, n, uv, tris = plant_blade_mesh(model, renderer.tolerance_cm)
-        self.blade = self._mesh(ctx, np.hstack([v, n, uv]), tris, progs[:2], with_arc=False)
-        petiole = plant_petiole_mesh(model)
-        self.petiole: tuple[int, tuple[moderngl.VertexArray, ...]] | None = None
-        if petiole is not None:
-            pv, pn, puv, arc, pt = petiole
-            data = np.hstack([pv, pn, puv, arc[:, None]])
-            self.petiole = self._mesh(ctx, data, pt, progs[2:], with_arc=True)
-
-    def _own(self, obj: Any) -> Any:
-        self.objects.append(obj)
-        return obj
-
-    def _mesh(
-        self,
-        ctx: moderngl.Context,
-        data: F64,
-        triangles: NDArray[np.int32],
-        programs: Sequence[moderngl.Program],
-        *,
-        with_arc: bool,
-    ) -> tuple[int, tuple[moderngl.VertexArray, ...]]:
-        vbo = self._own(ctx.buffer(np.ascontiguousarray(data, np.float32).tobytes()))
-        ibo = self._own(ctx.buffer(np.ascontiguousarray(triangles, np.int32).tobytes()))
-        layout = [("in_position", 3), ("in_normal", 3), ("in_uv", 2)]
-        layout += [("in_arc", 1)] if with_arc else []
-        vaos = tuple(
-            self._own(_instanced_vao(ctx, prog, vbo, layout, self.instances, ibo))
-            for prog in programs
-        )
-        return int(triangles.size), vaos
-
-    def upload(self, poses: ArrayLike | None) -> None:
-        """Build this frame's instance matrices from `poses` and write them."""
-        self.builder.columns(poses, out=self.data)
-        self.instances.write(self.data.tobytes())
-
-    def release(self) -> None:
-        for obj in reversed(self.objects):
-            obj.release()
-        self.objects.clear()
-
-
-def _instanced_vao(
-    ctx: moderngl.Context,
-    program: moderngl.Program,
-    vbo: moderngl.Buffer,
-    layout: Sequence[tuple[str, int]],
-    instances: moderngl.Buffer,
-    ibo: moderngl.Buffer,
-) -> moderngl.VertexArray:
-    """A VAO of interleaved float32 vertices plus one ``mat4 u_model`` per instance."""
-    fmt: list[str] = []
-    names: list[str] = []
-    for name, width in layout:
-        present = isinstance(program.get(name, None), moderngl.Attribute)
-        fmt.append(f"{width}f" if present else f"{width}x4")
-        names += [name] if present else []
-    content = [(vbo, " ".join(fmt), *names), (instances, "16f/i", "u_model")]
-    return ctx.vertex_array(program, content, index_buffer=ibo, index_element_size=4)
 
 
 def plant_camera(scene: Scene, aspect: float, *, yaw_deg: float = -70.0) -> OrbitCamera:
@@ -242,7 +134,7 @@ class PlantRenderer:
         self.settings = settings if settings is not None else RenderSettings()
         self.tolerance_cm = tolerance_cm
         self._static: list[Any] = []
-        self._groups: list[_Group] = []
+        self._groups: list[ModelGroup] = []
         self._stem: list[Any] = []
         self._stem_draw: tuple[int, moderngl.VertexArray, moderngl.Texture] | None = None
         self._scene: Scene | None = None
@@ -250,21 +142,20 @@ class PlantRenderer:
         self._shadow_key: tuple[Any, ...] | None = None
         self._pose_version = 0
         self._region = (0.0, 0.0, 1.0, 1.0)
-        defines: list[dict[str, DefineValue]] = [
-            {},
-            {"SHADOW": None, "ALPHA_TEST": None},
-            {"PETIOLE": None},
-            {"SHADOW": None, "PETIOLE": None},
-        ]
-        frags = ("leaf.frag", "shadow.frag", "leaf.frag", "shadow.frag")
+        self._backdrop: list[Any] = []  # the ground's image: colour, depth, framebuffer
+        self._backdrop_key: tuple[Any, ...] | None = None
+        self._receiver: tuple[float, float, float, float] | None = None
+        petiole: dict[str, DefineValue] = {"PETIOLE": None}
+        sources = (  # the blade, its shadow, the petiole (which casts none: too thin)
+            (shader_source("plant.vert"), flat_light_source()),
+            (
+                shader_source("plant.vert", {"SHADOW": None}),
+                shader_source("shadow.frag", {"ALPHA_TEST": None}),
+            ),
+            (instanced_source("scene.vert", petiole), shader_source("leaf.frag", petiole)),
+        )
         self._programs: tuple[moderngl.Program, ...] = tuple(
-            self._keep(
-                ctx.program(
-                    vertex_shader=instanced_source("scene.vert", d),
-                    fragment_shader=shader_source(f, d),
-                )
-            )
-            for d, f in zip(defines, frags, strict=True)
+            self._keep(ctx.program(vertex_shader=v, fragment_shader=f)) for v, f in sources
         )
         for prog in self._programs:
             set_uniform(prog, "u_texture", 0)
@@ -277,6 +168,7 @@ class PlantRenderer:
             for p in grounds
         )
         self._shadows = ShadowTextures(ctx, self._static)
+        self._blur = GpuBlur(ctx, self._shadows, self._static)
 
     def _keep(self, obj: Any) -> Any:
         self._static.append(obj)
@@ -298,7 +190,7 @@ class PlantRenderer:
     def gpu_objects(self) -> tuple[Any, ...]:
         """Every GPU object held now."""
         groups = [obj for g in self._groups for obj in g.objects]
-        return (*self._static, *groups, *self._stem)
+        return (*self._static, *groups, *self._stem, *self._backdrop)
 
     def set_plant(
         self,
@@ -330,7 +222,9 @@ class PlantRenderer:
         self._release_plant()
         try:
             for entry in leaves:
-                self._groups.append(_Group(self, entry))
+                self._groups.append(
+                    ModelGroup(self.ctx, self._programs, self.settings, self.tolerance_cm, entry)
+                )
             if stem is not None:
                 self._upload_stem(stem, leaves[0].model if leaves else None)
         except BaseException:
@@ -356,7 +250,7 @@ class PlantRenderer:
         ibo = ctx.buffer(np.ascontiguousarray(t, np.int32).tobytes())
         inst = ctx.buffer(np.eye(4, dtype=np.float32).tobytes())
         layout = [("in_position", 3), ("in_normal", 3), ("in_uv", 2), ("in_arc", 1)]
-        vao = _instanced_vao(ctx, self._programs[2], vbo, layout, inst, ibo)
+        vao = instanced_vao(ctx, self._programs[2], vbo, layout, inst, ibo)
         self._stem = [vao, ibo, vbo, inst, texture]
         self._stem_draw = (int(np.asarray(t).size), vao, texture)
 
@@ -394,46 +288,118 @@ class PlantRenderer:
 
         Notes
         -----
-        Two instanced draws per model (petiole, blade) for the picture, two more for the
-        shadow when the ground shows (redrawn only when the poses or the sun changed).
+        Two instanced draws per model (blade, petiole) for the picture, one more (blade) for
+        the shadow when the ground shows (redrawn only when the poses or the sun changed).
         """
         self._check_alive()
         if poses is not None:
             self.set_poses(poses)
         settings = self.settings
+        sun = settings.sun_unit()
+        for group in self._groups:
+            group.write(camera.eye_cm, settings, sun)
         _, _, width, height = fbo.viewport
         view_proj = camera.view_projection(width / max(height, 1))
-        sun = settings.sun_unit()
         scene = self._scene
-        ground = (
-            scene is not None
-            and settings.show_ground
-            and not settings.transparent_background
-            and float(camera.eye_cm[1]) > scene.ground_y_cm
-        )
+        ground = self._shows_ground(camera)
         shadow = ground and settings.show_shadow
+        backdrop = ground and clear and can_copy_into(fbo)
         self.ctx.enable_only(moderngl.DEPTH_TEST)
         self.ctx.depth_func = "<"
         if shadow:
             self._shadow_pass(sun)
+        if backdrop and scene is not None:
+            self._copy_backdrop(fbo, view_proj, sun, shadow, scene)
         fbo.use()
-        if clear:
-            if settings.transparent_background:
-                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            else:
-                fbo.clear(*settings.background_srgb, 1.0, depth=1.0)
+        if clear and not backdrop:
+            clear_frame(fbo, settings)
         self._draw_leaves(fbo, view_proj, camera, sun)
         if ground and scene is not None:
-            self._draw_ground(view_proj, sun, shadow, scene)
+            self._draw_ground(view_proj, sun, shadow, scene, backdrop=backdrop)
+
+    def _shows_ground(self, camera: OrbitCamera) -> bool:
+        """Whether the ground is drawn: wanted, opaque background, camera above it."""
+        s, scene = self.settings, self._scene
+        return (
+            scene is not None
+            and s.show_ground
+            and not s.transparent_background
+            and float(camera.eye_cm[1]) > scene.ground_y_cm
+        )
+
+    def _draw_ground(
+        self, view_proj: F32, sun: F64, shadow: bool, scene: Scene, *, backdrop: bool
+    ) -> None:
+        """The ground after the leaves: all of it, or over a backdrop its shadow only."""
+        if backdrop and (not shadow or self._receiver is None):
+            return
+        self._ground_uniforms(view_proj, sun, shadow, scene)
+        receiver, plain = self._ground_vaos
+        if backdrop and self._receiver is not None:
+            # only where the shadow can fall, over the backdrop's ground, pulled forward
+            rewrite_buffer(self._ground_vbo, ground_vertices(scene, self._receiver)[:6].tobytes())
+            self.ctx.polygon_offset = (-1.0, -4.0)
+            receiver.render(moderngl.TRIANGLES, vertices=6)
+            self.ctx.polygon_offset = (0.0, 0.0)
+        elif shadow:
+            receiver.render(moderngl.TRIANGLES, vertices=6)
+            plain.render(moderngl.TRIANGLES, first=6, vertices=24)
+        else:
+            plain.render(moderngl.TRIANGLES, vertices=30)
+
+    def _copy_backdrop(
+        self, fbo: moderngl.Framebuffer, view_proj: F32, sun: F64, shadow: bool, scene: Scene
+    ) -> None:
+        """Copy the unshadowed ground (colour and depth) into `fbo`: the frame's "clear".
+
+        The ground costs a software rasteriser a full-frame fragment pass; it depends only
+        on the camera, the sun, the settings and the scene, so it is drawn into an image of
+        its own when one of those changed and copied the other frames. The leaves are then
+        depth-tested against it; only the shadow's receiver is drawn each frame.
+        """
+        settings = self.settings
+        key: tuple[Any, ...] = (fbo.size, fbo.samples, view_proj.tobytes(), sun.tobytes())
+        key += (shadow, self._region)
+        key += (repr(settings), scene.centre_cm.tobytes(), scene.radius_cm, scene.ground_y_cm)
+        if key != self._backdrop_key:
+            if (
+                not self._backdrop
+                or self._backdrop_key is None
+                or key[:2] != self._backdrop_key[:2]
+            ):
+                self._release_backdrop()
+                ctx, samples = self.ctx, fbo.samples
+                colour = ctx.renderbuffer(fbo.size, 4, samples=samples, dtype="f1")
+                depth = ctx.depth_renderbuffer(fbo.size, samples=samples)
+                image = ctx.framebuffer(color_attachments=[colour], depth_attachment=depth)
+                self._backdrop = [image, depth, colour]
+            image = self._backdrop[0]
+            image.use()
+            image.clear(*settings.background_srgb, 1.0, depth=1.0)
+            self._ground_uniforms(view_proj, sun, False, scene)
+            self._ground_vaos[1].render(moderngl.TRIANGLES, vertices=30)
+            self._backdrop_key = key
+        self.ctx.copy_framebuffer(fbo, self._backdrop[0])
+
+    def _release_backdrop(self) -> None:
+        for obj in self._backdrop:
+            obj.release()
+        self._backdrop.clear()
+        self._backdrop_key = None
 
     def _draws(self, shadow: bool) -> list[tuple[moderngl.VertexArray, int, int, Any, bool]]:
-        """(vao, vertices, instances, texture, is_blade) of every instanced draw."""
+        """(vao, vertices, instances, texture, is_blade) of every instanced draw.
+
+        The blades first (nearest instances first, :meth:`_Group.write`), then the petioles,
+        mostly hidden behind them by then; the shadow pass draws the blades only.
+        """
         k = 1 if shadow else 0
         out: list[tuple[moderngl.VertexArray, int, int, Any, bool]] = []
         for g in self._groups:
-            if g.petiole is not None:
-                out.append((g.petiole[1][k], g.petiole[0], g.count, g.texture, False))
             out.append((g.blade[1][k], g.blade[0], g.count, g.texture, True))
+        for g in self._groups:
+            if g.petiole is not None and not shadow:
+                out.append((g.petiole[1][0], g.petiole[0], g.count, g.texture, False))
         return out
 
     def _draw_leaves(
@@ -442,7 +408,7 @@ class PlantRenderer:
         ctx = self.ctx
         a2c_ok = fbo.samples > 0
         for prog in (self._programs[0], self._programs[2]):
-            _set_light_uniforms(prog, self.settings, view_proj, camera.eye_cm, sun)
+            set_light_uniforms(prog, self.settings, view_proj, camera.eye_cm, sun)
         draws = self._draws(shadow=False)
         if self._stem_draw is not None:
             count, vao, texture = self._stem_draw
@@ -471,21 +437,49 @@ class PlantRenderer:
         self._shadows.silhouette_fbo.use()
         self._shadows.silhouette_fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.disable(moderngl.DEPTH_TEST)
-        for prog in (self._programs[1], self._programs[3]):
-            set_uniform(prog, "u_view_proj", projection)
+        set_uniform(self._programs[1], "u_view_proj", projection)
         for vao, vertices, instances, texture, _ in self._draws(shadow=True):
             texture.use(0)
             vao.render(moderngl.TRIANGLES, vertices=vertices, instances=instances)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        self._shadows.blur(settings.shadow_softness_cm / (region[2] / GROUND_SHADOW_TEXELS) / 2.0)
+        texel = region[2] / GROUND_SHADOW_TEXELS
+        sigma = settings.shadow_softness_cm / texel / 2.0
+        self._receiver = self._receiver_rect(sun, region, (TRUNCATE_SIGMAS * sigma + 2.0) * texel)
+        box = None
+        if self._receiver is not None:  # its texels, and one more for the bilinear lookup
+            x, z, w, d = self._receiver
+            lo = np.floor((np.array([x, z]) - region[:2]) / texel).astype(int) - 1
+            hi = np.ceil((np.array([x + w, z + d]) - region[:2]) / texel).astype(int) + 1
+            lo, hi = np.clip(lo, 0, GROUND_SHADOW_TEXELS), np.clip(hi, 0, GROUND_SHADOW_TEXELS)
+            box = (int(lo[0]), int(lo[1]), int(max(hi[0], lo[0])), int(max(hi[1], lo[1])))
+        self._blur.blur(sigma, box)
         self._region = region
         self._shadow_key = key
 
-    def _draw_ground(self, view_proj: F32, sun: F64, shadow: bool, scene: Scene) -> None:
-        """The ground, as the leaf renderer draws it, under the plant's shadow."""
+    def _receiver_rect(
+        self, sun: F64, region: tuple[float, float, float, float], margin_cm: float
+    ) -> tuple[float, float, float, float] | None:
+        """``(x0, z0, width, depth)``: the ground the blurred shadow can darken, or None."""
+        assert self._scene is not None
+        ground_y = self._scene.ground_y_cm
+        boxes = [
+            shadow_bounds(g.sorted, g.sphere[0], g.sphere[1], sun, ground_y)
+            for g in self._groups
+            if g.count
+        ]
+        if not boxes:
+            return None
+        x0 = max(min(b[0] for b in boxes) - margin_cm, region[0])
+        z0 = max(min(b[1] for b in boxes) - margin_cm, region[1])
+        x1 = min(max(b[2] for b in boxes) + margin_cm, region[0] + region[2])
+        z1 = min(max(b[3] for b in boxes) + margin_cm, region[1] + region[3])
+        return (x0, z0, x1 - x0, z1 - z0) if x1 > x0 and z1 > z0 else None
+
+    def _ground_uniforms(self, view_proj: F32, sun: F64, shadow: bool, scene: Scene) -> None:
+        """The ground's vertices and uniforms, as the leaf renderer draws it."""
         settings = self.settings
         region = self._region if shadow else scene.ground_shadow_region(sun)
-        self._ground_vbo.write(ground_vertices(scene, region).tobytes())
+        rewrite_buffer(self._ground_vbo, ground_vertices(scene, region).tobytes())
         albedo = srgb_to_linear(settings.ground_srgb)
         sky = np.asarray(settings.sky_rgb, dtype=np.float64)
         sun_light = np.asarray(settings.sun_rgb, dtype=np.float64) * max(float(sun[1]), 0.0)
@@ -505,11 +499,6 @@ class PlantRenderer:
             set_uniform(prog, "u_background", tuple(settings.background_srgb))
             set_uniform(prog, "u_centre", (float(scene.centre_cm[0]), float(scene.centre_cm[2])))
             set_uniform(prog, "u_fade", (2.0 * scene.radius_cm, 5.5 * scene.radius_cm))
-        if shadow:
-            receiver.render(moderngl.TRIANGLES, vertices=6)
-            plain.render(moderngl.TRIANGLES, first=6, vertices=24)
-        else:
-            plain.render(moderngl.TRIANGLES, vertices=30)
 
     # -- lifetime -------------------------------------------------------------------------
 
@@ -527,6 +516,7 @@ class PlantRenderer:
         self._stem_draw = None
         self._scene = None
         self._shadow_key = None
+        self._release_backdrop()
 
     def release(self) -> None:
         """Release every GPU object (idempotent); the renderer is unusable afterwards."""
@@ -545,53 +535,10 @@ class PlantRenderer:
         self.release()
 
 
-def _set_light_uniforms(
-    prog: moderngl.Program, settings: RenderSettings, view_proj: F32, eye: F64, sun: F64
-) -> None:
-    """View and lighting (what LeafRenderer sets, less the pose) for a colour program."""
-    set_uniform(prog, "u_view_proj", view_proj)
-    set_uniform(prog, "u_eye", eye.astype(np.float32))
-    set_uniform(prog, "u_sun_dir", sun.astype(np.float32))
-    set_uniform(prog, "u_sun_rgb", tuple(settings.sun_rgb))
-    set_uniform(prog, "u_sun_srgb", tuple(np.asarray(settings.sun_rgb) ** (1.0 / GAMMA)))
-    set_uniform(prog, "u_sky_rgb", tuple(settings.sky_rgb))
-    set_uniform(prog, "u_bounce_rgb", tuple(settings.bounce_rgb))
-    set_uniform(prog, "u_translucency", float(settings.translucency))
-    set_uniform(prog, "u_underside_saturation", float(settings.underside_saturation))
-    set_uniform(prog, "u_underside_lift", float(settings.underside_lift) ** (1.0 / GAMMA))
-
-
-def _leaf_sphere_cm(model: LeafModel) -> tuple[F64, float]:
-    """A sphere (leaf frame) around the model's outline and petiole."""
-    pts = np.asarray(model.outline_cm, dtype=np.float64)
-    if model.petiole.present:
-        pts = np.vstack([pts, model.petiole.centreline_cm])
-    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    return centre, float(np.linalg.norm(pts - centre, axis=1).max())
-
-
 def _plant_scene(
     leaves: Sequence[PlantLeaves], stem: Stem | None, ground_y_cm: float | None, gap: float
 ) -> Scene:
     """Bounding sphere of every leaf's reach (render frame) and the ground below them."""
-    centres: list[F64] = []
-    radii: list[F64] = []
-    for entry in leaves:
-        c, r = _leaf_sphere_cm(entry.model)
-        builder = InstanceBuilder.of(
-            entry.attach_cm, entry.frames, entry.scale, basis=PLANT_TO_RENDER
-        )
-        centres.append(builder.linear @ c + builder.offset)
-        radii.append((1.0 + _MOTION_MARGIN) * r * np.abs(np.asarray(entry.scale, np.float64)))
-    if stem is not None:
-        pts = stem.points_cm @ PLANT_TO_RENDER[:3, :3].T
-        centres.append(pts)
-        radii.append(np.full(len(pts), stem.radius_cm))
-    if not centres:
-        return Scene(np.zeros(3), 1.0, 0.0)
-    c_all, r_all = np.vstack(centres), np.concatenate(radii)
-    lo, hi = (c_all - r_all[:, None]).min(axis=0), (c_all + r_all[:, None]).max(axis=0)
-    centre = 0.5 * (lo + hi)
-    radius = max(float((np.linalg.norm(c_all - centre, axis=1) + r_all).max()), 1e-3)
-    ground = float(lo[1]) - 0.02 * gap * radius if ground_y_cm is None else float(ground_y_cm)
+    entries = [(e.model, e.attach_cm, e.frames, e.scale) for e in leaves]
+    centre, radius, ground = plant_bounds(entries, stem, ground_y_cm, gap, _MOTION_MARGIN)
     return Scene(centre, radius, ground)

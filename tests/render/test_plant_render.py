@@ -8,6 +8,9 @@
   its old and new place;
 * one blade placed at the render frame's origin covers what the leaf renderer's blade covers
   (the texture's alpha, not the coarse mesh, draws the edge);
+* the blade's per-instance light (``plant.vert``, :func:`blade_light`) gives the image of
+  ``scene.vert``'s per-vertex lighting of the same triangles; the GPU blur of the ground
+  silhouette is the CPU one (:meth:`ShadowTextures.blur`) texel for texel;
 * the ground shows the plant's shadow; release frees every GPU object.
 
 GL errors after each test are caught by the conftest's hygiene fixture.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import moderngl
 import numpy as np
@@ -28,7 +32,8 @@ from leafstudio.io import load_leaf
 from leafstudio.model import LeafModel, Petiole
 from leafstudio.motion.coherent import plant_poses
 from leafstudio.paths import samples_dir
-from leafstudio.render import LeafRenderer, OrbitCamera, RenderSettings
+from leafstudio.render import LeafRenderer, OrbitCamera, RenderSettings, plant_gl
+from leafstudio.render._scene_gl import GROUND_SHADOW_TEXELS, ShadowTextures
 from leafstudio.render.plant_instances import (
     PLANT_TO_RENDER,
     InstanceBuilder,
@@ -41,6 +46,7 @@ from leafstudio.render.plant_renderer import (
     instanced_source,
     plant_camera,
 )
+from leafstudio.render.shaders import shader_source
 
 MakeFbo = Callable[..., moderngl.Framebuffer]
 W, H = 320, 240
@@ -254,6 +260,85 @@ def test_one_leaf_covers_what_the_leaf_renderer_covers(
         leaf.release()
     iou = (plant & alone).sum() / (plant | alone).sum()
     assert alone.mean() > 0.05 and iou > 0.97, iou
+
+
+def test_per_instance_light_gives_scene_vert_per_vertex_light(
+    gl_ctx: moderngl.Context,
+    renderer: PlantRenderer,
+    make_fbo: MakeFbo,
+    model: LeafModel,
+    placements: LeafPlacements,
+    poses: npt.NDArray[np.float64],
+) -> None:
+    fbo = make_fbo(W, H)
+    model = dataclasses.replace(model, petiole=Petiole.absent())  # the blade's program only
+    renderer.set_plant([PlantLeaves.of(model, placements)])
+    camera = _camera(renderer)
+    renderer.render(fbo, camera, [poses])
+    plant = _read(fbo)
+    assert (plant[..., 3] > 0).mean() > 0.02
+
+    # the reference: scene.vert's lighting, per vertex, of the same mesh and matrices
+    prog = gl_ctx.program(
+        vertex_shader=instanced_source("scene.vert"), fragment_shader=shader_source("leaf.frag")
+    )
+    v, n, uv, tris = plant_blade_mesh(model)
+    args = (placements.attach_cm, placements.frames, placements.scale)
+    cols = InstanceBuilder.of(*args, basis=PLANT_TO_RENDER).columns(poses)
+    vbo = gl_ctx.buffer(np.hstack([v, n, uv]).astype(np.float32).tobytes())
+    ibo = gl_ctx.buffer(tris.astype(np.int32).tobytes())
+    inst = gl_ctx.buffer(cols.tobytes())
+    vao = gl_ctx.vertex_array(
+        prog,
+        [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv"), (inst, "16f/i", "u_model")],
+        index_buffer=ibo,
+        index_element_size=4,
+    )
+    try:
+        sun = renderer.settings.sun_unit()
+        view_proj = camera.view_projection(W / H)
+        plant_gl.set_light_uniforms(prog, renderer.settings, view_proj, camera.eye_cm, sun)
+        for name, value in (("u_texture", 0), ("u_rigid", True), ("u_alpha_to_coverage", False)):
+            if name in prog:
+                prog[name].value = value
+        renderer._groups[0].texture.use(0)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        gl_ctx.enable_only(moderngl.DEPTH_TEST)
+        vao.render(moderngl.TRIANGLES, vertices=tris.size, instances=len(placements))
+        reference = _read(fbo)
+    finally:
+        for obj in (vao, inst, ibo, vbo, prog):
+            obj.release()
+    diff = np.abs(plant.astype(int) - reference.astype(int)).max(axis=2)
+    assert (diff > 1).mean() < 1e-4, f"{(diff > 1).sum()} pixels differ"
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.43, 1.7, 3.0])
+def test_gpu_blur_is_the_cpu_blur(gl_ctx: moderngl.Context, sigma: float) -> None:
+    owned: list[Any] = []
+    shadows = ShadowTextures(gl_ctx, owned)
+    blur = plant_gl.GpuBlur(gl_ctx, shadows, owned)
+    try:
+        size = GROUND_SHADOW_TEXELS
+        rng = np.random.default_rng(3)
+        cover = np.where(rng.random((size, size)) < 0.05, 255, 0).astype(np.uint8)
+        cover[40:120, 30:200] = 255
+        shadows.silhouette.write(cover.tobytes())
+        images = []
+        for run in (shadows.blur, blur.blur):
+            run(sigma)
+            images.append(np.frombuffer(shadows.blurred.read(alignment=1), dtype=np.uint8))
+        np.testing.assert_array_equal(images[1], images[0])
+        box = (20, 30, 140, 150)  # the blur of part of the texture: that part, unchanged
+        shadows.blurred.write(np.zeros(size * size, dtype=np.uint8).tobytes())
+        blur.blur(sigma, box)
+        part = np.frombuffer(shadows.blurred.read(alignment=1), dtype=np.uint8)
+        full = images[0].reshape(size, size)[30:150, 20:140]
+        np.testing.assert_array_equal(part.reshape(size, size)[30:150, 20:140], full)
+    finally:
+        for obj in reversed(owned):
+            obj.release()
 
 
 def test_ground_shows_the_plant_shadow(
