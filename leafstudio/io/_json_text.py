@@ -125,8 +125,11 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return result
 
 
-def parse(file: Path) -> Any:
-    """The JSON value in `file`: a regular file of at most :data:`MAX_FILE_BYTES` UTF-8 bytes.
+def parse(file: Path, *, limit_bytes: int = MAX_FILE_BYTES, kind: str = "leaf model") -> Any:
+    """The JSON value in `file`: a regular file of at most `limit_bytes` UTF-8 bytes.
+
+    `kind` names what the file should hold (``"leaf model"``, ``"plant file"``) in the
+    messages. A file of nothing but white space is an empty file.
 
     Raises
     ------
@@ -136,7 +139,7 @@ def parse(file: Path) -> Any:
         digits, or a key appearing twice in one object.
     """
     try:
-        raw = read_bounded(file, MAX_FILE_BYTES)
+        raw = read_bounded(file, limit_bytes)
     except FileNotFoundError:
         raise LeafModelError(f"{file.name}: no such file") from None
     except NotRegularError:
@@ -144,10 +147,8 @@ def parse(file: Path) -> Any:
     except OSError as error:
         raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
     if raw is None:
-        raise LeafModelError(
-            f"{file.name}: too large (over {MAX_FILE_BYTES} bytes) for a leaf model"
-        )
-    if not raw:
+        raise LeafModelError(f"{file.name}: too large (over {limit_bytes} bytes) for a {kind}")
+    if not raw.strip():
         raise LeafModelError(f"{file.name}: empty file")
     try:
         text = raw.decode("utf-8")
@@ -168,5 +169,5 @@ def parse(file: Path) -> Any:
     except ValueError as error:  # e.g. an integer of more than 4300 digits
         reason = str(error)
         if "digits" in reason:
-            reason = "a number of thousands of digits; no value of a leaf model needs that many"
+            reason = f"a number of thousands of digits; no value of a {kind} needs that many"
         raise LeafModelError(f"{file.name}: not valid JSON ({reason})") from None

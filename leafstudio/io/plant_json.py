@@ -33,9 +33,8 @@ from numpy.typing import NDArray
 from leafstudio.geometry.phyllotaxis import Phyllotaxis, Stem
 from leafstudio.io._atomic import atomic_write
 from leafstudio.io._errors import LeafModelError
-from leafstudio.io._json_text import _DuplicateKeyError, _no_duplicates, dumps
+from leafstudio.io._json_text import dumps, parse
 from leafstudio.io._reader import Reader, digits, join, kind, section
-from leafstudio.io._regular_file import NotRegularError, read_bounded
 from leafstudio.io.leaf_json import load_leaf
 from leafstudio.model import LeafModel
 from leafstudio.motion import MotionDictError, MotionParams, motion_from_dict, motion_to_dict
@@ -234,40 +233,6 @@ class _PlantReader(Reader):
         return value
 
 
-def _parse(file: Path) -> Any:
-    """The JSON value in the regular file `file` of at most :data:`MAX_PLANT_FILE_BYTES`."""
-    try:
-        raw = read_bounded(file, MAX_PLANT_FILE_BYTES)
-    except FileNotFoundError:
-        raise LeafModelError(f"{file.name}: no such file") from None
-    except NotRegularError:
-        raise LeafModelError(f"{file.name}: not a regular file") from None
-    except OSError as error:
-        raise LeafModelError(f"{file.name}: cannot read ({error.strerror or error})") from error
-    if raw is None:
-        raise LeafModelError(
-            f"{file.name}: too large (over {MAX_PLANT_FILE_BYTES} bytes) for a plant file"
-        )
-    if not raw.strip():
-        raise LeafModelError(f"{file.name}: empty file")
-    try:
-        return json.loads(raw.decode("utf-8"), object_pairs_hook=_no_duplicates)
-    except UnicodeDecodeError:
-        raise LeafModelError(f"{file.name}: not a text file (not UTF-8)") from None
-    except json.JSONDecodeError as error:
-        raise LeafModelError(
-            f"{file.name}: not valid JSON (line {error.lineno}, column {error.colno}: {error.msg})"
-        ) from None
-    except _DuplicateKeyError as error:
-        raise LeafModelError(
-            f"{file.name}: duplicate key {str(error)[:60]!r} (each key may appear once per object)"
-        ) from None
-    except RecursionError:
-        raise LeafModelError(f"{file.name}: not valid JSON (nested too deeply)") from None
-    except ValueError as error:  # e.g. an integer of more than 4300 digits
-        raise LeafModelError(f"{file.name}: not valid JSON ({error})"[:300]) from None
-
-
 def load_plant(path: str | os.PathLike[str]) -> Plant:
     """Read a plant file, checking every field.
 
@@ -294,7 +259,7 @@ def load_plant(path: str | os.PathLike[str]) -> Plant:
     """
     file = Path(path)
     reader = _PlantReader(file)
-    top = _header(reader, _parse(file))
+    top = _header(reader, parse(file, limit_bytes=MAX_PLANT_FILE_BYTES, kind="plant file"))
     name = reader.text(top["name"], "name")
     stem = _read_stem(reader, top["stem"])
     generator = None if top["generator"] is None else _read_generator(reader, top["generator"])
