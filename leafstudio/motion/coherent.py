@@ -58,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import check_finite
 from leafstudio.motion.params import MotionParams
-from leafstudio.motion.pose import FloatArray, LeafPose, pose_transform
+from leafstudio.motion.pose import FloatArray, LeafPose, scaled_pose
 from leafstudio.motion.wind import MAX_SPEED_M_S, WindParams, wind_response
 from leafstudio.noise import NoiseChannel
 from leafstudio.noise.channel import SQUASH
@@ -392,19 +392,4 @@ def plant_poses(
         seen = np.einsum("mji,j->mi", frame_array, [math.cos(psi), math.sin(psi), 0.0])
         lean_x = response.lean_rad * seen[None, :, 0]
         lean_y = -response.lean_rad * seen[None, :, 1]
-    x = params.max_angle_x_rad * nx * a + lean_x  # eq. (9), scaled and leaning
-    y = params.max_angle_y_rad * ny * a + lean_y  # eq. (10)
-    shift_x = params.max_shift_x_cm * nx * a  # eq. (11)
-    shift_y = params.max_shift_y_cm * ny * a  # eq. (12)
-    roll = params.max_roll_rad * nr * a + params.helix_coupling * x  # eq. (13)
-    return LeafPose(
-        angle_x_rad=x,
-        angle_y_rad=y,
-        roll_rad=roll,
-        shift_x_cm=shift_x,
-        shift_y_cm=shift_y,
-        noise_x=nx,
-        noise_y=ny,
-        noise_roll=nr,
-        transform=pose_transform(x, y, roll, shift_x, shift_y),
-    )
+    return scaled_pose(params, (nx, ny, nr), a, lean_x, lean_y)

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from leafstudio.motion.deform_params import DeformWeights, deform_weights
 from leafstudio.motion.loop import sample_channel, wrap_times
 from leafstudio.motion.params import MotionParams
-from leafstudio.motion.pose import LeafPose, phased_times, pose_transform
+from leafstudio.motion.pose import LeafPose, phased_times, scaled_pose
 from leafstudio.motion.wind import WindParams, wind_response
 
 __all__ = ["motion_pose", "wind_pose"]
@@ -96,19 +96,4 @@ def wind_pose(
     nr = sample_channel(motion.channel_roll, tr, loop_s)
     response = wind_response(wind, times, loop_s=loop_s)
     a = response.scale
-    x = motion.max_angle_x_rad * nx * a + response.lean_x_rad  # eq. (9), scaled and leaning
-    y = motion.max_angle_y_rad * ny * a + response.lean_y_rad  # eq. (10)
-    shift_x = motion.max_shift_x_cm * nx * a  # eq. (11)
-    shift_y = motion.max_shift_y_cm * ny * a  # eq. (12)
-    roll = motion.max_roll_rad * nr * a + motion.helix_coupling * x  # eq. (13)
-    return LeafPose(
-        angle_x_rad=x,
-        angle_y_rad=y,
-        roll_rad=roll,
-        shift_x_cm=shift_x,
-        shift_y_cm=shift_y,
-        noise_x=nx,
-        noise_y=ny,
-        noise_roll=nr,
-        transform=pose_transform(x, y, roll, shift_x, shift_y),
-    )
+    return scaled_pose(motion, (nx, ny, nr), a, response.lean_x_rad, response.lean_y_rad)

@@ -29,6 +29,7 @@ __all__ = [
     "leaf_pose",
     "phased_times",
     "pose_transform",
+    "scaled_pose",
     "scatter_leaf_phases",
 ]
 
@@ -144,6 +145,40 @@ def phased_times(
     expand = (slice(None),) + (None,) * times.ndim
     tx, ty, tr = (times[None, ...] + phases[:, i][expand] for i in range(3))
     return tx, ty, tr
+
+
+def scaled_pose(
+    params: MotionParams,
+    noise: tuple[FloatArray, FloatArray, FloatArray],
+    scale: FloatArray,
+    lean_x_rad: FloatArray,
+    lean_y_rad: FloatArray,
+) -> LeafPose:
+    """Eq. (9)-(13) from the channels' values, amplitudes scaled, swing and flap leaning.
+
+    The pose in a wind (:func:`~leafstudio.motion.wind_pose`, a plant's leaves).
+
+    ``x = Wx a Nx + lean_x``, ``y = Wy a Ny + lean_y``, ``Sx = Dx a Nx``, ``Sy = Dy a Ny``,
+    ``R = WR a NR + a_helix x``, with ``noise = (Nx, Ny, NR)`` and ``a = scale``; every array
+    broadcasts against the others.
+    """
+    nx, ny, nr = noise
+    x = params.max_angle_x_rad * nx * scale + lean_x_rad  # eq. (9), scaled and leaning
+    y = params.max_angle_y_rad * ny * scale + lean_y_rad  # eq. (10)
+    shift_x = params.max_shift_x_cm * nx * scale  # eq. (11)
+    shift_y = params.max_shift_y_cm * ny * scale  # eq. (12)
+    roll = params.max_roll_rad * nr * scale + params.helix_coupling * x  # eq. (13)
+    return LeafPose(
+        angle_x_rad=x,
+        angle_y_rad=y,
+        roll_rad=roll,
+        shift_x_cm=shift_x,
+        shift_y_cm=shift_y,
+        noise_x=nx,
+        noise_y=ny,
+        noise_roll=nr,
+        transform=pose_transform(x, y, roll, shift_x, shift_y),
+    )
 
 
 def pose_transform(
