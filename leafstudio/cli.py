@@ -181,7 +181,7 @@ def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentPar
         description="Write LEAF.json as a .glb: the textured blade, the petiole, and the "
         "motion of eq. (9)-(13) as a keyframed animation, for Blender, three.js or a game engine. "
         "A plant file (docs/plant.md) gives its stem and every leaf in its coherent wind, each "
-        "leaf rigid (no blade bending) and without --loop.",
+        "leaf rigid (no blade bending); --loop loops every leaf.",
     )
     export.add_argument("model", metavar="LEAF.json", help="a leaf model file or a plant file")
     export.add_argument("-o", "--out", required=True, metavar="LEAF.glb", help="the .glb to write")
@@ -310,14 +310,12 @@ def _run_export_plant(args: argparse.Namespace) -> int:
     """``export PLANT.json``: the plant's leaves, stem and coherent wind as one ``.glb``."""
     from leafstudio.io import LeafModelError, export_plant_gltf, load_plant
 
-    if args.loop:
-        raise ValueError(
-            f"--loop: {args.model} is a plant, and a plant's coherent wind cannot loop yet; "
-            "export it without --loop"
-        )
     plant = load_plant(args.model)
+    loop_s = float(args.seconds) if args.loop else None  # --loop: a loop of --seconds
     try:
-        export_plant_gltf(plant, args.model, args.out, seconds=args.seconds, fps=args.fps)
+        export_plant_gltf(
+            plant, args.model, args.out, seconds=args.seconds, fps=args.fps, loop_s=loop_s
+        )
     except LeafModelError:
         raise  # names the plant file and the leaf file already
     except ValueError as error:  # the wind or the keyframes: say which plant

@@ -1,13 +1,17 @@
-"""``leafstudio render``: a leaf model to a still (PNG) or a clip (MP4, GIF) of it in the wind.
+"""``leafstudio render``: a leaf model or a plant to a still (PNG) or a clip (MP4, GIF) in the wind.
 
 ::
 
     leafstudio render LEAF.json -o OUT.(png|mp4|gif) [--seconds S] [--fps F] [--size WxH] [--t T]
+    leafstudio render PLANT.json -o OUT.(png|mp4|gif) [the same options, and --loop]
 
 A ``.png`` is the leaf at time ``--t``; ``.mp4`` and ``.gif`` are ``--seconds`` of its
 motion (paper eq. 9-13) at ``--fps``, with a progress bar on stderr. The same model (its
-motion seeds) and options give the same bytes. :func:`run_render` does the work;
-:func:`add_render_parser` describes the options for ``leafstudio.cli``.
+motion seeds) and options give the same bytes. A plant file (``docs/plant.md``, recognised by
+:func:`~leafstudio.io.gltf_plant.is_plant_file` as the export command does) is drawn whole, every
+leaf in its coherent wind (:mod:`leafstudio.render.plant_offscreen`), with the same options,
+outputs and exit codes. :func:`run_render` does the work; :func:`add_render_parser` describes
+the options for ``leafstudio.cli``.
 
 Times are bounded for every command that animates (``render``, ``export``, ``motion``):
 ``--seconds`` and ``--t`` are at most :data:`MAX_SECONDS` (an hour, as a noise channel's
@@ -22,6 +26,7 @@ import math
 import re
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -143,12 +148,15 @@ def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentPars
     """Add the ``render`` subcommand to `commands` (``parser.add_subparsers()``)."""
     render = commands.add_parser(
         "render",
-        help="render a leaf model as a still (PNG) or a clip of it in the wind (MP4, GIF)",
+        help="render a leaf model or a plant as a still (PNG) or a clip in the wind (MP4, GIF)",
         description="Render LEAF.json with its wind motion: OUT.png is the leaf at --t, "
-        "OUT.mp4 and OUT.gif are --seconds of motion at --fps. Deterministic: the same "
-        "model and options write the same bytes.",
+        "OUT.mp4 and OUT.gif are --seconds of motion at --fps. A plant file (PLANT.json, "
+        "docs/plant.md) renders the whole plant, stem and every leaf in its coherent wind, "
+        "with the same options. Deterministic: the same file and options write the same bytes.",
     )
-    render.add_argument("model", metavar="LEAF.json", help="a leaf model file")
+    render.add_argument(
+        "model", metavar="LEAF.json", help="a leaf model file or a plant file (PLANT.json)"
+    )
     render.add_argument("-o", "--out", required=True, metavar="OUT", help=".png, .mp4 or .gif")
     render.add_argument(
         "--seconds", type=float, default=5.0, help="clip length, at most 3600 (default 5)"
@@ -225,12 +233,13 @@ def run_render(
     loop: bool = False,
     stderr: TextIO | None = None,
 ) -> int:
-    """Render the leaf model at `model_path` to `out`; the ``leafstudio render`` command.
+    """Render the leaf model or plant at `model_path` to `out`; the ``leafstudio render`` command.
 
     Parameters
     ----------
     model_path : path-like
-        A leaf model file (``leafstudio.io.load_leaf``).
+        A leaf model file (``leafstudio.io.load_leaf``) or a plant file
+        (``leafstudio.io.load_plant``, its leaf models from its folder).
     out : path-like
         ``.png`` (a still at `t`), ``.mp4`` or ``.gif`` (a clip).
     seconds, fps : float, keyword-only
@@ -248,15 +257,50 @@ def run_render(
     -------
     int
         0 on success; 2 with a one-line message on stderr for a bad size, an unknown
-        suffix, bad times, a model that cannot be read, or a folder that does not exist;
-        1 when rendering or encoding itself fails (no OpenGL, ffmpeg error).
+        suffix, bad times, a model or plant that cannot be read (a missing or broken leaf
+        model file, a reference outside the plant's folder), a plant whose wind has not
+        reached a leaf, or a folder that does not exist; 1 when rendering or encoding itself
+        fails (no OpenGL, ffmpeg error). Nothing is written unless it returns 0.
     """
     err = sys.stderr if stderr is None else stderr
-    prefix = "leafstudio render"
     target = Path(out)
-    suffix = target.suffix.lower()
+    from leafstudio.io.gltf_plant import is_plant_file
 
-    from leafstudio.io import LeafModelError, load_leaf
+    try:
+        dims = _checked_output(target, size, seconds=seconds, fps=fps, t=t, loop=loop)
+    except (ValueError, OSError) as error:
+        print(f"{_PREFIX}: {error}", file=err)
+        return 2
+    job = _plant_job if is_plant_file(model_path) else _leaf_job
+    try:
+        draw = job(Path(model_path), target, dims, seconds=seconds, fps=fps, t=t, loop=loop)
+    except _BadInputError as error:
+        print(f"{_PREFIX}: {error}", file=err)
+        return 2
+    try:
+        draw(_ProgressBar(err, target.name))
+    except Exception as error:  # no EGL context, a GL or ffmpeg failure: report, don't trace
+        print(
+            f"{_PREFIX}: rendering {target.name} failed: {type(error).__name__}: {error}",
+            file=err,
+        )
+        return 1
+    return 0
+
+
+_PREFIX = "leafstudio render"
+#: What renders once the inputs are read: ``draw(progress)``, raising when rendering fails.
+_Draw = Callable[[Callable[[int, int], None]], object]
+
+
+class _BadInputError(Exception):
+    """An input that cannot be rendered: its one-line message, exit code 2."""
+
+
+def _checked_output(
+    target: Path, size: str, *, seconds: float, fps: float, t: float, loop: bool
+) -> tuple[int, int]:
+    """The size, suffix, times and folder of `target` checked; return ``(width, height)``."""
     from leafstudio.motion import loop_frame_times
     from leafstudio.render.offscreen import (
         CLIP_SUFFIXES,
@@ -265,44 +309,106 @@ def run_render(
         clip_times_s,
     )
 
+    suffix = target.suffix.lower()
+    dims = parse_size(size)
+    if suffix not in STILL_SUFFIXES + CLIP_SUFFIXES:
+        known = ", ".join(STILL_SUFFIXES + CLIP_SUFFIXES)
+        raise ValueError(f"{target.name}: unknown output type {suffix or '(none)'!r}: use {known}")
+    if suffix in CLIP_SUFFIXES:
+        check_seconds_fps(seconds, fps, MAX_CLIP_FRAMES)
+        clip_times_s(seconds, fps)  # the renderer's own rules too
+        if loop:
+            loop_frame_times(seconds, fps)  # a whole number of frames
+    else:
+        check_time(t)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"{target}: folder {folder} does not exist")
+    return dims
+
+
+def _is_still(target: Path) -> bool:
+    from leafstudio.render.offscreen import STILL_SUFFIXES
+
+    return target.suffix.lower() in STILL_SUFFIXES
+
+
+def _leaf_job(
+    path: Path,
+    target: Path,
+    dims: tuple[int, int],
+    *,
+    seconds: float,
+    fps: float,
+    t: float,
+    loop: bool,
+) -> _Draw:
+    """Read the leaf model (:class:`_BadInputError` if it cannot be); return what renders it."""
+    from leafstudio.io import LeafModelError, load_leaf
+
     try:
-        dims = parse_size(size)
-        if suffix not in STILL_SUFFIXES + CLIP_SUFFIXES:
-            known = ", ".join(STILL_SUFFIXES + CLIP_SUFFIXES)
-            raise ValueError(
-                f"{target.name}: unknown output type {suffix or '(none)'!r}: use {known}"
-            )
-        if suffix in CLIP_SUFFIXES:
-            check_seconds_fps(seconds, fps, MAX_CLIP_FRAMES)
-            clip_times_s(seconds, fps)  # the renderer's own rules too
-            if loop:
-                loop_frame_times(seconds, fps)  # a whole number of frames
-        else:
-            check_time(t)
-        folder = target.parent if str(target.parent) else Path(".")
-        if not folder.is_dir():
-            raise ValueError(f"{target}: folder {folder} does not exist")
-        model = load_leaf(model_path)
+        model = load_leaf(path)
     except LeafModelError as error:
-        print(f"{prefix}: cannot read the model: {error}", file=err)
-        return 2
+        raise _BadInputError(f"cannot read the model: {error}") from error
     except (ValueError, OSError) as error:
-        print(f"{prefix}: {error}", file=err)
-        return 2
-
-    from leafstudio.render.offscreen import render_clip, render_still, write_png
-
+        raise _BadInputError(str(error)) from error
     options = living_options(model, seconds=seconds, fps=fps, loop=loop)
-    try:
-        if suffix in STILL_SUFFIXES:
+
+    def draw(progress: Callable[[int, int], None]) -> object:
+        from leafstudio.render.offscreen import render_clip, render_still, write_png
+
+        if _is_still(target):
             still = render_still(model, t, dims, deform=options["deform"], wind=options["wind"])
-            write_png(still, target)
-        else:
-            bar = _ProgressBar(err, target.name)
-            render_clip(model, size=dims, path=target, progress=bar, **options)
-    except Exception as error:  # no EGL context, a GL or ffmpeg failure: report, don't trace
-        print(
-            f"{prefix}: rendering {target.name} failed: {type(error).__name__}: {error}", file=err
+            return write_png(still, target)
+        return render_clip(model, size=dims, path=target, progress=progress, **options)
+
+    return draw
+
+
+def _plant_job(
+    path: Path,
+    target: Path,
+    dims: tuple[int, int],
+    *,
+    seconds: float,
+    fps: float,
+    t: float,
+    loop: bool,
+) -> _Draw:
+    """Read the plant and its leaf models, check its wind reaches every leaf; return the render.
+
+    The still is at `t`, a clip starts at 0 (looped: `seconds` long); a leaf the endless wind
+    has not reached by then is a bad input (its lead, ``docs/plant.md``), named with the file.
+    """
+    from leafstudio.io import LeafModelError, load_plant, load_plant_leaves
+    from leafstudio.render.plant_offscreen import plant_transforms
+
+    still = _is_still(target)
+    loop_s = float(seconds) if loop and not still else None
+    try:
+        plant = load_plant(path)
+        models = load_plant_leaves(plant, path)
+        plant_transforms(plant, [float(t) if still else 0.0], loop_s)
+    except LeafModelError as error:  # names the plant file (and the leaf file) already
+        raise _BadInputError(f"cannot read the plant: {error}") from error
+    except (ValueError, OSError) as error:
+        raise _BadInputError(f"{path.name}: {error}") from error
+
+    def draw(progress: Callable[[int, int], None]) -> object:
+        from leafstudio.render.offscreen import write_png
+        from leafstudio.render.plant_offscreen import render_plant_clip, render_plant_still
+
+        if still:
+            return write_png(render_plant_still(plant, models, t, dims), target)
+        return render_plant_clip(
+            plant,
+            models,
+            seconds=seconds,
+            fps=fps,
+            size=dims,
+            path=target,
+            loop_s=loop_s,
+            progress=progress,
         )
-        return 1
-    return 0
+
+    return draw

@@ -28,9 +28,13 @@ frames). Its node carries that whole placement as TRS: constant uniform ``scale`
 :data:`PLANT_TO_GLTF_ROTATION`. So at every keyframe a mesh vertex ``p_m`` (metres) lands in
 glTF at ``Q (0.01 a_i + s_i F_i (R_i p_m + 0.01 S_i))``.
 
+With ``loop_s = T`` the clip loops seamlessly: keys at ``loop_frame_times(T, fps)``
+(:func:`~leafstudio.motion.loop_frame_times`, poses from ``plant_poses(..., loop_s=T)``, every
+leaf periodic in T) and one more at ``t = T`` holding the first key's rotation and translation
+again, bit for bit, so a player wrapping at the clip's end shows no seam.
+
 This first version is **rigid per leaf**: the plant's blade deformation
-(``motion.deform``) is not exported (no morph targets, no skinned petiole), and a plant
-cannot loop (``plant_poses`` has no loop), so there is no ``loop_s``.
+(``motion.deform``) is not exported (no morph targets, no skinned petiole).
 
 Pure numpy and pygltflib: no Qt, GL or OpenCV (checked by import-linter).
 """
@@ -51,6 +55,7 @@ from numpy.typing import NDArray
 import leafstudio
 from leafstudio.geometry.phyllotaxis import Stem
 from leafstudio.io._atomic import atomic_write
+from leafstudio.io._gltf_deform import loop_times_s
 from leafstudio.io.gltf import (
     METRES_PER_CM,
     ROUGHNESS,
@@ -149,6 +154,7 @@ def export_plant_gltf(
     seconds: float = 10.0,
     fps: float = 30.0,
     models: Mapping[str, LeafModel] | None = None,
+    loop_s: float | None = None,
 ) -> None:
     """Write `plant` as binary glTF 2.0, every leaf's coherent-wind pose baked as keyframes.
 
@@ -170,21 +176,27 @@ def export_plant_gltf(
         The leaf models by reference, as :func:`~leafstudio.io.load_plant_leaves` returns
         them (loaded from `plant_path` when omitted). Models that are the same object share
         one mesh.
+    loop_s : float, keyword-only, optional
+        A seamless loop of this length T in seconds (replacing `seconds`; module notes): keys
+        at ``loop_frame_times(loop_s, fps)`` and at ``t = loop_s``, whose rotation and
+        translation are the first key's, exactly. ``loop_s * fps`` must be a whole number of
+        frames. None (default): the endless wind, the file as without the argument.
 
     Raises
     ------
     ValueError
-        Naming the argument: `plant` not a Plant, `path` ending in ``.gltf``, bad `seconds`
-        or `fps`, too many keyframes; a :class:`~leafstudio.io.LeafModelError` (a ValueError)
-        naming the plant file and the leaf file when a leaf model does not load; what
-        ``plant_poses`` raises (a leaf too far downwind for the plant's ``lead_s``).
+        Naming the argument: `plant` not a Plant, `path` ending in ``.gltf``, bad `seconds`,
+        `fps` or `loop_s` (``loop_s * fps`` not whole), too many keyframes; a
+        :class:`~leafstudio.io.LeafModelError` (a ValueError) naming the plant file and the
+        leaf file when a leaf model does not load; what ``plant_poses`` raises (without a
+        loop, a leaf too far downwind for the plant's ``lead_s``).
     OSError
         When the file cannot be written: FileNotFoundError ``"<path>: folder <folder> does
         not exist"`` before any work when `path`'s folder is missing.
 
     Notes
     -----
-    Rigid leaves only, and no loop (module notes).
+    Rigid leaves only (module notes).
     """
     if not isinstance(plant, Plant):
         raise ValueError(f"plant: must be a Plant, got {type(plant).__name__}")
@@ -194,7 +206,7 @@ def export_plant_gltf(
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():  # before the work, not after it
         raise FileNotFoundError(f"{target}: folder {folder} does not exist")
-    times_s = keyframe_times_s(seconds, fps)
+    times_s = keyframe_times_s(seconds, fps) if loop_s is None else loop_times_s(loop_s, fps)
     if len(times_s) * len(plant.leaves) > MAX_PLANT_KEYS:
         raise ValueError(
             f"seconds, fps: {len(times_s)} keyframes x {len(plant.leaves)} leaves is more than "
@@ -205,7 +217,7 @@ def export_plant_gltf(
     missing = sorted({leaf.model for leaf in plant.leaves} - set(models))
     if missing:
         raise ValueError(f"models: no leaf model for reference {missing[0]!r}")
-    atomic_write(target, _build_plant_glb(plant, models, times_s))
+    atomic_write(target, _build_plant_glb(plant, models, times_s, loop_s))
 
 
 def stem_tube(
@@ -274,8 +286,16 @@ def _perpendicular(tangent: FloatArray) -> FloatArray:
 # building the file
 
 
-def _build_plant_glb(plant: Plant, models: Mapping[str, LeafModel], times_s: FloatArray) -> bytes:
-    """Assemble the ``.glb``: asset, model meshes, stem, instance nodes, scene, animation."""
+def _build_plant_glb(
+    plant: Plant,
+    models: Mapping[str, LeafModel],
+    times_s: FloatArray,
+    loop_s: float | None = None,
+) -> bytes:
+    """Assemble the ``.glb``: asset, model meshes, stem, instance nodes, scene, animation.
+
+    With `loop_s`, the last of `times_s` is ``loop_s``, whose key repeats the first.
+    """
     builder = _GlbBuilder()
     gltf = builder.gltf
     gltf.asset = pygltflib.Asset(
@@ -288,7 +308,7 @@ def _build_plant_glb(plant: Plant, models: Mapping[str, LeafModel], times_s: Flo
             mesh_of[id(model)] = _add_model_mesh(builder, reference, model)
     roots = [_add_stem(builder, plant.stem)]
     if plant.leaves:
-        rotations, translations_m = _instance_keys(plant, times_s)
+        rotations, translations_m = _instance_keys(plant, times_s, loop_s)
         scales = [leaf.scale for leaf in plant.leaves]
         for i, leaf in enumerate(plant.leaves):
             roots.append(
@@ -306,15 +326,24 @@ def _build_plant_glb(plant: Plant, models: Mapping[str, LeafModel], times_s: Flo
     return builder.to_bytes()
 
 
-def _instance_keys(plant: Plant, times_s: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Each instance's node rotation (M, T, 4) and translation in metres (M, T, 3)."""
+def _instance_keys(
+    plant: Plant, times_s: FloatArray, loop_s: float | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Each instance's node rotation (M, T, 4) and translation in metres (M, T, 3).
+
+    With `loop_s` the poses loop, and the last key (at ``t = loop_s``) is the first's pose
+    copied, so its rotation matrix and translation are bitwise the first key's.
+    """
     attach_cm = np.stack([leaf.attach_cm for leaf in plant.leaves])
     seeds = np.array([leaf.seed for leaf in plant.leaves], dtype=np.int64)
     scales = np.array([leaf.scale for leaf in plant.leaves])
     frames = plant.frames()
+    posed_s = times_s if loop_s is None else times_s[:-1]
     pose = plant_poses(
-        plant.motion, attach_cm, seeds, times_s, plant.coherent, frames=frames
+        plant.motion, attach_cm, seeds, posed_s, plant.coherent, frames=frames, loop_s=loop_s
     ).transform  # (T, M, 4, 4), each leaf in its own frame
+    if loop_s is not None:
+        pose = np.concatenate([pose, pose[:1]])  # t = loop_s: the first frame again
     placed = PLANT_TO_GLTF_ROTATION @ frames  # (M, 3, 3): leaf frame -> glTF axes
     rotation = np.einsum("mij,tmjk->mtik", placed, pose[:, :, :3, :3])
     shift_cm = attach_cm[:, None, :] + scales[:, None, None] * np.einsum(

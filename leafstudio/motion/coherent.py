@@ -45,6 +45,21 @@ So ``x_i = Wx a(q_i) Nx_i + lean``, ``y_i = Wy a(q_i) Ny_i - lean``, ``Sx_i = Dx
 :func:`~leafstudio.motion.wind_pose`), with the wind's strength q_i read at ``tau_i(t)``. A leaf
 at the origin with ``own_share = 0`` is exactly ``wind_pose(params, params.wind, t + lead_s)``
 (``leaf_pose(params, t)`` with ``lead_s = 0`` and the default wind).
+
+Loops
+-----
+With ``loop_s = T`` (:mod:`leafstudio.motion.loop`) every signal is made periodic in T, so
+every leaf's pose is: ``pose_i(t + T) = pose_i(t)``. The shared channels are read through
+:func:`~leafstudio.motion.loop.loop_gaussian` at the wind time ``tau_i(t)`` and the gusts
+through ``wind_response(..., loop_s=T)``, both modulo T: the looped shared wind is one
+periodic signal that every leaf reads with its own delay, as without a loop. Leaf i's own
+reads are the own twin looped *at its offset*: ``loop_gaussian`` of the twin shifted by
+``o_i`` (``G(o_i + u + T)`` blended with ``G(o_i + u)``, ``u = t mod T``), so each leaf keeps
+its own stretch of the twin and own signals stay as unrelated as without a loop (looping the
+twin first and reading it at ``t + o_i`` would fold every offset into one clip, making all
+own signals circular shifts of one T-long signal). A looped wind has blown for ever, so a
+negative wind time is read modulo T like any other: `lead_s` only shifts the loop's phase
+and no leaf is too far downwind.
 """
 
 from __future__ import annotations
@@ -57,6 +72,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from leafstudio._checks import check_finite
+from leafstudio.motion.loop import check_loop, lag_correlation, loop_gaussian
 from leafstudio.motion.params import MotionParams
 from leafstudio.motion.pose import FloatArray, LeafPose, scaled_pose
 from leafstudio.motion.wind import MAX_SPEED_M_S, WindParams, wind_response
@@ -220,9 +236,18 @@ def _checked_array(values: ArrayLike, name: str, shape: tuple[int, ...]) -> Floa
     return array
 
 
-def _wind_times(times: FloatArray, delays: FloatArray, coherent: CoherentWind) -> FloatArray:
-    """``tau_i(t) = t + lead_s - d_i / v``, shape (T, M); ValueError where one is negative."""
+def _wind_times(
+    times: FloatArray, delays: FloatArray, coherent: CoherentWind, loop_s: float | None
+) -> FloatArray:
+    """``tau_i(t) = t + lead_s - d_i / v``, shape (T, M); ValueError where one is negative.
+
+    With `loop_s`, ``tau_i(t) mod loop_s`` in [0, loop_s] instead, never an error (a looped
+    wind has no beginning: module notes).
+    """
     tau: FloatArray = (times[:, None] + coherent.lead_s) - delays[None, :]
+    if loop_s is not None:
+        np.mod(tau, loop_s, out=tau)
+        return tau
     if tau.size and tau.min() < 0.0:
         worst = int(np.argmax(delays))
         need = float(delays[worst]) - coherent.lead_s
@@ -278,12 +303,48 @@ def _own_plan(seeds: NDArray[np.int64], index: int, period_s: float) -> _OwnPlan
     return plan
 
 
-def _own_gaussian(
-    channel: NoiseChannel, index: int, times: FloatArray, seeds: NDArray[np.int64]
+def _looped_reads(
+    twin: NoiseChannel, times: FloatArray, offsets_s: FloatArray, loop_s: float
 ) -> FloatArray:
-    """Every leaf's own G: its two reads of the own twin, summed and scaled (T, M)."""
+    """``loop_gaussian`` of `twin` shifted by each offset, at each time: shape (T, K).
+
+    Column k is ``loop_gaussian(twin_k, times, loop_s)`` for the twin read from
+    ``offsets_s[k]`` on (``G_k(t) = G(offsets_s[k] + t)``): the blend of
+    :mod:`leafstudio.motion.loop` of ``G(o + u + T)`` and ``G(o + u)``, ``u = t mod T``, with the
+    same weights and the same rho(T) (a shift changes neither), so periodic in `loop_s` with
+    unit variance.
+    """
+    u = np.mod(times, loop_s)
+    s = u / loop_s
+    reads = u[:, None] + offsets_s[None, :]
+    blend: FloatArray = twin.gaussian(reads + loop_s)
+    blend *= np.cos(0.5 * np.pi * s)[:, None]
+    now = twin.gaussian(reads)
+    now *= np.sin(0.5 * np.pi * s)[:, None]
+    blend += now
+    rho = lag_correlation(twin, loop_s)
+    if rho != 0.0:
+        blend /= np.sqrt(1.0 + rho * np.sin(np.pi * s))[:, None]
+    return blend
+
+
+def _own_gaussian(
+    channel: NoiseChannel,
+    index: int,
+    times: FloatArray,
+    seeds: NDArray[np.int64],
+    loop_s: float | None = None,
+) -> FloatArray:
+    """Every leaf's own G: its two reads of the own twin, summed and scaled (T, M).
+
+    With `loop_s` each read is the twin looped at its offset (:func:`_looped_reads`).
+    """
     plan = _own_plan(seeds, index, channel.period_s)
-    reads = _own_twin(channel, index).gaussian(times[:, None] + plan.offsets_s[None, :])
+    twin = _own_twin(channel, index)
+    if loop_s is None:
+        reads = twin.gaussian(times[:, None] + plan.offsets_s[None, :])
+    else:
+        reads = _looped_reads(twin, times, plan.offsets_s, loop_s)
     g: FloatArray = reads[:, plan.first]
     g += reads[:, plan.second]
     g /= math.sqrt(_OWN_READS)  # independent reads: unit variance
@@ -297,15 +358,25 @@ def _mixed_noise(
     times: FloatArray,
     seeds: NDArray[np.int64],
     own_share: float,
+    loop_s: float | None = None,
 ) -> FloatArray:
-    """One channel's N for every leaf: shared at its wind time, own at its offset (T, M)."""
+    """One channel's N for every leaf: shared at its wind time, own at its offset (T, M).
+
+    With `loop_s`, both read looped (module notes, Loops); `tau` is then already wrapped.
+    """
+
+    def shared_gaussian() -> FloatArray:
+        if loop_s is None:
+            return channel.gaussian(tau)
+        return loop_gaussian(channel, tau, loop_s)
+
     if own_share == 0.0:
-        g = channel.gaussian(tau)  # exactly the shared channel: no own noise drawn
+        g = shared_gaussian()  # exactly the shared channel: no own noise drawn
     else:
-        g = _own_gaussian(channel, index, times, seeds)
+        g = _own_gaussian(channel, index, times, seeds, loop_s)
         if own_share < 1.0:
             g *= own_share
-            shared = channel.gaussian(tau)
+            shared = shared_gaussian()
             shared *= math.sqrt(1.0 - own_share * own_share)
             g += shared
     denominator = g * g
@@ -323,6 +394,7 @@ def plant_poses(
     coherent: CoherentWind | None = None,
     *,
     frames: ArrayLike | None = None,
+    loop_s: float | None = None,
 ) -> LeafPose:
     """Every leaf's eq. (9)-(13) pose in one coherent wind, at every time (module docstring).
 
@@ -346,6 +418,10 @@ def plant_poses(
         leans it nowhere. Without them every leaf leans as a lone leaf does in
         :func:`~leafstudio.motion.wind_pose` (psi read in the leaf's own X-Y plane); identity
         frames give the same.
+    loop_s : float, keyword-only, optional
+        Loop every leaf's motion with this period T in seconds (0.1-3600, module notes,
+        Loops): ``pose(t + T) == pose(t)`` for every leaf (up to rounding), and no wind time
+        is too early. None (default): the endless wind, bit for bit as without the argument.
 
     Returns
     -------
@@ -356,8 +432,9 @@ def plant_poses(
     Raises
     ------
     ValueError
-        Naming the argument: a wrong shape, a non-finite value, a negative time or seed, or a
-        leaf so far downwind that its wind time ``t + lead_s - d / v`` is negative.
+        Naming the argument: a wrong shape, a non-finite value, a negative time or seed, a
+        `loop_s` out of range, or (without a loop) a leaf so far downwind that its wind time
+        ``t + lead_s - d / v`` is negative.
 
     Examples
     --------
@@ -376,14 +453,16 @@ def plant_poses(
     seed_array = _checked_seeds(seeds, m)
     times = _checked_times(t_s)
     frame_array = None if frames is None else _checked_array(frames, "frames", (m, 3, 3))
-    tau = _wind_times(times, front_delays_s(params.wind, attach, coherent), coherent)
+    loop = None if loop_s is None else check_loop(loop_s)
+    tau = _wind_times(times, front_delays_s(params.wind, attach, coherent), coherent, loop)
     s = coherent.own_share
     channels = (params.channel_x, params.channel_y, params.channel_roll)
     nx, ny, nr = (
-        _mixed_noise(channel, i, tau, times, seed_array, s) for i, channel in enumerate(channels)
+        _mixed_noise(channel, i, tau, times, seed_array, s, loop)
+        for i, channel in enumerate(channels)
     )
     # Without gusts the response is the same at every wind time: compute it once, broadcast.
-    response = wind_response(params.wind, tau if params.wind.gusts else tau[:1, :1])
+    response = wind_response(params.wind, tau if params.wind.gusts else tau[:1, :1], loop_s=loop)
     a = response.scale
     if frame_array is None:
         lean_x, lean_y = response.lean_x_rad, response.lean_y_rad

@@ -51,9 +51,13 @@ __all__ = [
     "MAX_SIZE_PX",
     "STILL_SUFFIXES",
     "OffscreenRenderer",
+    "check_clip_path",
+    "check_size",
     "clip_times_s",
     "render_clip",
     "render_still",
+    "standalone_context",
+    "write_clip",
     "write_png",
 ]
 
@@ -101,7 +105,8 @@ def clip_times_s(seconds: float, fps: float) -> NDArray[np.float64]:
     return np.arange(frames, dtype=np.float64) / fps
 
 
-def _check_size(size: tuple[int, int]) -> tuple[int, int]:
+def check_size(size: tuple[int, int]) -> tuple[int, int]:
+    """`size` as ``(width, height)`` integers in 1..:data:`MAX_SIZE_PX`, or ValueError."""
     if len(size) != 2:
         raise ValueError(f"size: must be (width, height), got {size!r}")
     w, h = (int(v) for v in size)
@@ -160,8 +165,12 @@ class _EglCurrent:
 
 
 @contextmanager
-def _standalone_context(ctx: moderngl.Context | None) -> Iterator[moderngl.Context]:
-    """`ctx` as it is, or a new EGL context released afterwards (the caller's restored)."""
+def standalone_context(ctx: moderngl.Context | None) -> Iterator[moderngl.Context]:
+    """`ctx` as it is, or a new EGL context released afterwards (the caller's restored).
+
+    Never in a process whose Qt widgets use GLX contexts on the same thread (libglvnd
+    refuses to switch between them): the CLI and the tests run it in a child process.
+    """
     if ctx is not None:
         yield ctx
         return
@@ -207,7 +216,7 @@ class OffscreenRenderer:
         settings: RenderSettings | None = None,
     ) -> None:
         self.ctx = ctx
-        self.size = _check_size(size)
+        self.size = check_size(size)
         if samples < 0:
             raise ValueError(f"samples: must be >= 0, got {samples}")
         self.samples = min(int(samples), int(ctx.max_samples))
@@ -325,10 +334,10 @@ def render_still(
     """
     if not (math.isfinite(t_s) and t_s >= 0.0):
         raise ValueError(f"t_s: must be finite and >= 0, got {t_s!r}")
-    size = _check_size(size)
+    size = check_size(size)
     motion = clip_motion(model.motion, np.array([float(t_s)]), deform=deform, wind=wind)
     with (
-        _standalone_context(ctx) as context,
+        standalone_context(ctx) as context,
         OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
     ):
         off.set_model(model, deform=deform)
@@ -401,21 +410,15 @@ def render_clip(
     RuntimeError
         If ffmpeg fails.
     """
-    target = Path(path)
-    suffix = target.suffix.lower()
-    if suffix not in CLIP_SUFFIXES:
-        raise ValueError(
-            f"{target.name}: clips are {' or '.join(CLIP_SUFFIXES)} (a still is .png), "
-            f"got {suffix or 'no suffix'!r}"
-        )
-    size = _check_size(size)
+    target = check_clip_path(path)
+    size = check_size(size)
     times = clip_times_s(seconds, fps) if loop_s is None else loop_frame_times(loop_s, fps)
     motion = clip_motion(model.motion, times, deform=deform, wind=wind, loop_s=loop_s)
     transforms, weights = motion.transforms, motion.weights if deform is not None else None
     total = len(times)
 
     with (
-        _standalone_context(ctx) as context,
+        standalone_context(ctx) as context,
         OffscreenRenderer(context, size, samples=samples, settings=settings) as off,
     ):
         off.set_model(model, deform=deform)
@@ -432,12 +435,40 @@ def render_clip(
                 if progress is not None:
                     progress(i + 1, total)
 
-        with _atomic_target(target) as tmp:
-            if suffix == ".mp4":
-                _write_mp4(frames(), tmp, size, fps)
-            else:
-                _write_gif(frames(), frame, total, tmp, fps)
+        write_clip(target, frames(), frame, total, size, fps)
     return total
+
+
+def check_clip_path(path: str | os.PathLike[str]) -> Path:
+    """`path` as a Path if its suffix is a clip's (``.mp4``, ``.gif``), else ValueError."""
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in CLIP_SUFFIXES:
+        raise ValueError(
+            f"{target.name}: clips are {' or '.join(CLIP_SUFFIXES)} (a still is .png), "
+            f"got {suffix or 'no suffix'!r}"
+        )
+    return target
+
+
+def write_clip(
+    target: Path,
+    frames: Iterator[UInt8Image],
+    frame: Callable[[int], UInt8Image],
+    total: int,
+    size: tuple[int, int],
+    fps: float,
+) -> None:
+    """Encode `frames` (`total` of them, `size`) at `fps` into `target`, atomically.
+
+    The suffix (:func:`check_clip_path`) picks the encoder, with the fixed settings of the
+    module notes; `frame(i)` renders frame i again (the GIF's palette samples frames).
+    """
+    with _atomic_target(target) as tmp:
+        if target.suffix.lower() == ".mp4":
+            _write_mp4(frames, tmp, size, fps)
+        else:
+            _write_gif(frames, frame, total, tmp, fps)
 
 
 def _write_mp4(frames: Iterator[UInt8Image], path: Path, size: tuple[int, int], fps: float) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -302,3 +303,92 @@ def test_calm_wind_response_is_computed_once_and_broadcast() -> None:
     a = wind_response(params.wind, tau).scale
     lean = wind_response(params.wind, tau).lean_x_rad
     assert np.array_equal(pose.angle_x_rad, params.max_angle_x_rad * pose.noise_x * a + lean)
+
+
+# ---------------------------------------------------------------------------------------------
+# loops
+
+
+def _spread_plant(m: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M leaves spread 2 m along the wind (up- and downwind) and about; seeds; frames."""
+    rng = np.random.default_rng(seed)
+    attach = rng.uniform([-100.0, -30.0, 0.0], [100.0, 30.0, 60.0], (m, 3))
+    seeds = rng.integers(0, 2**63, m)
+    angles = rng.uniform(-math.pi, math.pi, m)
+    c, s = np.cos(angles), np.sin(angles)
+    frames = np.zeros((m, 3, 3))
+    frames[:, 0, 0], frames[:, 0, 1], frames[:, 1, 0], frames[:, 1, 1] = c, -s, s, c
+    frames[:, 2, 2] = 1.0
+    return attach, seeds, frames
+
+
+@pytest.mark.parametrize(("loop_s", "own_share"), [(4.0, 0.35), (12.5, 0.8), (3.0, 1.0)])
+def test_a_looped_plant_repeats_after_one_loop(loop_s: float, own_share: float) -> None:
+    """With loop_s every leaf's pose at t + T is its pose at t (gusts on, leaves downwind)."""
+    attach, seeds, frames = _spread_plant(40, 11)
+    params = MotionParams(wind=GUSTY)
+    # No lead: the leaves downwind would be refused without a loop; a loop has no beginning.
+    coherent = CoherentWind(own_share=own_share, lead_s=0.0)
+    t = np.random.default_rng(2).uniform(0.0, loop_s, 25)
+    pose = plant_poses(params, attach, seeds, t, coherent, frames=frames, loop_s=loop_s)
+    for k in (1, 3):
+        later = plant_poses(
+            params, attach, seeds, t + k * loop_s, coherent, frames=frames, loop_s=loop_s
+        )
+        for name in (*FIELDS, "noise_x", "noise_y", "noise_roll"):
+            np.testing.assert_allclose(
+                getattr(later, name), getattr(pose, name), rtol=0, atol=1e-12, err_msg=name
+            )
+    assert np.ptp(pose.angle_x_rad, axis=0).min() > 1e-3  # every leaf moves
+    # Leaves do not all move alike: the travelling wind and their own noise tell them apart.
+    assert np.abs(pose.angle_x_rad - pose.angle_x_rad[:, :1]).max() > 0.05
+
+
+def test_a_looped_leaf_at_the_origin_is_the_looped_lone_leaf() -> None:
+    """own_share 0 at the origin with loop_s: wind_pose(..., t + lead_s, loop_s=T), to 1e-12."""
+    loop_s = 6.0
+    gusty = MotionParams(wind=GUSTY)
+    lead = CoherentWind(own_share=0.0, lead_s=2.5)
+    pose = plant_poses(gusty, np.zeros((1, 3)), np.array([3]), T_S, lead, loop_s=loop_s)
+    lone = wind_pose(gusty, GUSTY, T_S + 2.5, loop_s=loop_s)
+    for name in FIELDS:
+        np.testing.assert_allclose(
+            getattr(pose, name)[:, 0], getattr(lone, name), rtol=0, atol=1e-12
+        )
+
+
+def test_looped_own_reads_are_the_twin_looped_at_each_offset() -> None:
+    """Each own read is loop_gaussian of the own twin shifted by the leaf's offset."""
+    from leafstudio.motion.loop import loop_gaussian
+
+    params = MotionParams()
+    loop_s, index = 1.5, 1  # shorter than the period: rho(T) is divided out too
+    channel = params.channel_y
+    seeds = np.array([5, 77, 2**40])
+    offsets = own_offsets_s(seeds, index, channel.period_s)
+    t = np.linspace(0.0, 2 * loop_s, 13)
+    twin = own_channel(channel, index)
+    got = coherent_module._own_gaussian(channel, index, t, seeds, loop_s)
+    for i in range(len(seeds)):
+        reads = []
+        for o in offsets[i]:
+            shifted = dataclasses.replace(twin, phase_s=twin.phase_s + o)
+            reads.append(loop_gaussian(shifted, t, loop_s))
+        np.testing.assert_allclose(got[:, i], sum(reads) / math.sqrt(2.0), rtol=0, atol=1e-9)
+
+
+def test_a_looped_own_noise_starts_where_the_endless_one_is_at_t_equal_loop() -> None:
+    """Own noise alone: at t = 0 each leaf reads its endless own noise at t = T.
+
+    So the loop keeps every leaf's own offsets (no folding of them into one clip): the
+    leaves' own signals are as unrelated as the endless ones.
+    """
+    attach = np.random.default_rng(8).uniform(-50.0, 50.0, (300, 3))
+    seeds = np.arange(300, dtype=np.int64) * 104729
+    own = CoherentWind(own_share=1.0, lead_s=0.0)
+    loop_s = 7.0
+    looped = plant_poses(FAST, attach, seeds, [0.0], own, loop_s=loop_s)
+    endless = plant_poses(FAST, attach, seeds, [loop_s], own)
+    for name in ("noise_x", "noise_y", "noise_roll"):
+        np.testing.assert_allclose(getattr(looped, name), getattr(endless, name), atol=1e-12)
+    assert np.std(looped.noise_x) > 0.5 * squashed_std()  # the leaves differ from each other

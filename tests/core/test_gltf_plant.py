@@ -299,13 +299,74 @@ def test_cli_reports_a_broken_plant_file_in_one_line(
     assert err.count("\n") == 1 and "broken.json" in err and expected in err
 
 
-def test_cli_refuses_loop_for_a_plant(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def _node_keys(gltf: pygltflib.GLTF2, node: int) -> tuple[NDArray[Any], ...]:
+    """A node's key times, rotation (quaternion) keys and translation keys."""
+    animation = gltf.animations[0]
+    keys: dict[str, NDArray[Any]] = {}
+    times = np.empty(0)
+    for channel in animation.channels:
+        if channel.target.node == node:
+            sampler = animation.samplers[channel.sampler]
+            times = _accessor(gltf, sampler.input)[:, 0]
+            keys[channel.target.path] = np.asarray(_accessor(gltf, sampler.output))
+    return times, keys["rotation"], keys["translation"]
+
+
+def test_a_looped_export_ends_on_its_first_key_for_every_leaf(
+    plant: Plant, gltf: pygltflib.GLTF2, tmp_path: Path, validate_glb: Any
+) -> None:
+    path = tmp_path / "loop.glb"
+    export_plant_gltf(plant, SEED_PLANT, path, fps=FPS, loop_s=SECONDS)
+    report = validate_glb(path)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
+    looped = pygltflib.GLTF2().load_binary(path)
+    names = [n.name for n in looped.nodes]
+    seam_steps, steps = [], []
+    for i in range(len(plant.leaves)):
+        times, q, shift = _node_keys(looped, names.index(f"leaf_{i}"))
+        np.testing.assert_allclose(times, np.arange(N_KEYS) / FPS, rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(q[-1], q[0])
+        np.testing.assert_array_equal(shift[-1], shift[0])
+        step = np.linalg.norm(np.diff(shift, axis=0), axis=1)
+        seam_steps.append(step[-1])
+        steps.append(step[:-1])
+    # The seam is no jump: its last step is within the clip's own steps.
+    assert max(seam_steps) <= np.percentile(np.concatenate(steps), 99.5)
+    # An endless export does not close: its last key is not its first (the loop made it so).
+    _, _, shift_open = _node_keys(gltf, [n.name for n in gltf.nodes].index("leaf_0"))
+    assert np.abs(shift_open[-1] - shift_open[0]).max() > 1e-5
+
+
+def test_a_looped_export_needs_whole_frames(plant: Plant, tmp_path: Path) -> None:
+    path = tmp_path / "x.glb"
+    with pytest.raises(ValueError, match="whole number"):
+        export_plant_gltf(plant, SEED_PLANT, path, fps=30.0, loop_s=1.01)
+    assert not path.exists()
+
+
+def test_cli_exports_a_looped_plant(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "x.glb"
     code, err = _run(
-        ["export", str(SEED_PLANT), "-o", str(tmp_path / "x.glb"), "--loop", "--seconds", "1"],
+        ["export", str(SEED_PLANT), "-o", str(out), "--loop", "--seconds", "1", "--fps", "10"],
         capsys,
     )
-    assert code == 2 and "--loop" in err and "plant" in err
-    assert not (tmp_path / "x.glb").exists()
+    assert code == 0, err
+    gltf = pygltflib.GLTF2().load_binary(out)
+    times, q, shift = _node_keys(gltf, [n.name for n in gltf.nodes].index("leaf_7"))
+    np.testing.assert_allclose(times, np.arange(11) / 10.0, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(q[-1], q[0])
+    np.testing.assert_array_equal(shift[-1], shift[0])
+
+
+def test_cli_refuses_a_plant_loop_of_part_frames(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "x.glb"
+    argv = ["export", str(SEED_PLANT), "-o", str(out), "--loop", "--seconds", "1.01"]
+    code, err = _run(argv, capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"leafstudio export: {SEED_PLANT.name}: ") and "whole number" in err
+    assert not out.exists()
 
 
 def test_leaf_files_are_not_taken_for_plants(tmp_path: Path) -> None:
