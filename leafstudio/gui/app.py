@@ -1,4 +1,8 @@
-"""The application entry point: ``leafstudio`` (sample model) or ``leafstudio FILE``."""
+"""The application entry point: ``leafstudio`` (sample model) or ``leafstudio FILE``.
+
+FILE is a scan to digitize, a ``.json`` leaf model, or a ``.json`` plant file (opened in the
+Plant mode's window).
+"""
 
 from __future__ import annotations
 
@@ -56,7 +60,7 @@ def ensure_application(argv: Sequence[str]) -> QApplication:
 
 
 def create_window(file: Path | None = None) -> MainWindow:
-    """A main window with `file` (a scan or a leaf model) or the bundled sample open."""
+    """A main window with `file` (a scan, a leaf model or a plant) or the bundled sample open."""
     from leafstudio.gui.main_window import MainWindow  # after the GL format is set
 
     window = MainWindow()
@@ -76,7 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ----------
     argv : sequence of str, optional
         Command-line arguments after the program name: none (open the bundled sample model)
-        or one FILE (a scan to digitize, or a ``.json`` leaf model).
+        or one FILE (a scan to digitize, a ``.json`` leaf model, or a ``.json`` plant file,
+        opened in the Plant mode).
 
     Returns
     -------
@@ -86,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) > 1 or any(a in ("-h", "--help") for a in args):
-        print("usage: leafstudio [FILE]  (a leaf scan image or a .json leaf model)")
+        print("usage: leafstudio [FILE]  (a leaf scan image, a .json leaf model or plant)")
         return 0 if args and args[0] in ("-h", "--help") else 2
     if QApplication.instance() is None:  # an existing one (a test, an embedder) has a display
         problem = display_problem()

@@ -47,6 +47,7 @@ from leafstudio.gui.files import recent_files as _recent_files
 from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.loading import LOAD_POLL_MS, ModelLoader, scan_of
 from leafstudio.gui.params_panel import ParamsPanel
+from leafstudio.gui.plant_mode import PlantMode, is_plant_file
 from leafstudio.gui.scan_panel import ScanPanel
 from leafstudio.gui.signals_panel import SignalsPanel
 from leafstudio.gui.tasks import DigitizeSettings
@@ -220,6 +221,8 @@ class MainWindow(QMainWindow):
 
     def _build_menus(self) -> None:
         self.menu_recent = self._menu("menu_recent")
+        file_menu = self._menu("menu_file")
+        self.plant_mode = PlantMode(self, self.document, file_menu, self.menu_recent.menuAction())
         menu_edit = self._menu("menu_edit")
         menu_edit.addAction(self.action_undo)
         menu_edit.addAction(self.action_redo)
@@ -297,7 +300,7 @@ class MainWindow(QMainWindow):
 
     # -- opening -----------------------------------------------------------------------------
     def open_path(self, path: Path) -> bool:
-        """Open a leaf model (``.json``) or digitize a scan (anything else).
+        """Open a plant (in Plant mode) or leaf model (``.json``), or digitize a scan.
 
         Returns
         -------
@@ -305,6 +308,8 @@ class MainWindow(QMainWindow):
             False when nothing was started (cancelled, or a model that failed to load).
         """
         path = Path(path)
+        if path.suffix.lower() in MODEL_SUFFIXES and is_plant_file(path):
+            return self.plant_mode.open_plant(path)
         if path.suffix.lower() in MODEL_SUFFIXES:
             return self.open_model(path)
         return self.open_scan(path)
@@ -544,8 +549,12 @@ class MainWindow(QMainWindow):
         return self.close()
 
     def closeEvent(self, event: QCloseEvent) -> None:
-        """Ask about unsaved changes, remember the layout, stop the worker."""
-        if not getattr(self, "_closing_unasked", False) and not self.maybe_discard():
+        """Ask about unsaved changes (the plant's first), remember the layout, stop the worker."""
+        unasked = getattr(self, "_closing_unasked", False)
+        if not self.plant_mode.close_window(ask=not unasked):
+            event.ignore()
+            return
+        if not unasked and not self.maybe_discard():
             event.ignore()
             return
         self.save_layout()

@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 import pyqtgraph as pg
 from numpy.typing import NDArray
-from PySide6.QtCore import QTimer
+from PySide6.QtCore import QTimer, SignalInstance
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from leafstudio.gui.clock import AnimationClock
-from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
+from leafstudio.gui.live_motion import HISTORY_S
 from leafstudio.gui.uifile import child, load_ui
 from leafstudio.motion import REFERENCE_SPEED_M_S, MotionParams, wind_pose, wind_response
 from leafstudio.noise import slope_of_spectrum, welch_spectrum
@@ -36,9 +38,12 @@ __all__ = [
     "SPECTRUM_TITLE",
     "WINDOW_S",
     "WIND_SERIES",
+    "MotionSource",
+    "Sampler",
     "SignalHistory",
     "SignalsPanel",
     "pose_limit_deg",
+    "wind_samples",
 ]
 
 #: Sampling rate of the plotted signals, Hz.
@@ -61,6 +66,49 @@ _COLOURS = ("#e6550d", "#31a354", "#3182bd")
 _CHANNELS = ("channel_x", "channel_y", "channel_roll")
 
 
+#: What a history samples: ``sampler(params, t_s)`` gives, for times (n,) in seconds, the rows
+#: of :data:`SERIES` and then the wind's strength (:data:`WIND_SERIES`): shape (7, n).
+Sampler = Callable[[MotionParams, NDArray[np.float64]], NDArray[np.float64]]
+
+
+class MotionSource(Protocol):
+    """What the panel follows: the parameters shown, and a signal when they change.
+
+    :class:`~leafstudio.gui.live_motion.LiveMotion` is one (the leaf's wind).
+    """
+
+    @property
+    def params(self) -> MotionParams:
+        """The motion parameters the plots show."""
+        ...
+
+    @property
+    def changed(self) -> SignalInstance:
+        """Emitted (with a field path, "" for several) when :attr:`params` changed."""
+        ...
+
+
+def wind_samples(params: MotionParams, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The lone leaf's signals in its wind at times `t_s`: the default :data:`Sampler`.
+
+    Rows: Nx, Ny, NR, the pose angles x, y, R in degrees (``wind_pose``), and the wind's
+    strength ``v(t) / REFERENCE_SPEED_M_S``.
+    """
+    pose = wind_pose(params, params.wind, t_s)
+    wind = wind_response(params.wind, t_s).speed_m_s / REFERENCE_SPEED_M_S
+    return np.stack(
+        [
+            pose.noise_x,
+            pose.noise_y,
+            pose.noise_roll,
+            np.degrees(pose.angle_x_rad),
+            np.degrees(pose.angle_y_rad),
+            np.degrees(pose.roll_rad),
+            wind,
+        ]
+    )
+
+
 def pose_limit_deg(params: MotionParams) -> float:
     """Largest |x|, |y| or |R| the motion can reach, degrees (eq. 9, 10, 13: |N| <= 1)."""
     roll_max = params.max_roll_rad + abs(params.helix_coupling) * params.max_angle_x_rad
@@ -75,10 +123,15 @@ class SignalHistory:
     ----------
     capacity : int
         Samples kept.
+    sampler : Sampler, optional
+        Where the samples come from (:func:`wind_samples`, the leaf's wind, by default).
     """
 
-    def __init__(self, capacity: int = int(HISTORY_S * SAMPLE_HZ)) -> None:
+    def __init__(
+        self, capacity: int = int(HISTORY_S * SAMPLE_HZ), sampler: Sampler | None = None
+    ) -> None:
         self.capacity = capacity
+        self.sampler: Sampler = wind_samples if sampler is None else sampler
         self._data = np.zeros((len(SERIES) + 1, capacity))
         self._times = np.zeros(capacity)
         self._next = 0  # ring position written next
@@ -92,20 +145,7 @@ class SignalHistory:
         return self._count
 
     def _sample(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
-        t = k / SAMPLE_HZ
-        pose = wind_pose(self.params, self.params.wind, t)
-        wind = wind_response(self.params.wind, t).speed_m_s / REFERENCE_SPEED_M_S
-        return np.stack(
-            [
-                pose.noise_x,
-                pose.noise_y,
-                pose.noise_roll,
-                np.degrees(pose.angle_x_rad),
-                np.degrees(pose.angle_y_rad),
-                np.degrees(pose.roll_rad),
-                wind,
-            ]
-        )
+        return self.sampler(self.params, k / SAMPLE_HZ)
 
     def _append(self, k: NDArray[np.int64]) -> None:
         values = self._sample(k)
@@ -116,9 +156,14 @@ class SignalHistory:
         self._count = min(self.capacity, self._count + k.size)
         self._last_k = int(k[-1])
 
-    def reset(self, params: MotionParams, time_s: float) -> None:
-        """Forget everything and fill the history up to `time_s` with `params`."""
+    def reset(self, params: MotionParams, time_s: float, sampler: Sampler | None = None) -> None:
+        """Forget everything and fill the history up to `time_s` with `params`.
+
+        `sampler`, when given, replaces :attr:`sampler` first.
+        """
         self.params = params
+        if sampler is not None:
+            self.sampler = sampler
         self._next = self._count = 0
         newest = math.floor(time_s * SAMPLE_HZ)
         oldest = max(0, newest - self.capacity + 1)
@@ -152,21 +197,29 @@ class SignalsPanel(QWidget):
 
     Parameters
     ----------
-    live : LiveMotion
-        Supplies the motion parameters (those the 3D view draws).
+    live : MotionSource
+        Supplies the motion parameters (those the 3D view draws): a
+        :class:`~leafstudio.gui.live_motion.LiveMotion`, or another source with ``params``
+        and ``changed``.
     clock : AnimationClock
         The animation time the plots follow.
     parent : QWidget, optional
         Qt parent.
+
+    Notes
+    -----
+    The samples come from :func:`wind_samples` (the leaf's own wind) unless
+    :meth:`set_sampler` gives another source (a plant's leaf in its coherent wind).
     """
 
     def __init__(
-        self, live: LiveMotion, clock: AnimationClock, parent: QWidget | None = None
+        self, live: MotionSource, clock: AnimationClock, parent: QWidget | None = None
     ) -> None:
         super().__init__(parent)
         self.setObjectName("signals_panel")
         self._live = live
         self._clock = clock
+        self._sampler: Sampler = wind_samples
         self.refills = 0
         self._last_refill_s = -math.inf
         self._refill_timer = QTimer(self)
@@ -235,9 +288,19 @@ class SignalsPanel(QWidget):
         clock.ticked.connect(self._on_tick)
         self.refill()
 
+    def set_sampler(self, sampler: Sampler | None) -> None:
+        """Plot what `sampler` gives (None: :func:`wind_samples`); refilled as an edit is.
+
+        The history is filled again with it (at once, or within :data:`REFILL_MS` while
+        changes come quickly), at the shown parameters.
+        """
+        self._sampler = wind_samples if sampler is None else sampler
+        self._on_params_changed("")
+
     def _on_params_changed(self, _field: str) -> None:
         params = self._live.params
-        if params == self.history.params and self.history.size > 0:
+        same_source = self._sampler is self.history.sampler
+        if params == self.history.params and same_source and self.history.size > 0:
             return  # a new leaf with the same wind (a scan just digitized): nothing to redo
         wait_s = self._last_refill_s + REFILL_MS / 1000.0 - time.perf_counter()
         if wait_s <= 0 and not self._refill_timer.isActive():
@@ -251,7 +314,7 @@ class SignalsPanel(QWidget):
         self._last_refill_s = time.perf_counter()
         self.refills += 1
         params = self._live.params
-        self.history.reset(params, self._clock.time_s)
+        self.history.reset(params, self._clock.time_s, self._sampler)
         self.pose_plot.setYRange(-pose_limit_deg(params), pose_limit_deg(params), padding=0.05)
         self._redraw()
         self.update_spectra()
