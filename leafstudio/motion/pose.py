@@ -16,6 +16,7 @@ frame: roll first (about the leaf's own petiole), then flap, then swing, then th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -211,27 +212,60 @@ def pose_transform(
             for a in (angle_x_rad, angle_y_rad, roll_rad, shift_x_cm, shift_y_cm)
         )
     )
-    cx, snx = np.cos(x), np.sin(x)
-    cy, sny = np.cos(y), np.sin(y)
-    cr, snr = np.cos(r), np.sin(r)
-    m = np.zeros((*x.shape, 4, 4), dtype=np.float64)
-    # A = Ry(x) Rx(y), columns a0, a1, a2; then M[:, :3] = [cr a0 + sr a1, -sr a0 + cr a1, a2].
-    a00, a01, a02 = cx, snx * sny, snx * cy
-    a10, a11, a12 = 0.0, cy, -sny
-    a20, a21, a22 = -snx, cx * sny, cx * cy
-    m[..., 0, 0] = cr * a00 + snr * a01
-    m[..., 1, 0] = snr * a11
-    m[..., 2, 0] = cr * a20 + snr * a21
-    m[..., 0, 1] = -snr * a00 + cr * a01
-    m[..., 1, 1] = cr * a11 - snr * a10
-    m[..., 2, 1] = -snr * a20 + cr * a21
-    m[..., 0, 2] = a02
-    m[..., 1, 2] = a12
-    m[..., 2, 2] = a22
-    m[..., 0, 3] = sx
-    m[..., 1, 3] = sy
-    m[..., 3, 3] = 1.0
+    (snx, sny, snr), (cx, cy, cr) = _sines_cosines(np.stack([x, y, r]))
+    m = np.empty((*x.shape, 4, 4), dtype=np.float64)
+    flat = m.reshape(-1, 16)
+    # A = Ry(x) Rx(y), columns a0 = (cx, 0, -sx), a1 = (sx sy, cy, cx sy), a2 = (sx cy, -sy,
+    # cx cy); then M[:, :3] = [cr a0 + sr a1, -sr a0 + cr a1, a2].
+    a01 = snx * sny
+    a21 = cx * sny
+    cols = (
+        cr * cx + snr * a01,  # m00
+        cr * a01 - snr * cx,  # m01
+        snx * cy,  # m02
+        sx,  # m03
+        snr * cy,  # m10
+        cr * cy,  # m11
+        -sny,  # m12
+        sy,  # m13
+        snr * a21 - cr * snx,  # m20
+        cr * a21 + snr * snx,  # m21
+        cx * cy,  # m22
+    )
+    for j, value in enumerate(cols):
+        flat[:, j] = value.reshape(-1)
+    flat[:, 11:15] = 0.0
+    flat[:, 15] = 1.0
     return m
+
+
+#: Up to this size of angle (radians) sines are a Taylor polynomial (through x**17: its error
+#: is below 1e-17 there) and cosines ``sqrt(1 - sin**2)`` (cos >= 0.54 there, so within a few
+#: ulp); beyond it, ``np.sin`` and ``np.cos``.
+_SMALL_ANGLE_RAD = 1.0
+#: Taylor coefficients of sin(x) / x in powers of x**2, highest first (x**16 down to 1).
+_SIN_TAYLOR = tuple((-1.0) ** j / math.factorial(2 * j + 1) for j in range(8, -1, -1))
+
+
+def _sines_cosines(angles: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(sin, cos)`` of `angles`, elementwise, each within a few ulp of ``np.sin``/``np.cos``.
+
+    Small angles (all within :data:`_SMALL_ANGLE_RAD`, as leaves' swings and rolls are) take
+    no transcendental call: a polynomial and one square root are several times faster.
+    """
+    if not angles.size or float(np.abs(angles).max()) > _SMALL_ANGLE_RAD:
+        return np.sin(angles), np.cos(angles)
+    x2 = angles * angles
+    sines = x2 * _SIN_TAYLOR[0]
+    for c in _SIN_TAYLOR[1:-1]:
+        sines += c
+        sines *= x2
+    sines += _SIN_TAYLOR[-1]
+    sines *= angles
+    cosines = np.multiply(sines, sines)
+    np.subtract(1.0, cosines, out=cosines)
+    np.sqrt(cosines, out=cosines)
+    return sines, cosines
 
 
 def scatter_leaf_phases(n_leaves: int, *, seed: int = 0, spread_s: float = 60.0) -> FloatArray:

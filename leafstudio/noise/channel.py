@@ -617,11 +617,12 @@ def _interpolate(
     line -= left
     line *= fraction
     line += left
-    spread = np.subtract(1.0, fraction, out=left)
-    fraction *= 2.0
-    fraction *= spread
-    fraction *= loss
-    np.subtract(1.0, fraction, out=fraction)
-    np.sqrt(fraction, out=fraction)
-    line /= fraction
+    if loss != 0.0:  # with no loss the divisor is exactly 1
+        spread = np.subtract(1.0, fraction, out=left)
+        fraction *= 2.0
+        fraction *= spread
+        fraction *= loss
+        np.subtract(1.0, fraction, out=fraction)
+        np.sqrt(fraction, out=fraction)
+        line /= fraction
     return line
