@@ -13,6 +13,9 @@ evaluates the paper's eq. (9)-(13) for M leaves at T times, in plant coordinates
   every shared signal (the three channels and the gusts of
   :func:`~leafstudio.motion.wind.wind_response`) at its wind time
   ``tau_i(t) = t + lead_s - d_i / v``. Cross-wind and vertical offsets change nothing.
+  The delay ``d_i / v`` is rounded to whole :data:`DELAY_STEP_S` (1 ms, in which a 3 m/s
+  front moves 3 mm), so leaves at one delay read the shared signals once between them: a
+  plant of 10,000 leaves a metre across reads each channel at a few hundred wind times.
   `lead_s` (:attr:`CoherentWind.lead_s`) is how long the wind has blown past the origin
   at t = 0, so leaves up to ``v lead_s`` metres downwind have a wind time >= 0 from the start.
 - **Own noise.** Each channel's value is mixed, in the channel's Gaussian core G (unit
@@ -38,7 +41,10 @@ evaluates the paper's eq. (9)-(13) for M leaves at T times, in plant coordinates
   Two leaves' own signals correlate by the mean of the twin's autocorrelation at their two
   offset differences: near 0 for most pairs, up to about 0.5 for the few pairs whose
   offsets nearly meet once. A frame reads :data:`OWN_SPREAD_PERIODS` periods of each twin
-  (about 3.5 MB of segments per channel at a 5 s period), however many leaves.
+  (about 3.5 MB of segments per channel at a 5 s period), however many leaves. The offsets
+  lie on a grid of :data:`OWN_STEP_PERIODS` (1/256 of a period, over which the twin's
+  correlation stays above 0.99), so a frame reads each twin at most at the grid's 4,096
+  steps whatever the number of leaves, each step once, and leaves on one step share it.
 
 So ``x_i = Wx a(q_i) Nx_i + lean``, ``y_i = Wy a(q_i) Ny_i - lean``, ``Sx_i = Dx a Nx_i``,
 ``Sy_i = Dy a Ny_i``, ``R_i = WR a NR_i + a_helix x_i`` (eq. 9-13 in the wind, as
@@ -80,8 +86,10 @@ from leafstudio.noise import NoiseChannel
 from leafstudio.noise.channel import SQUASH
 
 __all__ = [
+    "DELAY_STEP_S",
     "MAX_LEAD_S",
     "OWN_SPREAD_PERIODS",
+    "OWN_STEP_PERIODS",
     "OWN_WINDOW_PERIODS",
     "CoherentWind",
     "front_delays_s",
@@ -98,6 +106,11 @@ _OWN_GAP_PERIODS = 2.0
 _OWN_READS = 2
 #: The own twin's signal a frame reads spans this many periods past the frame's time.
 OWN_SPREAD_PERIODS = _OWN_READS * OWN_WINDOW_PERIODS + (_OWN_READS - 1) * _OWN_GAP_PERIODS
+#: Own offsets lie on a grid of this many periods (1/256: a 5 s channel's 20 ms), so a
+#: plant's many leaves read the twin at a few thousand distinct times (module notes).
+OWN_STEP_PERIODS = 1.0 / 256.0
+#: Delays to the wind front are whole milliseconds (a front at 3 m/s moves 3 mm in one).
+DELAY_STEP_S = 1e-3
 #: Largest lead accepted, in seconds (an hour, as a channel's phase).
 MAX_LEAD_S = 3600.0
 _MASK64 = (1 << 64) - 1
@@ -175,17 +188,38 @@ def _own_twin(channel: NoiseChannel, index: int) -> NoiseChannel:
 def own_offsets_s(seeds: ArrayLike, index: int, period_s: float) -> FloatArray:
     """Each leaf's two offsets into the own twin of channel `index`, seconds, shape (M, 2).
 
-    Read j lies in ``[j (W + 2), j (W + 2) + W)`` periods, W = :data:`OWN_WINDOW_PERIODS`:
-    the two reads are always at least two periods apart, so they read disjoint segments and
-    are independent. A hash of the leaf's seed, the channel and the read, so the same seed
-    reads the same own noise in every process, and the three channels of one leaf read
-    unrelated stretches.
+    Read j lies in ``[j (W + 2), j (W + 2) + W)`` periods, W = :data:`OWN_WINDOW_PERIODS`,
+    on the grid of :data:`OWN_STEP_PERIODS`: ``n * (OWN_STEP_PERIODS * period_s)`` for a
+    whole n. The two reads are always at least two periods apart, so they read disjoint
+    segments and are independent. A hash of the leaf's seed, the channel and the read, so
+    the same seed reads the same own noise in every process, and the three channels of one
+    leaf read unrelated stretches.
     """
+    return _own_offsets_of(_own_steps(seeds, index), period_s)
+
+
+def _own_steps(seeds: ArrayLike, index: int) -> FloatArray:
+    """:func:`own_offsets_s` in whole :data:`OWN_STEP_PERIODS` (floats), shape (M, 2)."""
     base = _splitmix64(np.asarray(seeds, dtype=np.uint64).reshape(-1) ^ np.uint64(_SALTS[index]))
     keys = _splitmix64(base[:, None] + np.arange(_OWN_READS, dtype=np.uint64)[None, :])
     unit = (keys >> np.uint64(11)).astype(np.float64) * 2.0**-53
-    window = np.arange(_OWN_READS, dtype=np.float64) * (OWN_WINDOW_PERIODS + _OWN_GAP_PERIODS)
-    offsets: FloatArray = (window[None, :] + unit * OWN_WINDOW_PERIODS) * period_s
+    steps: FloatArray = np.floor(unit * _OWN_WINDOW_STEPS)
+    steps += np.arange(_OWN_READS, dtype=np.float64)[None, :] * _OWN_READ_STEPS
+    return steps
+
+
+#: Grid steps of one read's window, and from one read's window to the next.
+_OWN_WINDOW_STEPS = OWN_WINDOW_PERIODS / OWN_STEP_PERIODS
+_OWN_READ_STEPS = (OWN_WINDOW_PERIODS + _OWN_GAP_PERIODS) / OWN_STEP_PERIODS
+
+
+def _own_offsets_of(steps: FloatArray, period_s: float) -> FloatArray:
+    """Grid steps (whole numbers as floats) as own offsets in seconds.
+
+    One expression for leaves and grids, so a leaf's offset and the same step of a dense
+    grid are the same float.
+    """
+    offsets: FloatArray = steps * (OWN_STEP_PERIODS * period_s)
     return offsets
 
 
@@ -193,13 +227,41 @@ def front_delays_s(wind: WindParams, attach_cm: ArrayLike, coherent: CoherentWin
     """``d_i / v``: how many seconds after the origin each leaf meets the shared wind.
 
     ``d_i = 0.01 attach_i . (cos psi, sin psi, 0)`` metres (psi = ``wind.azimuth_rad``);
-    negative upwind of the origin.
+    negative upwind of the origin. Rounded to whole :data:`DELAY_STEP_S` (``n *
+    DELAY_STEP_S``, n whole), so that leaves a few millimetres apart along the wind read the
+    shared signals at one time (module notes).
     """
-    attach = np.asarray(attach_cm, dtype=np.float64)
+    return _delays_of(_delay_steps(wind, np.asarray(attach_cm, dtype=np.float64), coherent))
+
+
+def _delay_steps(wind: WindParams, attach_cm: FloatArray, coherent: CoherentWind) -> FloatArray:
+    """:func:`front_delays_s` in whole :data:`DELAY_STEP_S` (floats)."""
     direction = np.array([math.cos(wind.azimuth_rad), math.sin(wind.azimuth_rad), 0.0])
-    distance_m = 0.01 * (attach @ direction)
-    delays: FloatArray = distance_m / coherent.front_speed_m_s
+    distance_m = 0.01 * (attach_cm @ direction)
+    steps: FloatArray = np.rint(distance_m / (coherent.front_speed_m_s * DELAY_STEP_S))
+    return steps
+
+
+def _delays_of(steps: FloatArray) -> FloatArray:
+    """Whole delay steps as seconds (the one expression for leaves and the dense grid)."""
+    delays: FloatArray = steps * DELAY_STEP_S
     return delays
+
+
+def _dense_grid(steps: FloatArray) -> tuple[FloatArray, NDArray[np.intp]] | None:
+    """``(grid, index)`` with ``steps == grid[index]``, or None.
+
+    `grid` is every whole step from the least to the greatest of `steps`; None where it
+    would hold more entries than `steps` (then reading each entry of `steps` is cheaper).
+    """
+    if not steps.size:
+        return None
+    low, high = float(steps.min()), float(steps.max())
+    if high - low + 1.0 > steps.size:
+        return None
+    grid = np.arange(low, high + 1.0, dtype=np.float64)
+    index = (steps - low).astype(np.intp)
+    return grid, index
 
 
 def _checked_seeds(seeds: ArrayLike, m: int) -> NDArray[np.int64]:
@@ -239,16 +301,20 @@ def _checked_array(values: ArrayLike, name: str, shape: tuple[int, ...]) -> Floa
 def _wind_times(
     times: FloatArray, delays: FloatArray, coherent: CoherentWind, loop_s: float | None
 ) -> FloatArray:
-    """``tau_i(t) = t + lead_s - d_i / v``, shape (T, M); ValueError where one is negative.
+    """``tau_i(t) = t + lead_s - d_i / v``, shape (T, M), for delays already checked.
 
-    With `loop_s`, ``tau_i(t) mod loop_s`` in [0, loop_s] instead, never an error (a looped
-    wind has no beginning: module notes).
+    With `loop_s`, ``tau_i(t) mod loop_s`` in [0, loop_s] (a looped wind has no beginning:
+    module notes).
     """
     tau: FloatArray = (times[:, None] + coherent.lead_s) - delays[None, :]
     if loop_s is not None:
         np.mod(tau, loop_s, out=tau)
-        return tau
-    if tau.size and tau.min() < 0.0:
+    return tau
+
+
+def _check_reach(times: FloatArray, delays: FloatArray, coherent: CoherentWind) -> None:
+    """ValueError naming the leaf whose wind time ``t + lead_s - d_i / v`` is negative."""
+    if times.size and delays.size and (times.min() + coherent.lead_s) - delays.max() < 0.0:
         worst = int(np.argmax(delays))
         need = float(delays[worst]) - coherent.lead_s
         raise ValueError(
@@ -256,17 +322,19 @@ def _wind_times(
             f"more than lead_s ({coherent.lead_s:g} s): ask for times >= {need:g} s or "
             f"raise CoherentWind.lead_s"
         )
-    return tau
 
 
 @dataclass(frozen=True)
 class _OwnPlan:
     """How one channel's own twin is read for a plant's leaves, kept between frames.
 
-    `offsets_s` holds every leaf's two offsets (:func:`own_offsets_s`) sorted, so that a
-    frame reads the twin's segments in memory order (the reads are the same, only their
-    order differs: each value is bitwise what an unsorted read gives); `first` and `second`
-    say where a leaf's two reads landed in that order.
+    `offsets_s` are the offsets a frame reads, in rising order so that it reads the twin's
+    segments in memory order: every grid step from the plant's least to its greatest own
+    offset when there are fewer of those than reads (many leaves: each step is read once,
+    however many leaves share it), otherwise every leaf's two offsets
+    (:func:`own_offsets_s`) sorted. `first` and `second` say where each leaf's two reads
+    are among them. Either way each leaf's read is bitwise what an unsorted read at its own
+    offset gives (the same float offset, the same operations).
     """
 
     offsets_s: FloatArray
@@ -293,12 +361,18 @@ def _own_plan(seeds: NDArray[np.int64], index: int, period_s: float) -> _OwnPlan
         del _OWN_PLANS[:-_OWN_PLAN_PLANTS]
     plan = plans.get((index, period_s))
     if plan is None:
-        flat = own_offsets_s(seeds, index, period_s).reshape(-1)
-        order = np.argsort(flat, kind="stable")
-        rank = np.empty_like(order)
-        rank[order] = np.arange(order.size)
+        steps = _own_steps(seeds, index).reshape(-1)
+        dense = _dense_grid(steps)
+        if dense is not None:
+            grid, rank = dense
+            offsets = _own_offsets_of(grid, period_s)
+        else:
+            order = np.argsort(steps, kind="stable")
+            rank = np.empty_like(order)
+            rank[order] = np.arange(order.size)
+            offsets = _own_offsets_of(steps[order], period_s)
         pairs = rank.reshape(-1, _OWN_READS)
-        plan = _OwnPlan(flat[order], pairs[:, 0].copy(), pairs[:, 1].copy())
+        plan = _OwnPlan(offsets, pairs[:, 0].copy(), pairs[:, 1].copy())
         plans[(index, period_s)] = plan
     return plan
 
@@ -359,16 +433,18 @@ def _mixed_noise(
     seeds: NDArray[np.int64],
     own_share: float,
     loop_s: float | None = None,
+    spread: NDArray[np.intp] | None = None,
 ) -> FloatArray:
     """One channel's N for every leaf: shared at its wind time, own at its offset (T, M).
 
-    With `loop_s`, both read looped (module notes, Loops); `tau` is then already wrapped.
+    `tau` holds the wind times, one column per leaf, or with `spread` one per distinct
+    delay, leaf i reading column ``spread[i]``. With `loop_s`, both read looped (module
+    notes, Loops); `tau` is then already wrapped.
     """
 
     def shared_gaussian() -> FloatArray:
-        if loop_s is None:
-            return channel.gaussian(tau)
-        return loop_gaussian(channel, tau, loop_s)
+        g = channel.gaussian(tau) if loop_s is None else loop_gaussian(channel, tau, loop_s)
+        return g if spread is None else g[:, spread]
 
     if own_share == 0.0:
         g = shared_gaussian()  # exactly the shared channel: no own noise drawn
@@ -454,21 +530,30 @@ def plant_poses(
     times = _checked_times(t_s)
     frame_array = None if frames is None else _checked_array(frames, "frames", (m, 3, 3))
     loop = None if loop_s is None else check_loop(loop_s)
-    tau = _wind_times(times, front_delays_s(params.wind, attach, coherent), coherent, loop)
+    steps = _delay_steps(params.wind, attach, coherent)
+    if loop is None:
+        _check_reach(times, _delays_of(steps), coherent)
+    # Leaves at one delay read one wind time: read each distinct delay once, then spread.
+    dense = _dense_grid(steps)
+    spread = None if dense is None else dense[1]
+    tau = _wind_times(times, _delays_of(steps if dense is None else dense[0]), coherent, loop)
     s = coherent.own_share
     channels = (params.channel_x, params.channel_y, params.channel_roll)
     nx, ny, nr = (
-        _mixed_noise(channel, i, tau, times, seed_array, s, loop)
+        _mixed_noise(channel, i, tau, times, seed_array, s, loop, spread)
         for i, channel in enumerate(channels)
     )
     # Without gusts the response is the same at every wind time: compute it once, broadcast.
     response = wind_response(params.wind, tau if params.wind.gusts else tau[:1, :1], loop_s=loop)
-    a = response.scale
+    a, lean = response.scale, response.lean_rad
+    if params.wind.gusts and spread is not None:
+        a, lean = a[:, spread], lean[:, spread]
+    psi = params.wind.azimuth_rad
     if frame_array is None:
-        lean_x, lean_y = response.lean_x_rad, response.lean_y_rad
-    else:
-        psi = params.wind.azimuth_rad
-        seen = np.einsum("mji,j->mi", frame_array, [math.cos(psi), math.sin(psi), 0.0])
-        lean_x = response.lean_rad * seen[None, :, 0]
-        lean_y = -response.lean_rad * seen[None, :, 1]
+        lean_x, lean_y = lean * math.cos(psi), lean * -math.sin(psi)
+    else:  # the wind (cos psi, sin psi, 0) in each leaf's frame: F^T w
+        seen_x = frame_array[:, 0, 0] * math.cos(psi) + frame_array[:, 1, 0] * math.sin(psi)
+        seen_y = frame_array[:, 0, 1] * math.cos(psi) + frame_array[:, 1, 1] * math.sin(psi)
+        lean_x = lean * seen_x[None, :]
+        lean_y = -lean * seen_y[None, :]
     return scaled_pose(params, (nx, ny, nr), a, lean_x, lean_y)

@@ -392,3 +392,42 @@ def test_a_looped_own_noise_starts_where_the_endless_one_is_at_t_equal_loop() ->
     for name in ("noise_x", "noise_y", "noise_roll"):
         np.testing.assert_allclose(getattr(looped, name), getattr(endless, name), atol=1e-12)
     assert np.std(looped.noise_x) > 0.5 * squashed_std()  # the leaves differ from each other
+
+
+# ---------------------------------------------------------------------------------------------
+# reading many leaves at once: delays in whole milliseconds, own offsets on a grid
+
+
+def test_delays_are_whole_milliseconds_and_own_offsets_lie_on_the_grid() -> None:
+    rng = np.random.default_rng(11)
+    attach = rng.uniform(-80.0, 80.0, (400, 3))
+    delays = front_delays_s(GUSTY, attach, CoherentWind(front_speed_m_s=2.7))
+    steps = delays / coherent_module.DELAY_STEP_S
+    np.testing.assert_allclose(steps, np.rint(steps), rtol=0, atol=1e-9)
+    exact = 0.01 * attach @ [math.cos(GUSTY.azimuth_rad), math.sin(GUSTY.azimuth_rad), 0.0] / 2.7
+    assert np.abs(delays - exact).max() <= 0.5 * coherent_module.DELAY_STEP_S + 1e-12
+    offsets = own_offsets_s(rng.integers(0, 2**63, 400), 1, 6.0)
+    grid = offsets / (coherent_module.OWN_STEP_PERIODS * 6.0)
+    np.testing.assert_allclose(grid, np.rint(grid), rtol=0, atol=1e-9)
+    assert grid.min() >= 0 and grid.max() < coherent_module.OWN_SPREAD_PERIODS * 256
+
+
+def test_many_leaves_read_on_grids_equal_a_few_leaves_read_one_by_one() -> None:
+    """A big plant takes the dense grids (each delay and own step read once, then spread);
+    three leaves at a time take the direct reads. Every leaf's pose is the same bits."""
+    rng = np.random.default_rng(12)
+    m = 3_000
+    attach = rng.uniform([-20.0, -20.0, 0.0], [20.0, 20.0, 60.0], (m, 3))
+    seeds = rng.integers(0, 2**63, m)
+    t_s = np.array([0.0, 0.7, 4.25])
+    params = MotionParams(wind=GUSTY)
+    coherent = CoherentWind(own_share=0.5)
+    assert coherent_module._dense_grid(coherent_module._own_steps(seeds, 0).reshape(-1))
+    assert coherent_module._dense_grid(coherent_module._delay_steps(GUSTY, attach, coherent))
+    whole = plant_poses(params, attach, seeds, t_s, coherent)
+    for start in rng.choice(m - 3, 12, replace=False):
+        part = slice(int(start), int(start) + 3)
+        few = plant_poses(params, attach[part], seeds[part], t_s, coherent)
+        assert coherent_module._dense_grid(coherent_module._own_steps(seeds[part], 0)) is None
+        for name in FIELDS:
+            assert np.array_equal(getattr(few, name), getattr(whole, name)[:, part]), name
