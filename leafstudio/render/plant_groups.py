@@ -28,6 +28,7 @@ from leafstudio.render.plant_instances import (
     near_to_far,
     plant_blade_mesh,
     plant_petiole_mesh,
+    plant_shadow_card,
 )
 from leafstudio.render.renderer import RenderSettings
 from leafstudio.render.shaders import DefineValue, shader_source
@@ -132,7 +133,9 @@ class ModelGroup:
         # for every texel fetched, and trilinear filtering fetches twice as many.
         self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
         v, n, uv, tris = plant_blade_mesh(model, tolerance_cm)
-        self.blade = self._mesh(ctx, np.hstack([v, n, uv]), tris, progs[:2], with_arc=False)
+        self.blade = self._mesh(ctx, np.hstack([v, n, uv]), tris, progs[:1], with_arc=False)
+        cv, cn, cuv, ctris = plant_shadow_card(model)  # the shadow pass's caster
+        self.card = self._mesh(ctx, np.hstack([cv, cn, cuv]), ctris, progs[1:2], with_arc=False)
         petiole = plant_petiole_mesh(model)
         self.petiole: tuple[int, tuple[moderngl.VertexArray, ...]] | None = None
         if petiole is not None:

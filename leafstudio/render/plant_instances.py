@@ -48,6 +48,7 @@ __all__ = [
     "plant_blade_mesh",
     "plant_bounds",
     "plant_petiole_mesh",
+    "plant_shadow_card",
     "shadow_bounds",
 ]
 
@@ -408,6 +409,34 @@ def plant_blade_mesh(
     normals = np.tile([0.0, 1.0, 0.0], (len(v2), 1))
     triangles = _upward(vertices, np.asarray(tris, dtype=np.int32))
     return vertices, normals, petiole_uv(model, vertices), triangles
+
+
+def plant_shadow_card(model: LeafModel) -> tuple[F64, F64, F64, I32]:
+    """The blade's shadow caster: its texture's rectangle in the leaf plane, two triangles.
+
+    The plant view's blade is flat and its texture maps the plane y = 0 affinely (the scan
+    through ``model.frame`` and the crop, :func:`~leafstudio.geometry.drawn.petiole_uv`), so
+    the texture's four corners, placed in the leaf frame, make a parallelogram on which the
+    alpha cut-out (``shadow.frag``'s ``ALPHA_TEST``) draws the leaf's silhouette as the
+    blade mesh does, with 4 vertices instead of the mesh's: the shadow pass costs a
+    software rasteriser its vertices, one set per leaf.
+
+    Returns
+    -------
+    vertices, normals, uv, triangles
+        As :func:`plant_blade_mesh`: (4, 3) leaf frame at y = 0, (4, 3) all +Y, (4, 2) the
+        corners (0, 0), (1, 0), (1, 1), (0, 1), (2, 3) counter-clockwise seen from +Y.
+    """
+    h, w = model.texture_rgba.shape[:2]
+    row0, col0 = model.texture_origin_px
+    uv = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    # petiole_uv's u = (col - col0 + 0.5) / w, v = (row - row0 + 0.5) / h, inverted
+    rows_cols = np.column_stack([uv[:, 1] * h + row0 - 0.5, uv[:, 0] * w + col0 - 0.5])
+    vertices = model.frame.to_leaf_cm(rows_cols)
+    vertices[:, 1] = 0.0
+    normals = np.tile([0.0, 1.0, 0.0], (4, 1))
+    triangles = _upward(vertices, np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32))
+    return vertices, normals, uv, triangles
 
 
 def plant_petiole_mesh(model: LeafModel) -> tuple[F64, F64, F64, F32, I32] | None:

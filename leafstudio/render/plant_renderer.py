@@ -393,10 +393,10 @@ class PlantRenderer:
         The blades first (nearest instances first, :meth:`_Group.write`), then the petioles,
         mostly hidden behind them by then; the shadow pass draws the blades only.
         """
-        k = 1 if shadow else 0
         out: list[tuple[moderngl.VertexArray, int, int, Any, bool]] = []
         for g in self._groups:
-            out.append((g.blade[1][k], g.blade[0], g.count, g.texture, True))
+            mesh = g.card if shadow else g.blade  # the shadow: the texture's card
+            out.append((mesh[1][0], mesh[0], g.count, g.texture, True))
         for g in self._groups:
             if g.petiole is not None and not shadow:
                 out.append((g.petiole[1][0], g.petiole[0], g.count, g.texture, False))

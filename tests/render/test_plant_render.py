@@ -385,3 +385,62 @@ def test_release_frees_everything(
 
 def _released(obj: object) -> bool:
     return type(getattr(obj, "mglo", None)).__name__ == "InvalidObject"
+
+
+def test_shadow_card_casts_the_blade_meshs_silhouette(
+    gl_ctx: moderngl.Context, make_fbo: MakeFbo, model: LeafModel
+) -> None:
+    """The texture's card, cut by the alpha, covers the pixels the blade mesh covers."""
+    from leafstudio.render.plant_groups import ModelGroup, instanced_vao
+    from leafstudio.render.plant_instances import plant_shadow_card
+
+    one = PlantLeaves(model, np.zeros((1, 3)), np.eye(3)[None], np.ones(1))
+    with PlantRenderer(gl_ctx, dataclasses.replace(BARE)) as r:
+        group = ModelGroup(gl_ctx, r._programs, r.settings, None, one)
+        prog = r._programs[1]  # the shadow pass's program
+        ident = gl_ctx.buffer(np.eye(4, dtype="f4").tobytes())
+        v, _, uv, tris = plant_blade_mesh(model)
+        cv, _, cuv, ctris = plant_shadow_card(model)
+        lo = np.minimum(v.min(axis=0), cv.min(axis=0))
+        hi = np.maximum(v.max(axis=0), cv.max(axis=0))
+        # Looking down -Y: leaf x -> clip x, leaf z -> clip y, every leaf point in view.
+        proj = np.zeros((4, 4))
+        proj[0, 0], proj[0, 3] = 2 / (hi[0] - lo[0]), -(hi[0] + lo[0]) / (hi[0] - lo[0])
+        proj[1, 2], proj[1, 3] = 2 / (hi[2] - lo[2]), -(hi[2] + lo[2]) / (hi[2] - lo[2])
+        proj[3, 3] = 1.0
+        covers = []
+        objects: list[Any] = [ident]
+        try:
+            for verts, tex, tri in ((v, uv, tris), (cv, cuv, ctris)):
+                vbo = gl_ctx.buffer(np.hstack([verts, tex]).astype("f4").tobytes())
+                ibo = gl_ctx.buffer(np.asarray(tri, "i4").tobytes())
+                vao = instanced_vao(
+                    gl_ctx, prog, vbo, [("in_position", 3), ("in_uv", 2)], ident, ibo
+                )
+                objects += [vao, ibo, vbo]
+                fbo = make_fbo(400, 400)
+                fbo.use()
+                fbo.clear(0.0, 0.0, 0.0, 0.0)
+                gl_ctx.disable(moderngl.DEPTH_TEST)
+                r._programs[1]["u_view_proj"].write(np.ascontiguousarray(proj.T, "f4").tobytes())
+                group.texture.use(0)
+                vao.render(moderngl.TRIANGLES, vertices=int(np.size(tri)))
+                covers.append(_read(fbo)[..., 0] > 127)
+        finally:
+            for obj in reversed(objects):
+                obj.release()
+            group.release()
+    mesh, card = covers
+    assert mesh.mean() > 0.1  # the leaf fills a good part of the view
+    rows, cols = np.nonzero(mesh | card)
+    px_cm = (hi - lo)[[0, 2]] / 400.0  # one screen pixel, leaf x and z
+    z_cm = hi[2] - (rows + 0.5) * px_cm[1]
+    blade = z_cm > np.asarray(model.outline_cm)[:, 2].min() + 2.0 * px_cm[1]
+    only_mesh = (mesh & ~card)[rows, cols]
+    only_card = (card & ~mesh)[rows, cols]
+    # On the blade the card adds nothing, and misses under 2 % of the mesh's pixels: those
+    # by the texture's edge, where the mesh's skirt reads clamped texture coordinates.
+    assert not np.any(only_card & blade)
+    assert only_mesh.sum() < 0.02 * mesh.sum()
+    # Below the blade the card casts the scan's petiole, which the mesh leaves out.
+    assert only_card.sum() > 0.01 * mesh.sum()
