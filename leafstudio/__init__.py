@@ -10,6 +10,8 @@ Digitize a scan
     :func:`build_leaf`, :func:`build_leaves` (stages in :mod:`leafstudio.digitize`)
 Leaf model files
     :class:`LeafModel`, :func:`load_leaf`, :func:`save_leaf`, :func:`export_gltf` (glTF 2.0)
+Plant files (a stem with leaf instances, issue 17)
+    :func:`load_plant`, :func:`save_plant`, :func:`export_plant_gltf` (glTF 2.0)
 Wind and motion (paper section 2)
     :class:`MotionParams`, :class:`NoiseChannel`, :func:`leaf_pose`
 The living leaf (beyond the paper: the blade bends, the wind gusts)

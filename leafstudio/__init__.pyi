@@ -1,7 +1,9 @@
 # The lazy top level's names (read by lazy_loader.attach_stub at import, and by type checkers).
 from .digitize.build import build_leaf, build_leaves
 from .io.gltf import export_gltf
+from .io.gltf_plant import export_plant_gltf
 from .io.leaf_json import load_leaf, save_leaf
+from .io.plant_json import load_plant, save_plant
 from .model import LeafModel
 from .motion.deform_params import DeformParams
 from .motion.living import motion_pose
@@ -22,10 +24,13 @@ __all__ = [
     "build_leaf",
     "build_leaves",
     "export_gltf",
+    "export_plant_gltf",
     "leaf_pose",
     "load_leaf",
+    "load_plant",
     "motion_pose",
     "render_clip",
     "render_still",
     "save_leaf",
+    "save_plant",
 ]

@@ -193,7 +193,8 @@ def _add_export_parser(commands: argparse._SubParsersAction[argparse.ArgumentPar
         "--loop",
         action="store_true",
         help="make a seamless loop of --seconds: the key at --seconds equals the first (every "
-        "channel, every mode of the blade and the gusts loop); --seconds x --fps must be whole",
+        "channel and the gusts loop, and for a leaf every mode of the blade too; a plant's "
+        "leaves are rigid); --seconds x --fps must be whole",
     )
 
 

@@ -169,10 +169,11 @@ def add_render_parser(commands: argparse._SubParsersAction[argparse.ArgumentPars
     render.add_argument("--loop", action="store_true", help=LOOP_HELP)
 
 
-#: The ``--loop`` option's help, shared by ``render`` and ``export``.
+#: The ``render`` command's ``--loop`` help.
 LOOP_HELP = (
     "make a seamless loop of --seconds: the frame after the last equals the first (every "
-    "channel, every mode of the blade and the gusts loop); --seconds x --fps must be whole"
+    "channel and the gusts loop, and for a leaf every mode of the blade too; a plant's leaves "
+    "are rigid); --seconds x --fps must be whole"
 )
 
 

@@ -12,6 +12,8 @@
   :mod:`~leafstudio.render.plant_instances`.
 * :mod:`~leafstudio.render.offscreen`: stills (PNG) and clips (MP4, GIF) through a headless
   EGL context: :func:`render_still`, :func:`render_clip`.
+* :mod:`~leafstudio.render.plant_offscreen`: the same for a whole plant in its coherent wind:
+  :func:`render_plant_still`, :func:`render_plant_clip`.
 
 This layer imports the model, motion, geometry and numpy, never Qt or OpenCV
 (the import-linter contracts in pyproject.toml). The GLSL lives in ``shaders/`` and is
@@ -21,6 +23,7 @@ loaded by name
 
 from leafstudio.render.camera import OrbitCamera, bounding_sphere, motion_envelope_cm
 from leafstudio.render.offscreen import OffscreenRenderer, render_clip, render_still
+from leafstudio.render.plant_offscreen import render_plant_clip, render_plant_still
 from leafstudio.render.plant_renderer import PlantLeaves, PlantRenderer, plant_camera
 from leafstudio.render.renderer import LeafRenderer, RenderSettings, Scene
 
@@ -36,5 +39,7 @@ __all__ = [
     "motion_envelope_cm",
     "plant_camera",
     "render_clip",
+    "render_plant_clip",
+    "render_plant_still",
     "render_still",
 ]

@@ -21,6 +21,9 @@ TOP_LEVEL = {
     "load_leaf": "leafstudio.io.leaf_json",
     "save_leaf": "leafstudio.io.leaf_json",
     "export_gltf": "leafstudio.io.gltf",
+    "load_plant": "leafstudio.io.plant_json",
+    "save_plant": "leafstudio.io.plant_json",
+    "export_plant_gltf": "leafstudio.io.gltf_plant",
     "LeafModel": "leafstudio.model",
     "MotionParams": "leafstudio.motion.params",
     "NoiseChannel": "leafstudio.noise.channel",
@@ -32,6 +35,12 @@ TOP_LEVEL = {
     "render_clip": "leafstudio.render.offscreen",
 }
 STAGES = ("read_scan", "segment_leaves", "find_scale", "split_petiole", "texture_parts")
+RENDER = {
+    "render_still": "leafstudio.render.offscreen",
+    "render_clip": "leafstudio.render.offscreen",
+    "render_plant_still": "leafstudio.render.plant_offscreen",
+    "render_plant_clip": "leafstudio.render.plant_offscreen",
+}
 
 
 def modules_after(statement: str) -> set[str]:
@@ -51,6 +60,15 @@ def test_every_public_name_is_the_object_of_its_module() -> None:
         assert callable(getattr(leafstudio.digitize, name))
     with pytest.raises(AttributeError):
         leafstudio.no_such_name  # noqa: B018
+
+
+def test_the_render_layer_offers_the_leaf_and_the_plant_renderers() -> None:
+    import leafstudio.render
+
+    for name, module in RENDER.items():
+        assert name in leafstudio.render.__all__, name
+        obj = getattr(leafstudio.render, name)
+        assert callable(obj) and obj.__module__ == module, name
 
 
 def test_import_leafstudio_loads_no_layer_and_noise_no_scipy() -> None:
