@@ -14,7 +14,9 @@ Run: ``python benchmarks/bench_batch.py [--rounds N] [--scans N] [--jobs N] [--b
    threshold, largest outer contour, its box cut out as RGBA with the mask as alpha, encoded
    by the model format's own PNG encoder and written to a file) against the *cost*
    (``build_leaf`` + ``save_leaf``), split into build, texture PNG, the rest of the document,
-   and the atomic write; medians over scans and rounds, and the cost / floor ratio.
+   and the atomic write; medians over scans and rounds, and the cost / floor ratio. Both are
+   measured with the build's default two threads and on one thread (a batch job's budget,
+   :func:`leafstudio.digitize.threads.one_thread`), alternating scan by scan.
 3. **Memory.** ``--big-scans`` synthetic 15 MP scans (PNG files) digitized with ``--jobs N``;
    the batch's summary line gives the largest peak resident memory of any worker.
 """
@@ -22,6 +24,7 @@ Run: ``python benchmarks/bench_batch.py [--rounds N] [--scans N] [--jobs N] [--b
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import os
 import re
@@ -148,30 +151,46 @@ def bench_per_scan(temp: Path, rounds: int) -> None:
     if not real:
         print("2. per scan -- skipped: no ../shared/scans")
         return
+    from leafstudio.digitize.threads import one_thread
+
     out = temp / "per-scan"
     out.mkdir()
     _cost_s(real[0], out)  # imports, first-call set-up
-    floors, parts = [], {}
+    budgets = {
+        "two threads (build_leaf's default)": contextlib.nullcontext,
+        "one thread (a batch job's)": one_thread,
+    }
+    floors: dict[str, list[float]] = {name: [] for name in budgets}
+    parts: dict[str, dict[str, list[float]]] = {name: {} for name in budgets}
+    cpu: dict[str, list[float]] = {name: [] for name in budgets}
     for _ in range(rounds):
         for scan in real:
-            floors.append(_floor_s(scan, out))
-            for name, seconds in _cost_s(scan, out).items():
-                parts.setdefault(name, []).append(seconds)
-    floor = statistics.median(floors)
-    median = {name: statistics.median(v) for name, v in parts.items()}
-    cost = median["build"] + median["save"]
+            for budget, limit in budgets.items():  # (alternating, in one process)
+                with limit():
+                    floors[budget].append(_floor_s(scan, out))
+                    started = time.process_time()
+                    seen = _cost_s(scan, out)
+                    cpu[budget].append(time.process_time() - started)
+                for name, seconds in seen.items():
+                    parts[budget].setdefault(name, []).append(seconds)
     print(f"2. per scan -- {len(real)} LeafArea scans x {rounds} rounds, medians:")
-    print(
-        f"   floor (read + threshold + contour + texture PNG written) {floor * 1e3:.0f} ms; "
-        f"cost (build + save) {cost * 1e3:.0f} ms = {cost / floor:.1f}x the floor"
-    )
-    print(
-        "   cost: "
-        + ", ".join(f"{name} {median[name] * 1e3:.0f} ms" for name in ("build", "save"))
-        + " (save: "
-        + ", ".join(f"{n} {median[n] * 1e3:.0f} ms" for n in ("png", "document", "write"))
-        + ")"
-    )
+    for budget in budgets:
+        floor = statistics.median(floors[budget])
+        median = {name: statistics.median(v) for name, v in parts[budget].items()}
+        cost = median["build"] + median["save"]
+        print(
+            f"   {budget}: floor (read + threshold + contour + texture PNG written) "
+            f"{floor * 1e3:.0f} ms; cost (build + save) {cost * 1e3:.0f} ms = "
+            f"{cost / floor:.1f}x the floor; CPU of the cost "
+            f"{statistics.median(cpu[budget]) * 1e3:.0f} ms (with the save's re-encodes)"
+        )
+        print(
+            "     cost: "
+            + ", ".join(f"{name} {median[name] * 1e3:.0f} ms" for name in ("build", "save"))
+            + " (save: "
+            + ", ".join(f"{n} {median[n] * 1e3:.0f} ms" for n in ("png", "document", "write"))
+            + ")"
+        )
 
 
 def bench_memory(temp: Path, count: int, jobs: int) -> None:

@@ -12,6 +12,10 @@ A scan that fails (not an image, truncated, empty, no leaf) gets a one-line mess
 on stderr and a line in ``failures.csv``; the rest of the batch is still processed, and the
 exit code is 2 at the end.
 
+Each scan is built on one thread, OpenCV's included (a worker's budget:
+:func:`~leafstudio.batch.scan.init_worker`; and one job's in this process:
+:func:`~leafstudio.batch.scan.digitize_scan_alone`), so ``jobs`` workers use ``jobs`` cores.
+
 Start-up: this process imports neither the digitizer nor Dask (a local batch never imports
 Dask). With more than one job the workers' server process (``forkserver``) is started first,
 so that it imports the digitizer on one core while this process sets the batch up on another.
@@ -38,6 +42,7 @@ from leafstudio.batch.scan import (
     Settings,
     check_options,
     digitize_scan,
+    digitize_scan_alone,
     file_sha256,
     init_worker,
     load_corrections,
@@ -50,8 +55,9 @@ __all__ = ["WORKER_THREAD_ENV", "check_jobs", "default_jobs", "run_digitize"]
 
 _PREFIX = "leafstudio digitize:"
 
-#: What the workers import before their first scan (in the server they are forked from).
-_PRELOAD = ["leafstudio.batch.scan", "leafstudio.digitize.build", "leafstudio.io.leaf_json", "cv2"]
+#: What the workers import before their first scan (in the server they are forked from): the
+#: digitizer, the file format, and their first-call set-up (:mod:`leafstudio.batch._preload`).
+_PRELOAD = ["leafstudio.batch._preload"]
 
 #: Thread pools of the numeric libraries, one thread each in the workers (the workers share
 #: the cores; a variable the user set is left as it is).
@@ -159,7 +165,7 @@ class _Local:
         """Each job's result as it finishes (in `jobs`' order in this process)."""
         if self._context is None or len(jobs) <= 1:
             for job in jobs:
-                yield digitize_scan(job)
+                yield digitize_scan_alone(job)
             return
         workers = min(self.workers, len(jobs))
         with _one_thread_each():  # for spawn, which starts each worker afresh

@@ -36,6 +36,7 @@ __all__ = [
     "check_options",
     "csv_row",
     "digitize_scan",
+    "digitize_scan_alone",
     "digitize_scan_bytes",
     "file_sha256",
     "init_worker",
@@ -261,10 +262,26 @@ def peak_rss_mib() -> float:
 
 
 def init_worker() -> None:
-    """Set up a batch worker process: OpenCV on one thread (the workers share the cores)."""
-    import cv2
+    """Set up a batch worker process: each build on one thread, OpenCV's included.
 
-    cv2.setNumThreads(1)
+    The workers share the cores, one each (:func:`~leafstudio.digitize.threads.use_one_thread`).
+    """
+    from leafstudio.digitize.threads import use_one_thread
+
+    use_one_thread()
+
+
+def digitize_scan_alone(job: ScanJob) -> ScanResult:
+    """:func:`digitize_scan` in this process, on one thread as a worker's is.
+
+    For a batch of one job (or one scan), built in the batch's own process: it gets the
+    core a worker would get (:func:`~leafstudio.digitize.threads.one_thread`, the budget
+    being restored after), so that ``--jobs 1`` and ``--jobs N`` build alike.
+    """
+    from leafstudio.digitize.threads import one_thread
+
+    with one_thread():
+        return digitize_scan(job)
 
 
 #: The corrections model of each path, loaded once per process.
@@ -371,11 +388,11 @@ def digitize_scan_bytes(job: ScanJob, data: bytes, source_path: str) -> ScanResu
     :func:`digitize_scan` writes. Nothing is written outside the temporary folder, which is
     removed. A scan that fails gives a result whose ``error`` names ``job.scan``.
     """
+    from leafstudio.digitize.threads import one_thread
     from leafstudio.io.leaf_json import leaf_bytes
 
-    init_worker()
     result = ScanResult(job.scan, sha256=hashlib.sha256(data).hexdigest())
-    with tempfile.TemporaryDirectory(prefix="leafstudio-scan-") as folder:
+    with one_thread(), tempfile.TemporaryDirectory(prefix="leafstudio-scan-") as folder:
         local = os.path.join(folder, Path(job.scan).name or "scan")
         try:
             with open(local, "wb") as handle:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Hashable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future
 from typing import Generic, TypeVar
 
 import cv2
@@ -53,9 +53,7 @@ class Stealable(Generic[_T]):
     (A thread that would otherwise wait takes the work on: :meth:`steal`.)
     """
 
-    def __init__(
-        self, pool: ThreadPoolExecutor | None, fn: Callable[..., _T], *args: object
-    ) -> None:
+    def __init__(self, pool: Executor | None, fn: Callable[..., _T], *args: object) -> None:
         self._fn, self._args = fn, args
         self._future: Future[_T] | None = None if pool is None else pool.submit(fn, *args)
         self._value: tuple[_T] | None = None
@@ -146,7 +144,7 @@ def model_from_region(
     factor: int,
     region: LeafRegion,
     scale_job: Callable[[], Stealable[ScaleEstimate]],
-    pool: ThreadPoolExecutor,
+    pool: Executor,
     *,
     tolerance_mm: float | None,
     motion: MotionParams | None,
@@ -297,7 +295,7 @@ def _split_found(
     region: LeafRegion,
     masks: tuple[NDArray[np.bool_], NDArray[np.bool_]],
     origin: tuple[int, int],
-    pool: ThreadPoolExecutor,
+    pool: Executor,
     parts_of: Callable[[NDArray[np.bool_]], TextureParts],
     outline_scan: NDArray[np.float64] | None,
 ) -> tuple[PetioleSplit, tuple[Future[TextureParts], Stealable[NDArray[np.uint8]]] | None]:

@@ -4,8 +4,9 @@ read (:mod:`.read`) -> segment (:mod:`.segment`) -> scale (:mod:`.scale`) -> pet
 (:mod:`.petiole`) -> outline polygon (:mod:`leafstudio.geometry.outline`) -> lamina mesh
 (:mod:`leafstudio.geometry.mesh`) -> texture (:mod:`.texture`) -> :class:`~leafstudio.model.
 LeafModel`, with measurements and the landmarks drawn over the scan. This module decides what
-runs where (the build's second thread takes the scale and the texture); the model itself is
-put together from the stages' parts by :func:`~leafstudio.digitize.assemble.assemble_model`.
+runs where (the build's second thread, :func:`~leafstudio.digitize.threads.second_thread`,
+takes the scale and the texture); the model itself is put together from the stages' parts by
+:func:`~leafstudio.digitize.assemble.assemble_model`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import dataclasses
 import functools
 import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from leafstudio.digitize.segment import (
     pick_region,
     segment_leaves,
 )
+from leafstudio.digitize.threads import second_thread
 from leafstudio.digitize.work import reduced, to_working_px, work_factor
 from leafstudio.model import Corrections, LeafModel
 from leafstudio.motion import MotionParams
@@ -114,7 +116,11 @@ def build_leaf(
     that, a large JPEG is decoded on the second thread while the segmentation's coarse half
     is done on a copy of it decoded at a reduced scale, and a scan over
     :data:`~leafstudio.digitize.work.WORKING_COPY_MAX_PIXELS` is segmented on its working copy
-    (:func:`~leafstudio.digitize.read.read_scan_staged`).
+    (:func:`~leafstudio.digitize.read.read_scan_staged`). Inside
+    :func:`~leafstudio.digitize.threads.one_thread` (a batch job's budget) the "second
+    thread" is this one: each of its stages is made when it is queued, with the same result
+    (OpenCV, on one thread there, may differ in a float's last bits:
+    :mod:`~leafstudio.digitize.threads`).
 
     Examples
     --------
@@ -166,7 +172,7 @@ def _build_leaf(
     memo = StageMemo() if memo is None else memo
     source = source_key(image_or_path, options.full_resolution)
     o = options
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with second_thread() as pool:
         seen = memo.look("segmented", source)
         if seen is None:
             seen = _read_and_segment(image_or_path, pool, report, _factor_rule(o.full_resolution))
@@ -266,7 +272,7 @@ def build_leaves(
     made object, is never one of them.
     """
     report = progress or _silent
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with second_thread() as pool:
         scan, factor, regions = _read_and_segment(
             image_or_path, pool, _silent, _factor_rule(full_resolution)
         )
@@ -303,7 +309,7 @@ def _factor_rule(full_resolution: bool) -> Callable[[tuple[int, ...]], int]:
 
 def _read_and_segment(
     image_or_path: ScanInput,
-    pool: ThreadPoolExecutor,
+    pool: Executor,
     report: Progress,
     factor_of: Callable[[tuple[int, ...]], int] = work_factor,
 ) -> tuple[Scan, int, list[LeafRegion]]:

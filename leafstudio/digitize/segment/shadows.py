@@ -61,13 +61,16 @@ def _drop_shadow_fringe(
     touching[np.unique(patches[outside & neutral])] = True
     has_core = np.zeros(count + 1, bool)
     has_core[np.unique(patches[core])] = True
-    tissue_dark = float(np.median(dark[chromatic]))
-    index = np.arange(count + 1)
-    patch_dark = np.asarray(ndimage.median(dark, patches, index), dtype=np.float64)
     patch_size = np.bincount(patches.ravel(), minlength=count + 1)
-    shadow = touching & has_core & (patch_dark >= tissue_dark)
-    shadow &= patch_size >= 0.025 * area
+    shadow = touching & has_core & (patch_size >= 0.025 * area)
     shadow[0] = False
+    if not shadow.any():  # (no patch left to weigh by its darkness)
+        return crop
+    # The darkness of the patches still in question only (each patch's median is its own).
+    index = np.flatnonzero(shadow)
+    tissue_dark = float(np.median(dark[chromatic]))
+    patch_dark = np.asarray(ndimage.median(dark, patches, index), dtype=np.float64)
+    shadow[index] = patch_dark >= tissue_dark
     if not shadow.any():
         return crop
     kept: NDArray[np.bool_] = crop & ~shadow[patches]
