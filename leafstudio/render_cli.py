@@ -27,6 +27,7 @@ import re
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -268,13 +269,13 @@ def run_render(
     from leafstudio.io.gltf_plant import is_plant_file
 
     try:
-        dims = _checked_output(target, size, seconds=seconds, fps=fps, t=t, loop=loop)
+        output = _checked_output(target, size, seconds=seconds, fps=fps, t=t, loop=loop)
     except (ValueError, OSError) as error:
         print(f"{_PREFIX}: {error}", file=err)
         return 2
     job = _plant_job if is_plant_file(model_path) else _leaf_job
     try:
-        draw = job(Path(model_path), target, dims, seconds=seconds, fps=fps, t=t, loop=loop)
+        draw = job(Path(model_path), output)
     except _BadInputError as error:
         print(f"{_PREFIX}: {error}", file=err)
         return 2
@@ -298,10 +299,41 @@ class _BadInputError(Exception):
     """An input that cannot be rendered: its one-line message, exit code 2."""
 
 
+@dataclass(frozen=True)
+class _Output:
+    """What one render writes, checked (:func:`_checked_output`): the file, size and times.
+
+    Attributes
+    ----------
+    target : Path
+        The output file (its suffix picks still or clip).
+    dims : (width, height)
+        Pixels.
+    seconds, fps : float
+        The clip's length and frame rate.
+    t : float
+        The still's time.
+    loop : bool
+        A clip that loops over `seconds`.
+    """
+
+    target: Path
+    dims: tuple[int, int]
+    seconds: float
+    fps: float
+    t: float
+    loop: bool
+
+    @property
+    def still(self) -> bool:
+        """True for a still (``.png``), False for a clip."""
+        return _is_still(self.target)
+
+
 def _checked_output(
     target: Path, size: str, *, seconds: float, fps: float, t: float, loop: bool
-) -> tuple[int, int]:
-    """The size, suffix, times and folder of `target` checked; return ``(width, height)``."""
+) -> _Output:
+    """The size, suffix, times and folder of `target` checked; return them as an output."""
     from leafstudio.motion import loop_frame_times
     from leafstudio.render.offscreen import (
         CLIP_SUFFIXES,
@@ -325,7 +357,7 @@ def _checked_output(
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise ValueError(f"{target}: folder {folder} does not exist")
-    return dims
+    return _Output(target, dims, seconds=seconds, fps=fps, t=t, loop=loop)
 
 
 def _is_still(target: Path) -> bool:
@@ -334,16 +366,7 @@ def _is_still(target: Path) -> bool:
     return target.suffix.lower() in STILL_SUFFIXES
 
 
-def _leaf_job(
-    path: Path,
-    target: Path,
-    dims: tuple[int, int],
-    *,
-    seconds: float,
-    fps: float,
-    t: float,
-    loop: bool,
-) -> _Draw:
+def _leaf_job(path: Path, out: _Output) -> _Draw:
     """Read the leaf model (:class:`_BadInputError` if it cannot be); return what renders it."""
     from leafstudio.io import LeafModelError, load_leaf
 
@@ -353,43 +376,36 @@ def _leaf_job(
         raise _BadInputError(f"cannot read the model: {error}") from error
     except (ValueError, OSError) as error:
         raise _BadInputError(str(error)) from error
-    options = living_options(model, seconds=seconds, fps=fps, loop=loop)
+    options = living_options(model, seconds=out.seconds, fps=out.fps, loop=out.loop)
 
     def draw(progress: Callable[[int, int], None]) -> object:
         from leafstudio.render.offscreen import render_clip, render_still, write_png
 
-        if _is_still(target):
-            still = render_still(model, t, dims, deform=options["deform"], wind=options["wind"])
-            return write_png(still, target)
-        return render_clip(model, size=dims, path=target, progress=progress, **options)
+        if out.still:
+            deform, wind = options["deform"], options["wind"]
+            still = render_still(model, out.t, out.dims, deform=deform, wind=wind)
+            return write_png(still, out.target)
+        return render_clip(model, size=out.dims, path=out.target, progress=progress, **options)
 
     return draw
 
 
-def _plant_job(
-    path: Path,
-    target: Path,
-    dims: tuple[int, int],
-    *,
-    seconds: float,
-    fps: float,
-    t: float,
-    loop: bool,
-) -> _Draw:
+def _plant_job(path: Path, out: _Output) -> _Draw:
     """Read the plant and its leaf models, check its wind reaches every leaf; return the render.
 
-    The still is at `t`, a clip starts at 0 (looped: `seconds` long); a leaf the endless wind
-    has not reached by then is a bad input (its lead, ``docs/plant.md``), named with the file.
+    The still is at ``out.t``, a clip starts at 0 (looped: ``out.seconds`` long); a leaf the
+    endless wind has not reached by then is a bad input (its lead, ``docs/plant.md``), named
+    with the file.
     """
     from leafstudio.io import LeafModelError, load_plant, load_plant_leaves
     from leafstudio.render.plant_offscreen import plant_transforms
 
-    still = _is_still(target)
-    loop_s = float(seconds) if loop and not still else None
+    still = out.still
+    loop_s = float(out.seconds) if out.loop and not still else None
     try:
         plant = load_plant(path)
         models = load_plant_leaves(plant, path)
-        plant_transforms(plant, [float(t) if still else 0.0], loop_s)
+        plant_transforms(plant, [float(out.t) if still else 0.0], loop_s)
     except LeafModelError as error:  # names the plant file (and the leaf file) already
         raise _BadInputError(f"cannot read the plant: {error}") from error
     except (ValueError, OSError) as error:
@@ -400,14 +416,14 @@ def _plant_job(
         from leafstudio.render.plant_offscreen import render_plant_clip, render_plant_still
 
         if still:
-            return write_png(render_plant_still(plant, models, t, dims), target)
+            return write_png(render_plant_still(plant, models, out.t, out.dims), out.target)
         return render_plant_clip(
             plant,
             models,
-            seconds=seconds,
-            fps=fps,
-            size=dims,
-            path=target,
+            seconds=out.seconds,
+            fps=out.fps,
+            size=out.dims,
+            path=out.target,
             loop_s=loop_s,
             progress=progress,
         )

@@ -47,7 +47,13 @@ from leafstudio.gui.files import recent_files as _recent_files
 from leafstudio.gui.live_motion import HISTORY_S, LiveMotion
 from leafstudio.gui.loading import LOAD_POLL_MS, ModelLoader, scan_of
 from leafstudio.gui.params_panel import ParamsPanel
-from leafstudio.gui.plant_mode import PlantMode, is_plant_file
+from leafstudio.gui.plant_mode import PlantMode
+from leafstudio.gui.saving import (
+    ask_before_discarding,
+    save_or_save_as,
+    save_to_chosen,
+    show_document_title,
+)
 from leafstudio.gui.scan_panel import ScanPanel
 from leafstudio.gui.signals_panel import SignalsPanel
 from leafstudio.gui.tasks import DigitizeSettings
@@ -55,6 +61,7 @@ from leafstudio.gui.uifile import load_ui
 from leafstudio.gui.view3d import LeafView3D
 from leafstudio.gui.window_form import adopt_form
 from leafstudio.io import load_leaf, save_leaf
+from leafstudio.io.gltf_plant import is_plant_file
 from leafstudio.model import LeafModel
 from leafstudio.paths import resources_dir
 
@@ -439,10 +446,8 @@ class MainWindow(QMainWindow):
         The bundled sample, a packaged file or a read-only one is never overwritten: it
         behaves like a new document (Save goes to Save As).
         """
-        path = self.document.path
-        if path is None or self.document.read_only or is_read_only(path):
-            return self.save_as()
-        return self.save_to(path)
+        document = self.document
+        return save_or_save_as(document.path, document.read_only, self.save_to, self.save_as)
 
     def suggested_save_path(self) -> Path:
         """Where Save As proposes to save: the user's folder, named after the leaf."""
@@ -454,19 +459,7 @@ class MainWindow(QMainWindow):
 
     def save_as(self) -> bool:
         """Ask for a file (a name in the user's folder is suggested) and save there."""
-        chosen = self.ask_save_path(self.suggested_save_path())
-        if chosen is None:
-            return False
-        path = chosen if chosen.suffix else chosen.with_suffix(".json")
-        if is_read_only(path):
-            QMessageBox.warning(
-                self,
-                "LeafStudio",
-                f"Could not save {path}:\n\nthe file is read-only or "
-                "part of LeafStudio; choose another name.",
-            )
-            return False
-        return self.save_to(path)
+        return save_to_chosen(self, self.ask_save_path(self.suggested_save_path()), self.save_to)
 
     def save_to(self, path: Path) -> bool:
         """Write the leaf model (with the current parameters) to `path`."""
@@ -507,28 +500,13 @@ class MainWindow(QMainWindow):
 
     def maybe_discard(self) -> bool:
         """Ask before unsaved changes are lost; True when it is fine to go on."""
-        if not self.document.dirty:
-            return True
-        answer = QMessageBox.question(
-            self,
-            "LeafStudio",
-            "The leaf has unsaved changes. Save them first?",
-            QMessageBox.StandardButton.Save
-            | QMessageBox.StandardButton.Discard
-            | QMessageBox.StandardButton.Cancel,
-            QMessageBox.StandardButton.Save,
-        )
-        if answer == QMessageBox.StandardButton.Save:
-            return self.save()
-        return answer == QMessageBox.StandardButton.Discard
+        return ask_before_discarding(self, self.document.dirty, "The leaf", self.save)
 
     def _update_title(self, *_args: object) -> None:
-        path = self.document.path
-        name = path.name if path is not None else "untitled"
-        if path is not None and self.document.read_only:
-            name += " (read-only: Save makes a copy)"
-        self.setWindowTitle(f"{name}[*] — LeafStudio")
-        self.setWindowModified(self.document.dirty)
+        doc = self.document
+        show_document_title(
+            self, doc.path, doc.read_only, doc.dirty, untitled="untitled", app="LeafStudio"
+        )
 
     # -- events ------------------------------------------------------------------------------
     def dragEnterEvent(self, event: QDragEnterEvent) -> None:

@@ -17,7 +17,8 @@ from PySide6.QtWidgets import QMainWindow, QMenu
 
 from leafstudio.gui.document import LeafDocument
 from leafstudio.gui.files import ask_open_file
-from leafstudio.gui.plant_window import PLANT_FILTER, PlantWindow, is_plant_file
+from leafstudio.gui.plant_window import PLANT_FILTER, PlantWindow
+from leafstudio.io.gltf_plant import is_plant_file
 
 __all__ = ["PlantMode", "is_plant_file"]
 

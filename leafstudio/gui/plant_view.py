@@ -2,7 +2,8 @@
 
 A ``QOpenGLWidget`` drawn with :class:`~leafstudio.render.plant_renderer.PlantRenderer` on
 Qt's own context (``moderngl.create_context()`` while Qt's is current, as
-:class:`~leafstudio.gui.view3d.LeafView3D` does; never a standalone context). Each frame
+:class:`~leafstudio.gui.view3d.LeafView3D` does; never a standalone context), its mouse
+handling and GL release those of :class:`~leafstudio.gui.view3d.OrbitView`. Each frame
 poses every leaf with :func:`~leafstudio.motion.coherent.plant_poses` at the clock's time and
 draws them with one instanced call per leaf model. The leaves are uploaded again only when
 they (or the stem, or the models) changed: a wind edit changes the poses only. Mouse: left
@@ -17,21 +18,19 @@ from typing import Any
 import moderngl
 import numpy as np
 from numpy.typing import NDArray
-from PySide6.QtCore import QPointF, Qt, Signal
-from PySide6.QtGui import QMouseEvent, QWheelEvent
-from PySide6.QtOpenGLWidgets import QOpenGLWidget
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import QWidget
 
 from leafstudio.gui.clock import AnimationClock
 from leafstudio.gui.plant_document import PlantDocument
+from leafstudio.gui.view3d import OrbitView
 from leafstudio.motion.coherent import plant_poses
-from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.plant_renderer import PlantLeaves, PlantRenderer, plant_camera
 
 __all__ = ["PlantView"]
 
 
-class PlantView(QOpenGLWidget):
+class PlantView(OrbitView):
     """Animated 3D view of the document's plant.
 
     Parameters
@@ -73,7 +72,6 @@ class PlantView(QOpenGLWidget):
         self._clock = clock
         self.ctx: moderngl.Context | None = None
         self.renderer: PlantRenderer | None = None
-        self.camera = OrbitCamera()
         self._framed = False
         self._drawn_key: tuple[Any, ...] | None = None
         self._groups: list[NDArray[np.intp]] = []
@@ -82,7 +80,6 @@ class PlantView(QOpenGLWidget):
             np.zeros(0, dtype=np.int64),
             np.zeros((0, 3, 3)),
         )
-        self._last_mouse: QPointF | None = None
         self.frames_drawn = 0
         self.pose_s = 0.0
         self.draw_s = 0.0
@@ -193,40 +190,5 @@ class PlantView(QOpenGLWidget):
         self.frame_drawn.emit(time_s)
 
     def _release_gl(self) -> None:
-        self.makeCurrent()
-        if self.renderer is not None:
-            self.renderer.release()
-            self.renderer = None
+        super()._release_gl()
         self._drawn_key = None
-        self.doneCurrent()
-
-    # -- mouse --------------------------------------------------------------------------------
-    def mousePressEvent(self, event: QMouseEvent) -> None:
-        """Start an orbit (left button) or a pan (other buttons)."""
-        self._last_mouse = event.position()
-
-    def mouseReleaseEvent(self, event: QMouseEvent) -> None:
-        """End the drag."""
-        self._last_mouse = None
-
-    def mouseMoveEvent(self, event: QMouseEvent) -> None:
-        """Orbit or pan by the drag since the last event."""
-        if self._last_mouse is None:
-            return
-        delta = event.position() - self._last_mouse
-        self._last_mouse = event.position()
-        scale = 1.0 / max(1, self.height())
-        if event.buttons() & Qt.MouseButton.LeftButton:
-            self.camera.orbit(-delta.x() * 180.0 * scale, delta.y() * 180.0 * scale)
-        else:
-            self.camera.pan(-delta.x() * scale, delta.y() * scale)
-        self.update()
-
-    def mouseDoubleClickEvent(self, event: QMouseEvent) -> None:
-        """Frame the plant again."""
-        self.reset_camera()
-
-    def wheelEvent(self, event: QWheelEvent) -> None:
-        """Zoom in or out."""
-        self.camera.zoom(1.1 ** (event.angleDelta().y() / 120.0))
-        self.update()

@@ -19,7 +19,6 @@ leaf, opens and saves plant files; nothing is lost on the way (``docs/app.md``, 
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 
 from PySide6.QtCore import Qt
@@ -34,28 +33,24 @@ from leafstudio.gui.plant_document import PlantDocument, new_plant
 from leafstudio.gui.plant_params import PlantParamsPanel
 from leafstudio.gui.plant_signals import PlantMotion, leaf_sampler
 from leafstudio.gui.plant_view import PlantView
+from leafstudio.gui.saving import (
+    ask_before_discarding,
+    save_or_save_as,
+    save_to_chosen,
+    show_document_title,
+)
 from leafstudio.gui.signals_panel import SignalsPanel
 from leafstudio.io import LeafModelError
+from leafstudio.io.gltf_plant import is_plant_file
 from leafstudio.model import LeafModel
 from leafstudio.paths import is_bundled
 
+# is_plant_file is :func:`leafstudio.io.gltf_plant.is_plant_file`, named here for the GUI.
 __all__ = ["PLANT_FILTER", "PLANT_MESSAGE_MS", "PlantWindow", "is_plant_file"]
 
 PLANT_FILTER = "LeafStudio plants (*.json);;All files (*)"
 #: Milliseconds a status-bar message stays.
 PLANT_MESSAGE_MS = 8000
-#: How a plant file starts (``plant_to_json`` writes the format first); 4 kB are read.
-_PLANT_HEADER = re.compile(rb'^\s*\{\s*"format"\s*:\s*"leafstudio-plant"')
-
-
-def is_plant_file(path: Path) -> bool:
-    """True when `path` is a readable file that starts as a ``leafstudio-plant`` file does."""
-    try:
-        with open(path, "rb") as file:
-            head = file.read(4096)
-    except OSError:
-        return False
-    return _PLANT_HEADER.match(head.removeprefix(b"\xef\xbb\xbf")) is not None
 
 
 def _reference_name(name: str) -> str:
@@ -187,12 +182,10 @@ class PlantWindow(QMainWindow):
         self.signals_panel.set_sampler(leaf_sampler(plant, index))
 
     def _update_title(self, *_args: object) -> None:
-        path = self.document.path
-        name = path.name if path is not None else "untitled plant"
-        if path is not None and self.document.read_only:
-            name += " (read-only: Save makes a copy)"
-        self.setWindowTitle(f"{name}[*] — LeafStudio Plant")
-        self.setWindowModified(self.document.dirty)
+        doc, untitled = self.document, "untitled plant"
+        show_document_title(
+            self, doc.path, doc.read_only, doc.dirty, untitled=untitled, app="LeafStudio Plant"
+        )
 
     def _show_message(self, text: str) -> None:
         self.statusBar().showMessage(text, PLANT_MESSAGE_MS)
@@ -265,10 +258,8 @@ class PlantWindow(QMainWindow):
     # -- saving -------------------------------------------------------------------------------
     def save(self) -> bool:
         """Save to the plant's file; ask for one when it has none or it is read-only."""
-        path = self.document.path
-        if path is None or self.document.read_only or is_read_only(path):
-            return self.save_as()
-        return self.save_to(path)
+        document = self.document
+        return save_or_save_as(document.path, document.read_only, self.save_to, self.save_as)
 
     def suggested_save_path(self) -> Path:
         """Where Save Plant As proposes to save: the plant's file, else a writable folder."""
@@ -293,19 +284,7 @@ class PlantWindow(QMainWindow):
         """Ask for a file and save the plant there (a bundled or read-only file is refused)."""
         if self.document.plant is None:
             return False
-        chosen = self.ask_save_path(self.suggested_save_path())
-        if chosen is None:
-            return False
-        path = chosen if chosen.suffix else chosen.with_suffix(".json")
-        if is_read_only(path):
-            QMessageBox.warning(
-                self,
-                "LeafStudio",
-                f"Could not save {path}:\n\nthe file is read-only or part of LeafStudio; "
-                "choose another name.",
-            )
-            return False
-        return self.save_to(path)
+        return save_to_chosen(self, self.ask_save_path(self.suggested_save_path()), self.save_to)
 
     def save_to(self, path: Path) -> bool:
         """Write the plant (and any leaf model it needs beside it) to `path`."""
@@ -321,20 +300,7 @@ class PlantWindow(QMainWindow):
     # -- closing ------------------------------------------------------------------------------
     def maybe_discard(self) -> bool:
         """Ask before unsaved plant changes are lost; True when it is fine to go on."""
-        if not self.document.dirty:
-            return True
-        answer = QMessageBox.question(
-            self,
-            "LeafStudio",
-            "The plant has unsaved changes. Save them first?",
-            QMessageBox.StandardButton.Save
-            | QMessageBox.StandardButton.Discard
-            | QMessageBox.StandardButton.Cancel,
-            QMessageBox.StandardButton.Save,
-        )
-        if answer == QMessageBox.StandardButton.Save:
-            return self.save()
-        return answer == QMessageBox.StandardButton.Discard
+        return ask_before_discarding(self, self.document.dirty, "The plant", self.save)
 
     def close_without_asking(self) -> bool:
         """Close even with unsaved changes (the session is ending: nobody can answer)."""

@@ -12,6 +12,7 @@ without helix coupling (a = 0) side by side, the paper's Fig. 2, each half label
 from __future__ import annotations
 
 from concurrent.futures import Future
+from typing import Protocol
 
 import moderngl
 import numpy as np
@@ -36,6 +37,7 @@ __all__ = [
     "BACKGROUND_RGB",
     "VIEW_TEXTURE_PX",
     "LeafView3D",
+    "OrbitView",
 ]
 
 #: Longest side of the blade texture the view uploads (``RenderSettings.max_texture_px``).
@@ -74,6 +76,12 @@ _LABEL_STYLE = (
 )
 
 
+class _Releasable(Protocol):
+    """A renderer: GL objects released together."""
+
+    def release(self) -> None: ...
+
+
 def _overlay_label(parent: QWidget, name: str) -> QLabel:
     label = QLabel(parent)
     label.setObjectName(name)
@@ -83,7 +91,80 @@ def _overlay_label(parent: QWidget, name: str) -> QLabel:
     return label
 
 
-class LeafView3D(QOpenGLWidget):
+class OrbitView(QOpenGLWidget):
+    """A moderngl view on Qt's context with an orbit camera: what the leaf and plant views share.
+
+    Mouse: left drag orbits, right or middle drag pans, the wheel zooms, a double click calls
+    :meth:`reset_camera`. When Qt's context goes, :meth:`_release_gl` releases the renderer
+    with that context current. Subclasses set :attr:`renderer` (None until ``initializeGL``),
+    connect ``_release_gl`` to the context's ``aboutToBeDestroyed`` and define
+    :meth:`reset_camera`.
+
+    Parameters
+    ----------
+    parent : QWidget, optional
+        Qt parent.
+
+    Attributes
+    ----------
+    camera : OrbitCamera
+        What the view shows; the mouse moves it.
+    renderer : object with ``release()``, or None
+        What draws the view (released with Qt's context).
+    """
+
+    renderer: _Releasable | None
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.camera = OrbitCamera()
+        self._last_mouse: QPointF | None = None
+
+    def reset_camera(self) -> None:
+        """Frame the view's subject again (each view says how)."""
+        raise NotImplementedError
+
+    def _release_gl(self) -> None:
+        self.makeCurrent()
+        if self.renderer is not None:
+            self.renderer.release()
+            self.renderer = None
+        self.doneCurrent()
+
+    # -- mouse -------------------------------------------------------------------------------
+    def mousePressEvent(self, event: QMouseEvent) -> None:
+        """Start an orbit (left button) or a pan (other buttons)."""
+        self._last_mouse = event.position()
+
+    def mouseReleaseEvent(self, event: QMouseEvent) -> None:
+        """End the drag."""
+        self._last_mouse = None
+
+    def mouseMoveEvent(self, event: QMouseEvent) -> None:
+        """Orbit or pan by the drag since the last event."""
+        if self._last_mouse is None:
+            return
+        delta = event.position() - self._last_mouse
+        self._last_mouse = event.position()
+        scale = 1.0 / max(1, self.height())
+        if event.buttons() & Qt.MouseButton.LeftButton:
+            self.camera.orbit(-delta.x() * 180.0 * scale, delta.y() * 180.0 * scale)
+        else:
+            self.camera.pan(-delta.x() * scale, delta.y() * scale)
+        self.update()
+
+    def mouseDoubleClickEvent(self, event: QMouseEvent) -> None:
+        """Frame the subject again (:meth:`reset_camera`)."""
+        self.reset_camera()
+
+    def wheelEvent(self, event: QWheelEvent) -> None:
+        """Zoom in or out."""
+        steps = event.angleDelta().y() / 120.0
+        self.camera.zoom(1.1**steps)
+        self.update()
+
+
+class LeafView3D(OrbitView):
     """Animated 3D view of the document's leaf; mouse: left orbit, right/middle pan, wheel zoom.
 
     Parameters
@@ -123,7 +204,6 @@ class LeafView3D(QOpenGLWidget):
         self.ctx: moderngl.Context | None = None
         self.renderer: LeafRenderer | None = None
         self.renderer_name = "none"
-        self.camera = OrbitCamera()
         #: The document generation whose leaf the renderer holds (-1: none yet).
         self.drawn_generation = -1
         self._pending: (
@@ -134,7 +214,6 @@ class LeafView3D(QOpenGLWidget):
         #: The flutter wavelength the drawn leaf's mode fields were made for (None: rigid).
         self._blade_key: float | None = None
         self._frames_before_swap = 0
-        self._last_mouse: QPointF | None = None
         self.gl_errors: list[str] = []
         self.frames_drawn = 0
         # The two halves of the helix comparison, and a line while a scan is digitized.
@@ -362,42 +441,3 @@ class LeafView3D(QOpenGLWidget):
         del self.gl_errors[:-10]
         self.frames_drawn += 1
         self.frame_drawn.emit(time_s)
-
-    def _release_gl(self) -> None:
-        self.makeCurrent()
-        if self.renderer is not None:
-            self.renderer.release()
-            self.renderer = None
-        self.doneCurrent()
-
-    # -- mouse -------------------------------------------------------------------------------
-    def mousePressEvent(self, event: QMouseEvent) -> None:
-        """Start an orbit (left button) or a pan (other buttons)."""
-        self._last_mouse = event.position()
-
-    def mouseReleaseEvent(self, event: QMouseEvent) -> None:
-        """End the drag."""
-        self._last_mouse = None
-
-    def mouseMoveEvent(self, event: QMouseEvent) -> None:
-        """Orbit or pan by the drag since the last event."""
-        if self._last_mouse is None:
-            return
-        delta = event.position() - self._last_mouse
-        self._last_mouse = event.position()
-        scale = 1.0 / max(1, self.height())
-        if event.buttons() & Qt.MouseButton.LeftButton:
-            self.camera.orbit(-delta.x() * 180.0 * scale, delta.y() * 180.0 * scale)
-        else:
-            self.camera.pan(-delta.x() * scale, delta.y() * scale)
-        self.update()
-
-    def mouseDoubleClickEvent(self, event: QMouseEvent) -> None:
-        """Frame the leaf again."""
-        self.reset_camera()
-
-    def wheelEvent(self, event: QWheelEvent) -> None:
-        """Zoom in or out."""
-        steps = event.angleDelta().y() / 120.0
-        self.camera.zoom(1.1**steps)
-        self.update()

@@ -32,7 +32,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, Protocol, Self, TypeVar
 
 import moderngl
 import numpy as np
@@ -50,9 +50,11 @@ __all__ = [
     "MAX_CLIP_FRAMES",
     "MAX_SIZE_PX",
     "STILL_SUFFIXES",
+    "OffscreenBase",
     "OffscreenRenderer",
     "check_clip_path",
     "check_size",
+    "clip_frames",
     "clip_times_s",
     "render_clip",
     "render_still",
@@ -188,7 +190,71 @@ def standalone_context(ctx: moderngl.Context | None) -> Iterator[moderngl.Contex
         current.restore()
 
 
-class OffscreenRenderer:
+class _Releasable(Protocol):
+    def release(self) -> None: ...
+
+
+_RendererT = TypeVar("_RendererT", bound=_Releasable)
+
+
+class OffscreenBase(Generic[_RendererT]):
+    """What the leaf's and the plant's offscreen renderers share: framebuffers, frames, release.
+
+    A subclass sets ``ctx``, ``size``, ``samples`` (MSAA, 0: none), ``renderer`` (with a
+    ``release()``), ``_previous_fbo`` (``ctx.fbo`` first) and ``_objects`` (``[]``), calls
+    ``_make_framebuffers()``, draws into ``_msaa`` and returns ``_read_back()``. Leaving it
+    as a context manager releases everything.
+    """
+
+    ctx: moderngl.Context
+    size: tuple[int, int]
+    samples: int
+    renderer: _RendererT
+    _previous_fbo: moderngl.Framebuffer | None
+    _objects: list[Any]
+    _resolved: moderngl.Framebuffer
+    _msaa: moderngl.Framebuffer
+
+    def _make_framebuffers(self) -> None:
+        """The resolved framebuffer and, with samples, the multisampled one drawn into."""
+        self._resolved = self._framebuffer(0)
+        self._msaa = self._framebuffer(self.samples) if self.samples > 0 else self._resolved
+
+    def _framebuffer(self, samples: int) -> moderngl.Framebuffer:
+        colour = self.ctx.renderbuffer(self.size, 4, samples=samples)
+        self._objects.append(colour)
+        depth = self.ctx.depth_renderbuffer(self.size, samples=samples)
+        self._objects.append(depth)
+        fbo = self.ctx.framebuffer(color_attachments=[colour], depth_attachment=depth)
+        self._objects.append(fbo)
+        return fbo
+
+    def _read_back(self) -> UInt8Image:
+        """The frame drawn into ``_msaa``, resolved, as RGBA rows top first."""
+        if self._msaa is not self._resolved:
+            self.ctx.copy_framebuffer(dst=self._resolved, src=self._msaa)
+        w, h = self.size
+        data = self._resolved.read(components=4, alignment=1)
+        return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def release(self) -> None:
+        """Release the renderer and the framebuffers (idempotent), binding the one before."""
+        if self._objects and self._previous_fbo is not None:
+            self._previous_fbo.use()
+        self.renderer.release()
+        for obj in reversed(self._objects):
+            if obj is not None:
+                obj.release()
+        self._objects.clear()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+class OffscreenRenderer(OffscreenBase[LeafRenderer]):
     """A :class:`LeafRenderer` with its own framebuffers, returning frames as arrays.
 
     Parameters
@@ -224,23 +290,8 @@ class OffscreenRenderer:
         # used whenever it makes a new one, and binding a released one is a GL error.
         self._previous_fbo = ctx.fbo
         self.renderer = LeafRenderer(ctx, settings)
-        self._objects: list[Any] = []
-        w, h = self.size
-        self._resolved = ctx.framebuffer(
-            color_attachments=[ctx.renderbuffer((w, h), 4)],
-            depth_attachment=ctx.depth_renderbuffer((w, h)),
-        )
-        self._objects += [self._resolved, *self._resolved.color_attachments]
-        self._objects.append(self._resolved.depth_attachment)
-        if self.samples > 0:
-            self._msaa = ctx.framebuffer(
-                color_attachments=[ctx.renderbuffer((w, h), 4, samples=self.samples)],
-                depth_attachment=ctx.depth_renderbuffer((w, h), samples=self.samples),
-            )
-            self._objects += [self._msaa, *self._msaa.color_attachments]
-            self._objects.append(self._msaa.depth_attachment)
-        else:
-            self._msaa = self._resolved
+        self._objects = []
+        self._make_framebuffers()
 
     @property
     def settings(self) -> RenderSettings:
@@ -257,30 +308,7 @@ class OffscreenRenderer:
         `deform_weights`: the six mode weights of this frame (see :meth:`LeafRenderer.render`).
         """
         self.renderer.render(self._msaa, pose, camera, deform_weights=deform_weights)
-        if self._msaa is not self._resolved:
-            self.ctx.copy_framebuffer(dst=self._resolved, src=self._msaa)
-        w, h = self.size
-        data = self._resolved.read(components=4, alignment=1)
-        return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
-
-    def release(self) -> None:
-        """Release the renderer and the framebuffers (idempotent).
-
-        The framebuffer bound before this renderer was made is bound again first.
-        """
-        if self._objects and self._previous_fbo is not None:
-            self._previous_fbo.use()
-        self.renderer.release()
-        for obj in reversed(self._objects):
-            if obj is not None:
-                obj.release()
-        self._objects.clear()
-
-    def __enter__(self) -> OffscreenRenderer:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.release()
+        return self._read_back()
 
 
 def _camera_for(model: LeafModel, size: tuple[int, int], camera: OrbitCamera | None) -> OrbitCamera:
@@ -429,14 +457,18 @@ def render_clip(
                 transforms[i], cam, deform_weights=None if weights is None else weights[i]
             )
 
-        def frames() -> Iterator[UInt8Image]:
-            for i in range(total):
-                yield frame(i)
-                if progress is not None:
-                    progress(i + 1, total)
-
-        write_clip(target, frames(), frame, total, size, fps)
+        write_clip(target, clip_frames(frame, total, progress), frame, total, size, fps)
     return total
+
+
+def clip_frames(
+    frame: Callable[[int], UInt8Image], total: int, progress: ProgressCallback | None = None
+) -> Iterator[UInt8Image]:
+    """Frames ``frame(0)`` .. ``frame(total - 1)``, calling ``progress(done, total)`` after each."""
+    for i in range(total):
+        yield frame(i)
+        if progress is not None:
+            progress(i + 1, total)
 
 
 def check_clip_path(path: str | os.PathLike[str]) -> Path:

@@ -27,8 +27,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Iterator, Mapping
-from typing import Any
+from collections.abc import Callable, Mapping
 
 import moderngl
 import numpy as np
@@ -40,8 +39,10 @@ from leafstudio.motion.coherent import plant_poses
 from leafstudio.plant import Plant
 from leafstudio.render.camera import OrbitCamera
 from leafstudio.render.offscreen import (
+    OffscreenBase,
     check_clip_path,
     check_size,
+    clip_frames,
     clip_times_s,
     standalone_context,
     write_clip,
@@ -124,7 +125,7 @@ def plant_transforms(plant: Plant, t_s: ArrayLike, loop_s: float | None = None) 
     return transforms
 
 
-class PlantOffscreen:
+class PlantOffscreen(OffscreenBase[PlantRenderer]):
     """A :class:`PlantRenderer` holding one plant, with its own framebuffers.
 
     Parameters
@@ -166,12 +167,11 @@ class PlantOffscreen:
         groups, self._indices = plant_leaves(plant, models)
         self.samples = min(int(samples), int(ctx.max_samples))
         self._previous_fbo = ctx.fbo  # bound again before our framebuffers go
-        self._objects: list[Any] = []
+        self._objects = []
         self.renderer = PlantRenderer(ctx, settings)
         try:
             self.renderer.set_plant(groups, stem=plant.stem)
-            self._resolved = self._framebuffer(0)
-            self._msaa = self._framebuffer(self.samples) if self.samples else self._resolved
+            self._make_framebuffers()
         except BaseException:
             self.release()
             raise
@@ -180,43 +180,15 @@ class PlantOffscreen:
         w, h = self.size
         self.camera = camera if camera is not None else plant_camera(scene, w / h)
 
-    def _framebuffer(self, samples: int) -> moderngl.Framebuffer:
-        colour = self.ctx.renderbuffer(self.size, 4, samples=samples)
-        self._objects.append(colour)
-        depth = self.ctx.depth_renderbuffer(self.size, samples=samples)
-        self._objects.append(depth)
-        fbo = self.ctx.framebuffer(color_attachments=[colour], depth_attachment=depth)
-        self._objects.append(fbo)
-        return fbo
-
     def render(self, transforms: ArrayLike) -> UInt8Image:
         """One frame with every leaf at its pose: `transforms` (M, 4, 4), the plant's order."""
         poses = np.asarray(transforms, dtype=np.float64)
         self.renderer.render(self._msaa, self.camera, [poses[index] for index in self._indices])
-        if self._msaa is not self._resolved:
-            self.ctx.copy_framebuffer(dst=self._resolved, src=self._msaa)
-        w, h = self.size
-        data = self._resolved.read(components=4, alignment=1)
-        return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
+        return self._read_back()
 
     def render_at(self, t_s: float, loop_s: float | None = None) -> UInt8Image:
         """The frame at time `t_s` (looped with `loop_s`): :func:`plant_transforms`, drawn."""
         return self.render(plant_transforms(self.plant, [t_s], loop_s)[0])
-
-    def release(self) -> None:
-        """Release the renderer and the framebuffers (idempotent)."""
-        if self._objects and self._previous_fbo is not None:
-            self._previous_fbo.use()
-        self.renderer.release()
-        for obj in reversed(self._objects):
-            obj.release()
-        self._objects.clear()
-
-    def __enter__(self) -> PlantOffscreen:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.release()
 
 
 def _check_still_time(t_s: float) -> float:
@@ -352,15 +324,5 @@ def render_plant_clip(
         def frame(i: int) -> UInt8Image:
             return off.render_at(float(times[i]), loop_s)
 
-        write_clip(target, _frames(frame, total, progress), frame, total, size, fps)
+        write_clip(target, clip_frames(frame, total, progress), frame, total, size, fps)
     return total
-
-
-def _frames(
-    frame: Callable[[int], UInt8Image], total: int, progress: ProgressCallback | None
-) -> Iterator[UInt8Image]:
-    """Frames 0 .. total - 1, reporting progress after each."""
-    for i in range(total):
-        yield frame(i)
-        if progress is not None:
-            progress(i + 1, total)
