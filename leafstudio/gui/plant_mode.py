@@ -49,6 +49,7 @@ class PlantMode(QObject):
         self._main = main
         self._leaf_document = leaf_document
         self._window: PlantWindow | None = None
+        self._leaf_was_playing = False
         self.action_new_plant = QAction("New &Plant from Current Leaf", main)
         self.action_new_plant.setObjectName("action_new_plant")
         self.action_new_plant.setShortcut(QKeySequence("Ctrl+Shift+P"))
@@ -74,7 +75,25 @@ class PlantMode(QObject):
         """The plant window (made now if there is none yet)."""
         if self._window is None:
             self._window = PlantWindow(self._leaf_document, self._main)
+            self._window.shown_changed.connect(self._hold_leaf_animation)
         return self._window
+
+    def _hold_leaf_animation(self, plant_shown: bool) -> None:
+        """Pause the main window's leaf while the plant animates; play it again after.
+
+        Two live 3D views share the machine's rasteriser: with software GL each would get
+        about half the frame rate. The leaf plays again when the plant window closes, if it
+        was playing when the plant window opened.
+        """
+        clock = getattr(self._main, "clock", None)
+        if clock is None:
+            return
+        if plant_shown:
+            self._leaf_was_playing = self._leaf_was_playing or clock.playing
+            clock.pause()
+        elif self._leaf_was_playing:
+            self._leaf_was_playing = False
+            clock.play()
 
     def _update_enabled(self) -> None:
         self.action_new_plant.setEnabled(self._leaf_document.leaf is not None)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QAction, QCloseEvent, QKeySequence, QShowEvent
 from PySide6.QtWidgets import QDockWidget, QMainWindow, QMessageBox, QWidget
 
@@ -79,7 +79,14 @@ class PlantWindow(QMainWindow):
         The sliders and the leaf chooser.
     signals_panel : SignalsPanel
         The chosen leaf's Nx, Ny, NR and pose, as ``plant_poses`` gives them.
+
+    Signals
+    -------
+    shown_changed(bool)
+        True when the window is shown, False once it closed.
     """
+
+    shown_changed = Signal(bool)
 
     def __init__(
         self, leaf_document: LeafDocument | None = None, parent: QWidget | None = None
@@ -312,6 +319,7 @@ class PlantWindow(QMainWindow):
         super().showEvent(event)
         self._closing_unasked = False
         self.clock.play()
+        self.shown_changed.emit(True)
 
     def closeEvent(self, event: QCloseEvent) -> None:
         """Ask about unsaved changes, then stop the animation."""
@@ -320,3 +328,4 @@ class PlantWindow(QMainWindow):
             return
         self.clock.pause()
         event.accept()
+        self.shown_changed.emit(False)

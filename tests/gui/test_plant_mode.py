@@ -208,3 +208,21 @@ def test_a_plant_file_opens_in_plant_mode_from_a_bare_window(
     main.clock.pause()
     assert main.close()
     assert not plant_win.isVisible()
+
+
+def test_the_leaf_rests_while_the_plant_animates(qtbot: QtBot, window: MainWindow) -> None:
+    """Two live 3D views would share the rasteriser: the main window's leaf pauses while the
+    plant window is open and plays again once it closes (only if it was playing)."""
+    window.clock.play()
+    assert window.plant_mode.new_plant()
+    win = window.plant_mode.window
+    assert win is not None
+    qtbot.waitExposed(win)
+    assert win.clock.playing and not window.clock.playing
+    assert win.close_without_asking()
+    assert window.clock.playing and not win.clock.playing
+    window.clock.pause()  # a paused leaf stays paused through the plant window
+    assert window.plant_mode.new_plant()
+    qtbot.waitExposed(win)
+    assert win.close_without_asking()
+    assert not window.clock.playing
