@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +40,10 @@ def dumps(document: dict[str, Any]) -> str:
 
 def _dump(value: Any, depth: int) -> str:
     pad = " " * (depth + 1)
+    if type(value) is list and value:
+        numbers = _numbers(value, pad + "[", "]\n" + " " * depth + "]")
+        if numbers is not None:
+            return numbers
     if isinstance(value, dict):
         if not value:
             return "{}"
@@ -52,6 +58,39 @@ def _dump(value: Any, depth: int) -> str:
             "[\n" + ",\n".join(pad + _dump(v, depth + 1) for v in value) + "\n" + " " * depth + "]"
         )
     return _scalar(value)
+
+
+def _numbers(value: list[Any], first: str, last: str) -> str | None:
+    """:func:`_dump`'s text of a list of numbers or of rows of numbers, or None.
+
+    The fast path for the file's arrays, giving exactly the general path's text: `value` holds
+    only ``float`` values or only ``int`` ones (no ``bool``), or only ``list`` rows that
+    together hold only such values. A row opens with `first` (the padding and ``[``) and the
+    list closes with `last`. None for any other list, and for a non-finite float (whose error
+    the general path raises).
+    """
+    kinds = set(map(type, value))
+    if kinds == {float} or kinds == {int}:
+        text = "[" + ", ".join(map(_REPR[kinds.pop()], value)) + "]"
+    elif kinds == {list}:
+        kinds = set(map(type, chain.from_iterable(value)))
+        if kinds != {float} and kinds != {int}:
+            return None
+        lengths = set(map(len, value))
+        if len(lengths) == 1:  # one formatting pass over the whole array
+            row = ", ".join(["%r"] * lengths.pop())
+            body = ("],\n" + first).join([row] * len(value)) % tuple(chain.from_iterable(value))
+        else:
+            scalar = _REPR[kinds.pop()]
+            body = ("],\n" + first).join([", ".join(map(scalar, row)) for row in value])
+        text = "[\n" + first + body + last
+    else:
+        return None
+    return None if "n" in text else text  # "nan", "inf": left to _scalar's error
+
+
+#: The text of a number of exactly this type (``float.__repr__`` is the shortest round trip).
+_REPR: dict[type, Callable[[Any], str]] = {float: float.__repr__, int: int.__repr__}
 
 
 def _scalar(value: Any) -> str:

@@ -18,6 +18,7 @@ import io
 import os
 import re
 import struct
+import zlib
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -61,21 +62,69 @@ TEXTURE_NAME = "{stem}.texture-{digest}.png"
 # writing
 
 
-#: The zlib level of the texture PNG: lossless at any level; 1 encodes a 1 MP scan's texture
-#: in about a quarter of level 6's time, for files about 15 % larger.
+#: The zlib level of the texture PNG: lossless at any level; 1 is the fastest that compresses
+#: well (with the "Up" filter, smaller than the previous default-filtered level-1 files).
 PNG_COMPRESS_LEVEL = 1
+#: Rows of the texture filtered and compressed at a time (bounds the encoder's extra memory).
+_PNG_BLOCK_ROWS = 256
+#: Largest IDAT chunk written, in bytes (the PNG limit is 2**31 - 1).
+_PNG_MAX_CHUNK = 2**30
 
 
 def encode_png(rgba: NDArray[np.uint8]) -> bytes:
     """PNG bytes of an RGBA texture (lossless; deterministic: the same pixels, the same bytes).
 
-    Compressed at :data:`PNG_COMPRESS_LEVEL`; decoding gives back exactly `rgba`.
+    An ``(h, w, 4)`` ``uint8`` array with ``h, w >= 1`` is written as 8-bit RGBA, every row
+    with the "Up" filter (its difference from the row above, the first row unfiltered),
+    deflated at :data:`PNG_COMPRESS_LEVEL`; anything else goes through Pillow as an RGBA
+    image. Decoding gives back exactly `rgba`.
     """
-    buffer = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba), mode="RGBA").save(
-        buffer, format="PNG", compress_level=PNG_COMPRESS_LEVEL, optimize=False
+    pixels = np.ascontiguousarray(rgba)
+    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] != 4 or not pixels.size:
+        buffer = io.BytesIO()
+        Image.fromarray(pixels, mode="RGBA").save(
+            buffer, format="PNG", compress_level=PNG_COMPRESS_LEVEL, optimize=False
+        )
+        return buffer.getvalue()
+    h, w = pixels.shape[:2]
+    header = struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)  # 8-bit RGBA, no interlace
+    data = _up_filtered_deflate(pixels.reshape(h, w * 4))
+    chunks = [_png_chunk(b"IHDR", header)]
+    chunks += [
+        _png_chunk(b"IDAT", data[i : i + _PNG_MAX_CHUNK])
+        for i in range(0, len(data), _PNG_MAX_CHUNK)
+    ]
+    chunks.append(_png_chunk(b"IEND", b""))
+    return b"\x89PNG\r\n\x1a\n" + b"".join(chunks)
+
+
+def _up_filtered_deflate(rows: NDArray[np.uint8]) -> bytes:
+    """The zlib stream of PNG scanlines `rows` (one per row), each with the "Up" filter."""
+    h, n = rows.shape
+    compressor = zlib.compressobj(PNG_COMPRESS_LEVEL)
+    parts: list[bytes] = []
+    for start in range(0, h, _PNG_BLOCK_ROWS):
+        stop = min(start + _PNG_BLOCK_ROWS, h)
+        lines = np.empty((stop - start, n + 1), dtype=np.uint8)
+        lines[:, 0] = 2  # "Up": each byte minus the one above it, modulo 256
+        low = max(start, 1)
+        np.subtract(rows[low:stop], rows[low - 1 : stop - 1], out=lines[low - start :, 1:])
+        if not start:
+            lines[0, 0] = 0  # the image's first row: no filter
+            lines[0, 1:] = rows[0]
+        parts.append(compressor.compress(lines.data))
+    parts.append(compressor.flush())
+    return b"".join(parts)
+
+
+def _png_chunk(kind: bytes, payload: bytes) -> bytes:
+    """One PNG chunk: length, type, payload and the CRC of type and payload."""
+    return (
+        struct.pack(">I", len(payload))
+        + kind
+        + payload
+        + struct.pack(">I", zlib.crc32(payload, zlib.crc32(kind)))
     )
-    return buffer.getvalue()
 
 
 def data_uri(png: bytes) -> str:
