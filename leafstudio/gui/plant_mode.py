@@ -76,6 +76,9 @@ class PlantMode(QObject):
         if self._window is None:
             self._window = PlantWindow(self._leaf_document, self._main)
             self._window.shown_changed.connect(self._hold_leaf_animation)
+            add_recent = getattr(self._main, "_add_recent", None)
+            if add_recent is not None:  # plant files join the leaf files in File > Recent
+                self._window.file_used.connect(lambda name: add_recent(Path(name)))
         return self._window
 
     def _hold_leaf_animation(self, plant_shown: bool) -> None:

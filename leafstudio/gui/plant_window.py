@@ -84,9 +84,12 @@ class PlantWindow(QMainWindow):
     -------
     shown_changed(bool)
         True when the window is shown, False once it closed.
+    file_used(str)
+        The plant file just opened or saved (for the recent files).
     """
 
     shown_changed = Signal(bool)
+    file_used = Signal(str)
 
     def __init__(
         self, leaf_document: LeafDocument | None = None, parent: QWidget | None = None
@@ -260,6 +263,7 @@ class PlantWindow(QMainWindow):
             return False
         count = 0 if self.document.plant is None else len(self.document.plant.leaves)
         self._show_message(f"Opened {path.name}: {count} leaves")
+        self.file_used.emit(str(path))
         return True
 
     # -- saving -------------------------------------------------------------------------------
@@ -302,6 +306,7 @@ class PlantWindow(QMainWindow):
             return False
         also = f", and its leaf as {', '.join(c.name for c in copies)} beside it" if copies else ""
         self._show_message(f"Saved {Path(path).name}{also}")
+        self.file_used.emit(str(path))
         return True
 
     # -- closing ------------------------------------------------------------------------------

@@ -226,3 +226,21 @@ def test_the_leaf_rests_while_the_plant_animates(qtbot: QtBot, window: MainWindo
     qtbot.waitExposed(win)
     assert win.close_without_asking()
     assert not window.clock.playing
+
+
+def test_plant_files_join_the_recent_files_and_reopen_in_plant_mode(
+    tmp_path: Path, window: MainWindow, plant_win: PlantWindow
+) -> None:
+    target = tmp_path / "branch.json"
+    assert plant_win.save_to(target)
+    assert window.recent_files()[0] == str(target)
+    titles = [action.toolTip() for action in window.menu_recent.actions()]
+    assert titles[0] == str(target)
+    plant_win.document.set_param("generator.node_count", 3)
+    assert plant_win.save_to(target)
+    other = tmp_path / "other.json"
+    assert plant_win.save_to(other)
+    assert window.recent_files()[:2] == [str(other), str(target)]
+    window.menu_recent.actions()[1].trigger()  # File > Recent > branch.json
+    assert plant_win.document.path == target
+    assert plant_win.document.plant == load_plant(target)
