@@ -384,6 +384,26 @@ class PlantDocument(QObject):
         sources: dict[str, Path | None] = {ref: folder / PurePosixPath(ref) for ref in models}
         self.start(plant, models, sources, Path(path), read_only=read_only)
 
+    def close_plant(self) -> None:
+        """Forget the plant, its models, file and undo history (its changes were discarded).
+
+        The document is then as before any plant was made: :attr:`plant` None, not dirty.
+        """
+        was_dirty = self.dirty
+        self._plant = None
+        self._models, self._sources, self._names = {}, {}, {}
+        self._path = None
+        self._read_only = False
+        self._new_dirty = False
+        self.generation += 1
+        self.undo_stack.clear()
+        self.undo_stack.setClean()
+        self.path_changed.emit()
+        self.opened.emit()
+        self.plant_changed.emit("")
+        if was_dirty:
+            self.dirty_changed.emit(False)
+
     def save_to(self, path: Path) -> list[Path]:
         """Write the plant to `path`, with any leaf model it needs beside it (module docstring).
 

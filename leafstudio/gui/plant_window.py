@@ -331,6 +331,8 @@ class PlantWindow(QMainWindow):
         if not self._closing_unasked and not self.maybe_discard():
             event.ignore()
             return
+        if not self._closing_unasked and self.document.dirty:
+            self.document.close_plant()  # the user chose Discard: it is gone, not asked again
         self.clock.pause()
         event.accept()
         self.shown_changed.emit(False)

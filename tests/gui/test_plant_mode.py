@@ -163,6 +163,11 @@ def test_closing_with_unsaved_changes_asks(
     questions.answer = QMessageBox.StandardButton.Discard
     assert plant_win.close()
     assert not plant_win.isVisible()
+    # Discarded means gone: nothing unsaved is left, so a new plant asks nothing more.
+    assert plant_win.document.plant is None and not plant_win.document.dirty
+    calls = len(questions.calls)
+    assert plant_win.new_from_leaf()
+    assert len(questions.calls) == calls and plant_win.document.plant is not None
 
 
 def test_the_signals_are_the_chosen_leafs_in_the_coherent_wind(plant_win: PlantWindow) -> None:
